@@ -1,0 +1,1 @@
+"""safeconfirm: proofs."""
