@@ -1,0 +1,114 @@
+"""The coverage grid over the cell floor (DESIGN §3 "Coverage", V1).
+
+A set of grid cells is a Python ``int`` used as a bitset: bit ``row * ncols + col`` is the cell whose square is
+``[xmin + col*res, xmin + (col+1)*res) x [ymin + row*res, ymin + (row+1)*res)``. Unions and intersections are single
+integer operations, which keeps the coverage rule (every watched cell must be observed by a fresh source) cheap.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+MAX_GRID_CELLS = 1_000_000  # a larger grid is a configuration error, not a slow decide()
+
+
+@dataclass(frozen=True)
+class Grid:
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+    res: float
+    ncols: int = field(init=False)
+    nrows: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        values = (self.xmin, self.ymin, self.xmax, self.ymax, self.res)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise ValueError("grid bounds and resolution must be finite numbers")
+        if self.res <= 0:
+            raise ValueError("grid resolution must be > 0")
+        if self.xmax <= self.xmin or self.ymax <= self.ymin:
+            raise ValueError("grid area must have xmax > xmin and ymax > ymin")
+        ncols = math.ceil((self.xmax - self.xmin) / self.res - 1e-9)
+        nrows = math.ceil((self.ymax - self.ymin) / self.res - 1e-9)
+        if ncols * nrows > MAX_GRID_CELLS:
+            raise ValueError(f"grid has {ncols * nrows} cells, more than {MAX_GRID_CELLS}")
+        object.__setattr__(self, "ncols", ncols)
+        object.__setattr__(self, "nrows", nrows)
+
+    @property
+    def ncells(self) -> int:
+        return self.ncols * self.nrows
+
+    @property
+    def full_mask(self) -> int:
+        return (1 << self.ncells) - 1
+
+    def col_of(self, x: float) -> int:
+        return math.floor((x - self.xmin) / self.res)
+
+    def row_of(self, y: float) -> int:
+        return math.floor((y - self.ymin) / self.res)
+
+    def cell_index(self, x: float, y: float) -> int | None:
+        """Index of the cell containing (x, y), or None outside the grid."""
+        col, row = self.col_of(x), self.row_of(y)
+        if 0 <= col < self.ncols and 0 <= row < self.nrows:
+            return row * self.ncols + col
+        return None
+
+    def cell_bounds(self, index: int) -> tuple[float, float, float, float]:
+        row, col = divmod(index, self.ncols)
+        x0 = self.xmin + col * self.res
+        y0 = self.ymin + row * self.res
+        return (x0, y0, x0 + self.res, y0 + self.res)
+
+    def cell_center(self, index: int) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.cell_bounds(index)
+        return ((x0 + x1) / 2, (y0 + y1) / 2)
+
+    def span_mask(self, row: int, col0: int, col1: int) -> int:
+        """Cells col0..col1 (inclusive, clipped to the grid) of one row."""
+        if row < 0 or row >= self.nrows:
+            return 0
+        col0, col1 = max(col0, 0), min(col1, self.ncols - 1)
+        if col1 < col0:
+            return 0
+        return ((1 << (col1 - col0 + 1)) - 1) << (row * self.ncols + col0)
+
+    def rect_mask(self, x0: float, y0: float, x1: float, y1: float) -> int:
+        """Every cell whose closed square meets the closed rectangle [x0, x1] x [y0, y1] (never fewer)."""
+        c0, c1 = self.col_of(x0 - 1e-9), self.col_of(x1 + 1e-9)
+        r0, r1 = self.row_of(y0 - 1e-9), self.row_of(y1 + 1e-9)
+        mask = 0
+        for row in range(max(r0, 0), min(r1, self.nrows - 1) + 1):
+            mask |= self.span_mask(row, c0, c1)
+        return mask
+
+    def cells_of(self, mask: int):
+        """Indices of the cells in a mask, ascending."""
+        while mask:
+            lowest = mask & -mask
+            yield lowest.bit_length() - 1
+            mask ^= lowest
+
+    def parse_mask(self, text: object) -> int:
+        """A wire bitset (lowercase hex, no prefix) -> int; ValueError naming the rule on anything else."""
+        if not isinstance(text, str) or not text:
+            raise ValueError("bitset must be a non-empty hex string")
+        if len(text) > (self.ncells + 3) // 4 + 1:
+            raise ValueError("bitset longer than the grid")
+        if any(ch not in "0123456789abcdef" for ch in text):
+            raise ValueError("bitset must be lowercase hex digits only")
+        value = int(text, 16)
+        if value >> self.ncells:
+            raise ValueError("bitset names cells beyond the grid")
+        return value
+
+
+def format_mask(mask: int) -> str:
+    """int bitset -> wire form (lowercase hex, no prefix; "0" for the empty set)."""
+    if mask < 0:
+        raise ValueError("bitset must be >= 0")
+    return format(mask, "x")
