@@ -9,6 +9,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from models.geometry import Shape
+
+MASK_EPS = 1e-6  # metres: mask_of widens every interval by this (>> geometry.EPS), so rounding never drops a cell
+
 MAX_GRID_CELLS = 1_000_000  # a larger grid is a configuration error, not a slow decide()
 
 
@@ -86,6 +90,31 @@ class Grid:
             mask |= self.span_mask(row, c0, c1)
         return mask
 
+    def mask_of(self, shape: Shape) -> int:
+        """Every cell whose closed square meets the closed shape; may over-approximate, never misses a cell (V1).
+
+        One pass per row band, O(rows x core vertices): the shape's points with y in the band [y0, y1] come from core
+        points with y in [y0 - r, y1 + r], each at most r away in x. So the x-interval of the core clipped to the
+        widened band, widened again by r, covers the shape within the band.
+        """
+        if not isinstance(shape, Shape):
+            raise ValueError("mask_of needs a Shape")
+        _, sy0, _, sy1 = shape.bbox()
+        r0 = max(self.row_of(sy0 - MASK_EPS), 0)
+        r1 = min(self.row_of(sy1 + MASK_EPS), self.nrows - 1)
+        mask = 0
+        for row in range(r0, r1 + 1):
+            band_lo = self.ymin + row * self.res - shape.radius - MASK_EPS
+            band_hi = self.ymin + (row + 1) * self.res + shape.radius + MASK_EPS
+            span = _core_x_span(shape.core, band_lo, band_hi)
+            if span is None:
+                continue
+            x0, x1 = span
+            c0 = self.col_of(x0 - shape.radius - MASK_EPS)
+            c1 = self.col_of(x1 + shape.radius + MASK_EPS)
+            mask |= self.span_mask(row, c0, c1)
+        return mask
+
     def cells_of(self, mask: int):
         """Indices of the cells in a mask, ascending."""
         while mask:
@@ -105,6 +134,28 @@ class Grid:
         if value >> self.ncells:
             raise ValueError("bitset names cells beyond the grid")
         return value
+
+
+def _core_x_span(core, y_lo: float, y_hi: float) -> tuple[float, float] | None:
+    """x-range of the convex core clipped to the slab y_lo <= y <= y_hi, or None if they do not meet.
+
+    The clipped polygon's vertices all lie on core edges, so clipping every edge to the slab finds its x-extremes.
+    """
+    xs: list[float] = []
+    edges = list(zip(core, core[1:] + core[:1])) if len(core) >= 3 else [(core[0], core[-1])]
+    for (ax, ay), (bx, by) in edges:
+        if ay == by:
+            if y_lo <= ay <= y_hi:
+                xs += [ax, bx]
+            continue
+        # Parameter range of the edge inside the slab (Liang-Barsky in y).
+        t0, t1 = (y_lo - ay) / (by - ay), (y_hi - ay) / (by - ay)
+        t0, t1 = max(min(t0, t1), 0.0), min(max(t0, t1), 1.0)
+        if t0 <= t1:
+            xs += [ax + t0 * (bx - ax), ax + t1 * (bx - ax)]
+    if not xs:
+        return None
+    return (min(xs), max(xs))
 
 
 def format_mask(mask: int) -> str:

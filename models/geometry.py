@@ -1,0 +1,313 @@
+"""Planar shapes on the cell floor, and the exact distance between them (DESIGN §3 "Blockade spaces", T2, V1).
+
+Every shape is a convex *core* (one point, a segment, or a convex polygon) Minkowski-summed with a closed disc of
+``radius``. That one family is closed under the operations the arbiter needs:
+
+* dilation by a margin (a person may turn: seed 000 §2.3's stop layer grows in every direction) only adds to the
+  radius;
+* stretching along a motion (a machine's braking path, seed 000 §2.3) is the hull of the core and its translate;
+* the distance between two shapes is the distance between their cores minus both radii, and the distance between
+  two convex cores is exact with a separating-axis test followed by a segment-segment minimum.
+
+The project principle is that geometry may over-approximate and never under-approximate (DESIGN §3). Floating
+point is the only source of doubt here, and every doubt is resolved towards "they meet": a gap of at most
+``EPS`` metres reads as contact, and ``contains`` only says yes when it is certain up to ``CONTAIN_TOL``, which is
+far smaller than ``EPS`` (so anything overlapping a contained shape also overlaps its container, per ``overlaps``).
+
+Standard library only; no clock, no randomness, no I/O.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable
+
+Point = tuple[float, float]
+
+EPS = 1e-9           # metres: a computed gap this small reads as contact (over-approximate, never under)
+CONTAIN_TOL = 1e-12  # metres: rounding slack accepted by contains(); << EPS, so soundness w.r.t. overlaps() holds
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# validation and small vector helpers
+
+
+def _finite(value: object, what: str) -> float:
+    """A finite real number as float, or ValueError naming the offending quantity."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be finite, got {value}")
+    return value
+
+
+def _non_negative(value: object, what: str) -> float:
+    value = _finite(value, what)
+    if value < 0:
+        raise ValueError(f"{what} must be >= 0, got {value}")
+    return value
+
+
+def _cross(o: Point, a: Point, b: Point) -> float:
+    """z of (a - o) x (b - o): > 0 when o -> a -> b turns counter-clockwise."""
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _convex_hull(points: Iterable[Point]) -> tuple[Point, ...]:
+    """Andrew's monotone chain: counter-clockwise hull, duplicates and collinear points dropped.
+
+    Returns 1 point (all points equal), 2 points (all collinear: the extreme pair) or >= 3 vertices.
+    Deterministic: the output starts at the lexicographically smallest point.
+    """
+    pts = sorted(set(points))
+    if len(pts) <= 2:
+        return tuple(pts)
+    lower: list[Point] = []
+    for p in pts:
+        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[Point] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1]
+    # All collinear: the chains collapse to the two extreme points.
+    return tuple(hull) if len(hull) >= 3 else (pts[0], pts[-1])
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the shape
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A convex core (1 point, a segment, or a convex polygon, CCW) Minkowski-summed with a disc of ``radius``.
+
+    The constructor normalises ``core`` to its convex hull, so a Shape built directly is as valid as one built with
+    ``Shape.hull``: vertices counter-clockwise, duplicates and collinear points removed, all finite.
+    """
+
+    core: tuple[tuple[float, float], ...]
+    radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        try:
+            raw = list(self.core)
+        except TypeError:
+            raise ValueError("shape core must be a sequence of (x, y) points") from None
+        if not raw:
+            raise ValueError("shape core must have at least one point")
+        pts = []
+        for i, p in enumerate(raw):
+            try:
+                x, y = p
+            except (TypeError, ValueError):
+                raise ValueError(f"shape core point {i} must be an (x, y) pair") from None
+            pts.append((_finite(x, f"shape core point {i} x"), _finite(y, f"shape core point {i} y")))
+        object.__setattr__(self, "core", _convex_hull(pts))
+        object.__setattr__(self, "radius", _non_negative(self.radius, "shape radius"))
+
+    # -- constructors ------------------------------------------------------------------------------------------
+
+    @staticmethod
+    def hull(points: Iterable[tuple[float, float]], radius: float = 0.0) -> "Shape":
+        """Convex hull of arbitrary points, dilated by ``radius`` (ValueError on empty / non-finite / r < 0)."""
+        return Shape(tuple(points), radius)
+
+    @staticmethod
+    def circle(cx: float, cy: float, r: float) -> "Shape":
+        return Shape(((cx, cy),), r)
+
+    @staticmethod
+    def capsule(ax: float, ay: float, bx: float, by: float, r: float) -> "Shape":
+        """The segment a-b dilated by r (a stadium)."""
+        return Shape(((ax, ay), (bx, by)), r)
+
+    @staticmethod
+    def rectangle(x0: float, y0: float, x1: float, y1: float) -> "Shape":
+        """Axis-aligned closed rectangle with opposite corners (x0, y0) and (x1, y1)."""
+        return Shape(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), 0.0)
+
+    # -- operations ----------------------------------------------------------------------------------------------
+
+    def dilate(self, margin: float) -> "Shape":
+        """Minkowski sum with a disc of ``margin`` (>= 0): grows the shape by ``margin`` in every direction (T2)."""
+        return Shape(self.core, self.radius + _non_negative(margin, "dilation margin"))
+
+    def stretch(self, dx: float, dy: float) -> "Shape":
+        """Minkowski sum with the segment (0,0)-(dx,dy): every point the shape sweeps while moving by (dx, dy).
+
+        For a convex core this is exactly hull(core U core + (dx, dy)); the radius is unchanged (seed 000 §2.3).
+        """
+        dx, dy = _finite(dx, "stretch dx"), _finite(dy, "stretch dy")
+        moved = [(x + dx, y + dy) for x, y in self.core]
+        return Shape(self.core + tuple(moved), self.radius)
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the whole shape, radius included."""
+        xs = [p[0] for p in self.core]
+        ys = [p[1] for p in self.core]
+        r = self.radius
+        return (min(xs) - r, min(ys) - r, max(xs) + r, max(ys) + r)
+
+    def centroid(self) -> tuple[float, float]:
+        """Centre of gravity of the core (seed 000 §2.3 tracks "the gravity point"): area centroid of a polygon,
+        midpoint of a segment, the point itself."""
+        core = self.core
+        if len(core) == 1:
+            return core[0]
+        if len(core) == 2:
+            return ((core[0][0] + core[1][0]) / 2, (core[0][1] + core[1][1]) / 2)
+        # Shoelace sums relative to the first vertex (better conditioned far from the origin).
+        ox, oy = core[0]
+        area2 = cx = cy = 0.0
+        for (ax, ay), (bx, by) in zip(core, core[1:] + core[:1]):
+            ax, ay, bx, by = ax - ox, ay - oy, bx - ox, by - oy
+            w = ax * by - bx * ay
+            area2 += w
+            cx += (ax + bx) * w
+            cy += (ay + by) * w
+        return (ox + cx / (3 * area2), oy + cy / (3 * area2))
+
+    def contains_point(self, x: float, y: float) -> bool:
+        """Is (x, y) in the closed shape? Same tolerance as ``overlaps`` with a zero-radius circle (EPS)."""
+        return point_distance(self, x, y) == 0.0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# core-level distances (no radius)
+
+
+def _edges(core: tuple[Point, ...]) -> list[tuple[Point, Point]]:
+    """Boundary segments of a core; a point is one zero-length edge, a segment is itself."""
+    if len(core) == 1:
+        return [(core[0], core[0])]
+    if len(core) == 2:
+        return [(core[0], core[1])]
+    return list(zip(core, core[1:] + core[:1]))
+
+
+def _inside_polygon(core: tuple[Point, ...], p: Point) -> bool:
+    """Is p inside or on a CCW convex polygon (>= 3 vertices)? Closed: a point on an edge is inside."""
+    return all(_cross(a, b, p) >= 0 for a, b in _edges(core))
+
+
+def _point_segment_distance(p: Point, a: Point, b: Point) -> float:
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    px, py = p[0] - a[0], p[1] - a[1]
+    length2 = ex * ex + ey * ey
+    if length2 == 0.0:
+        return math.hypot(px, py)
+    t = max(0.0, min(1.0, (px * ex + py * ey) / length2))
+    return math.hypot(px - t * ex, py - t * ey)
+
+
+def _segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool:
+    """Proper crossing of a-b and c-d (each strictly separates the other's endpoints).
+
+    Touching and collinear overlaps are not reported here: they show as a zero endpoint distance instead.
+    """
+    d1, d2 = _cross(a, b, c), _cross(a, b, d)
+    d3, d4 = _cross(c, d, a), _cross(c, d, b)
+    return ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4))
+
+
+def _segment_segment_distance(a: Point, b: Point, c: Point, d: Point) -> float:
+    if _segments_cross(a, b, c, d):
+        return 0.0
+    # Not crossing: the closest pair has an endpoint of one segment on it.
+    return min(_point_segment_distance(a, c, d), _point_segment_distance(b, c, d),
+               _point_segment_distance(c, a, b), _point_segment_distance(d, a, b))
+
+
+def _core_point_distance(core: tuple[Point, ...], p: Point) -> float:
+    if len(core) >= 3 and _inside_polygon(core, p):
+        return 0.0
+    return min(_point_segment_distance(p, a, b) for a, b in _edges(core))
+
+
+def _candidate_axes(core: tuple[Point, ...]) -> list[Point]:
+    """Normals and directions of every edge. Together with the x and y axes, the axes of two cores include every
+    edge direction of their Minkowski difference, so if the cores are disjoint one of the axes separates them —
+    degenerate cores (points, segments, collinear pairs) included."""
+    axes = []
+    for a, b in _edges(core):
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        if ex or ey:
+            axes.append((-ey, ex))
+            axes.append((ex, ey))
+    return axes
+
+
+def _separated(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> bool:
+    """Separating-axis test: True iff some axis shows a strictly positive gap between the projections.
+
+    Rounding can only hide a tiny gap (reporting contact), which is the safe direction.
+    """
+    for ax, ay in [(1.0, 0.0), (0.0, 1.0)] + _candidate_axes(ca) + _candidate_axes(cb):
+        pa = [x * ax + y * ay for x, y in ca]
+        pb = [x * ax + y * ay for x, y in cb]
+        if min(pa) > max(pb) or min(pb) > max(pa):
+            return True
+    return False
+
+
+def _core_distance(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> float:
+    """Exact Euclidean distance between two convex cores (0.0 when they meet)."""
+    if not _separated(ca, cb):
+        return 0.0
+    # Disjoint convex sets: the closest pair lies on their boundaries.
+    return min(_segment_segment_distance(a, b, c, d) for a, b in _edges(ca) for c, d in _edges(cb))
+
+
+def _snap(gap: float) -> float:
+    """A gap within EPS (or negative: the discs overlap) is contact."""
+    return 0.0 if gap <= EPS else gap
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# public predicates
+
+
+def distance(a: Shape, b: Shape) -> float:
+    """Exact Euclidean distance between the two closed shapes; 0.0 when they meet or are within EPS."""
+    return _snap(_core_distance(a.core, b.core) - a.radius - b.radius)
+
+
+def overlaps(a: Shape, b: Shape) -> bool:
+    """Do the closed shapes meet? Touching counts as overlap; a gap of at most EPS also does (over-approximate)."""
+    return distance(a, b) == 0.0
+
+
+def point_distance(shape: Shape, x: float, y: float) -> float:
+    """Distance from the point (x, y) to the closed shape (0.0 inside, or within EPS)."""
+    p = (_finite(x, "point x"), _finite(y, "point y"))
+    return _snap(_core_point_distance(shape.core, p) - shape.radius)
+
+
+def contains(outer: Shape, inner: Shape) -> bool:
+    """True only if ``inner`` is a subset of ``outer`` (sound; exact up to CONTAIN_TOL).
+
+    Why vertices suffice: write inner = Ci + D(ri), outer = Co + D(ro).
+    * ri <= ro: inner is in outer iff every point of Ci is within ro - ri of Co (if a point x of Ci were farther,
+      x pushed a further ri away from its nearest point of Co would leave outer). Distance to a convex set is a
+      convex function, so its maximum over Ci is at a vertex of Ci.
+    * ri > ro: the disc of radius ri - ro around every point of Ci must fit inside Co, which needs Co to be a
+      polygon and every vertex of Ci to lie at least ri - ro inside every edge line of Co.
+    """
+    slack = outer.radius - inner.radius
+    if slack >= 0:
+        return all(_core_point_distance(outer.core, v) <= slack + CONTAIN_TOL for v in inner.core)
+    if len(outer.core) < 3:
+        return False  # a point or segment thickened by ro cannot hold a disc wider than ro
+    need = -slack
+    for a, b in _edges(outer.core):
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        for v in inner.core:
+            # Signed distance of v inside the edge line (CCW polygon: interior on the left).
+            if _cross(a, b, v) / length < need - CONTAIN_TOL:
+                return False
+    return True
