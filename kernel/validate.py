@@ -1,0 +1,288 @@
+"""Claim validation: the IEC 61784-3 "black channel" measures, one reason code per check (C1, C3).
+
+``check_claim`` is pure: it reads the raw dict, ``now`` and the source's sequence memory, and returns either a
+``Claim`` or a rejection. A rejection changes nothing, so a rejected claim has exactly the effect of a lost one (C1).
+The order matters: integrity is checked before anything in the body is trusted, and before the sequence number is
+believed (a corrupted claim must not advance or block the sequence).
+"""
+from __future__ import annotations
+
+import hmac as _hmac
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from kernel import wire
+from kernel.claims import (Claim, DetectedObject, MachineReport, ObjectSnapshot, PeopleCount, TagReading,
+                           TagSnapshot)
+from kernel.config import CellConfig
+from kernel.severity import Reason
+from models.geometry import Shape
+
+ENVELOPE_KEYS = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body", "meta"}
+MAX_EPOCH = 2**31 - 1
+MAX_SEQ = 2**63 - 1
+MAX_META_KEYS = 16
+
+
+@dataclass(frozen=True)
+class SequenceMemory:
+    """What a source's previous accepted claim left behind."""
+
+    epoch: int
+    seq: int
+    t_ns: int
+
+
+@dataclass(frozen=True)
+class Rejection:
+    reason: Reason
+    detail: str
+
+
+class _Reject(Exception):
+    def __init__(self, reason: Reason, detail: str):
+        super().__init__(detail)
+        self.reason, self.detail = reason, detail
+
+
+def check_claim(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | None) -> Claim | Rejection:
+    try:
+        return _check(raw, now, cfg, memory)
+    except _Reject as rej:
+        return Rejection(rej.reason, rej.detail)
+
+
+def gap_of(claim: Claim, memory: SequenceMemory | None) -> int:
+    """Deletion (C3): how many sequence numbers were skipped; counted, logged, never fatal by itself."""
+    if memory is None or claim.epoch != memory.epoch:
+        return 0
+    return claim.seq - memory.seq - 1
+
+
+# --- the checks, in order --------------------------------------------------------------------------------------
+def _check(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | None) -> Claim:
+    if not isinstance(raw, Mapping):
+        raise _Reject(Reason.NOT_A_CLAIM, f"expected a JSON object, got {type(raw).__name__}")
+    if raw.get("schema") != wire.SCHEMA:
+        raise _Reject(Reason.SCHEMA, f"schema must be {wire.SCHEMA!r}")
+    if raw.get("version") != wire.VERSION or isinstance(raw.get("version"), bool):
+        raise _Reject(Reason.VERSION, f"version must be {wire.VERSION}")
+    source = cfg.source(raw.get("source")) if isinstance(raw.get("source"), str) else None
+    if source is None:
+        raise _Reject(Reason.UNKNOWN_SOURCE, f"source {str(raw.get('source'))[:64]!r} is not configured")
+    _check_integrity(raw, source)
+    unknown = set(raw) - ENVELOPE_KEYS - set(wire.INTEGRITY_FIELDS)
+    if unknown:
+        raise _Reject(Reason.SCHEMA, f"unknown field {sorted(unknown)[0]!r}")
+    if raw.get("kind") != source.kind:
+        raise _Reject(Reason.WRONG_KIND, f"source {source.id} sends {source.kind!r}, not {raw.get('kind')!r}")
+    epoch = _int(raw, "epoch", 0, MAX_EPOCH)
+    seq = _int(raw, "seq", 0, MAX_SEQ)
+    t_ns = _int(raw, "t_ns", -(2**63), 2**63 - 1)
+    processing = _meta(raw.get("meta"))
+    body = _BODY[source.kind](_table(raw.get("body"), "body"), cfg)
+    _check_time(t_ns, now, cfg)
+    _check_sequence(epoch, seq, t_ns, memory)
+    return Claim(source.id, source.kind, epoch, seq, t_ns, min(t_ns, now), body, processing)
+
+
+def _check_integrity(raw: Mapping, source) -> None:
+    """C3: corruption (crc32, hmac) and masquerade (hmac). The configured field is mandatory, others refused."""
+    present = [f for f in wire.INTEGRITY_FIELDS if f in raw]
+    expected = [] if source.integrity == "none" else [source.integrity]
+    if present != expected:
+        raise _Reject(Reason.INTEGRITY_MISSING,
+                      f"source {source.id} is configured {source.integrity!r}; claim carries {present or 'none'}")
+    value = raw.get(source.integrity)
+    try:
+        if source.integrity == "crc32":
+            ok = isinstance(value, str) and _hmac.compare_digest(value, wire.crc32_of(raw))
+            if not ok:
+                raise _Reject(Reason.CRC_MISMATCH, f"crc32 does not match the claim of {source.id}")
+        elif source.integrity == "hmac":
+            ok = isinstance(value, str) and _hmac.compare_digest(value, wire.hmac_of(raw, source.key))
+            if not ok:
+                raise _Reject(Reason.HMAC_MISMATCH, f"hmac does not match the claim of {source.id}")
+    except (TypeError, ValueError) as exc:  # e.g. NaN or a non-JSON value: cannot be canonical, cannot be sealed
+        raise _Reject(Reason.SCHEMA, f"claim is not canonical JSON: {exc}") from None
+
+
+def _check_time(t_ns: int, now: int, cfg: CellConfig) -> None:
+    if t_ns - now > cfg.timing.skew_ns:
+        raise _Reject(Reason.FUTURE_TIMESTAMP, f"t_ns is {t_ns - now} ns ahead of now (skew bound "
+                      f"{cfg.timing.skew_ns} ns)")
+    if now - min(t_ns, now) >= cfg.timing.ttl_ns:
+        raise _Reject(Reason.DELAYED, f"claim is {now - t_ns} ns old on arrival (TTL {cfg.timing.ttl_ns} ns)")
+
+
+def _check_sequence(epoch: int, seq: int, t_ns: int, memory: SequenceMemory | None) -> None:
+    if memory is None or epoch > memory.epoch:
+        return  # a first claim, or an adapter restart re-basing the sequence (logged by the arbiter)
+    if epoch < memory.epoch:
+        raise _Reject(Reason.EPOCH_BACKWARDS, f"epoch {epoch} after epoch {memory.epoch}")
+    if seq == memory.seq:
+        raise _Reject(Reason.SEQ_REPEATED, f"seq {seq} repeated")
+    if seq < memory.seq:
+        raise _Reject(Reason.SEQ_OUT_OF_ORDER, f"seq {seq} after seq {memory.seq}")
+    if t_ns < memory.t_ns:
+        raise _Reject(Reason.TIME_BACKWARDS, f"seq {seq} sampled at {t_ns}, before seq {memory.seq} at "
+                      f"{memory.t_ns}")
+
+
+# --- field readers --------------------------------------------------------------------------------------------
+def _table(value: Any, path: str, allowed: set[str] | None = None, required: set[str] = frozenset()) -> Mapping:
+    if not isinstance(value, Mapping):
+        raise _Reject(Reason.SCHEMA, f"{path} must be an object")
+    if allowed is not None:
+        unknown = set(value) - allowed
+        if unknown:
+            raise _Reject(Reason.SCHEMA, f"unknown field {path}.{sorted(unknown)[0]}")
+    missing = required - set(value)
+    if missing:
+        raise _Reject(Reason.SCHEMA, f"missing field {path}.{sorted(missing)[0]}")
+    return value
+
+
+def _int(data: Mapping, key: str, lo: int, hi: int, path: str = "") -> int:
+    value = data.get(key)
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise _Reject(Reason.SCHEMA, f"{path}{key} must be an integer")
+    if not lo <= value <= hi:
+        raise _Reject(Reason.BOUNDS, f"{path}{key} = {value} outside {lo}..{hi}")
+    return value
+
+
+def _num(value: Any, path: str, lo: float, hi: float) -> float:
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise _Reject(Reason.SCHEMA, f"{path} must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise _Reject(Reason.BOUNDS, f"{path} must be finite")
+    if not lo <= value <= hi:
+        raise _Reject(Reason.BOUNDS, f"{path} = {value} outside {lo}..{hi}")
+    return value
+
+
+def _text(value: Any, path: str, max_len: int) -> str:
+    if not isinstance(value, str) or not 0 < len(value) <= max_len:
+        raise _Reject(Reason.BOUNDS if isinstance(value, str) else Reason.SCHEMA,
+                      f"{path} must be a string of 1..{max_len} characters")
+    return value
+
+
+def _bool(value: Any, path: str) -> bool:
+    if not isinstance(value, bool):
+        raise _Reject(Reason.SCHEMA, f"{path} must be true or false")
+    return value
+
+
+def _list(value: Any, path: str, max_len: int, min_len: int = 0) -> list:
+    if not isinstance(value, list):
+        raise _Reject(Reason.SCHEMA, f"{path} must be a list")
+    if not min_len <= len(value) <= max_len:
+        raise _Reject(Reason.BOUNDS, f"{path} has {len(value)} entries, allowed {min_len}..{max_len}")
+    return value
+
+
+def _point(value: Any, path: str, cfg: CellConfig) -> tuple[float, float]:
+    pair = _list(value, path, 2, 2)
+    g = cfg.grid
+    return (_num(pair[0], f"{path}[0]", g.xmin, g.xmax), _num(pair[1], f"{path}[1]", g.ymin, g.ymax))
+
+
+def _mask(value: Any, path: str, cfg: CellConfig) -> int:
+    try:
+        return cfg.grid.parse_mask(value)
+    except ValueError as exc:
+        raise _Reject(Reason.BOUNDS if isinstance(value, str) else Reason.SCHEMA, f"{path}: {exc}") from None
+
+
+def _meta(value: Any) -> int | None:
+    """Informational only (never read for a decision), but bounded like everything else."""
+    if value is None:
+        return None
+    meta = _table(value, "meta")
+    if len(meta) > MAX_META_KEYS:
+        raise _Reject(Reason.BOUNDS, f"meta has more than {MAX_META_KEYS} fields")
+    for key, item in meta.items():
+        if not isinstance(key, str) or len(key) > 64:
+            raise _Reject(Reason.SCHEMA, "meta keys must be strings of at most 64 characters")
+        if isinstance(item, str) and len(item) > 256 or not isinstance(item, (str, int, float, bool)):
+            raise _Reject(Reason.SCHEMA, f"meta.{key} must be a short scalar")
+        if isinstance(item, float) and not math.isfinite(item):
+            raise _Reject(Reason.BOUNDS, f"meta.{key} must be finite")
+    if "processing_ns" in meta:
+        return _int(meta, "processing_ns", 0, 3_600 * 10**9, "meta.")
+    return None
+
+
+# --- bodies ---------------------------------------------------------------------------------------------------
+OBJECT_KEYS = {"id", "footprint", "radius", "velocity", "class", "human_evidence", "cells"}
+
+
+def _objects_body(body: Mapping, cfg: CellConfig) -> ObjectSnapshot:
+    _table(body, "body", {"coverage", "objects"}, {"coverage", "objects"})
+    coverage = _mask(body["coverage"], "body.coverage", cfg)
+    entries = _list(body["objects"], "body.objects", cfg.limits.max_objects)
+    objects, seen = [], set()
+    for i, entry in enumerate(entries):
+        obj = _object(entry, f"body.objects[{i}]", cfg, coverage)
+        if obj.ident in seen:
+            raise _Reject(Reason.SCHEMA, f"body.objects[{i}].id {obj.ident!r} repeated")
+        seen.add(obj.ident)
+        objects.append(obj)
+    return ObjectSnapshot(coverage, tuple(objects))
+
+
+def _object(entry: Any, path: str, cfg: CellConfig, coverage: int) -> DetectedObject:
+    lim = cfg.limits
+    o = _table(entry, path, OBJECT_KEYS, {"id", "footprint", "class"})
+    ident = _text(o["id"], f"{path}.id", lim.max_id_len)
+    points = [_point(p, f"{path}.footprint[{j}]", cfg)
+              for j, p in enumerate(_list(o["footprint"], f"{path}.footprint", lim.max_points, 1))]
+    radius = _num(o.get("radius", 0.0), f"{path}.radius", 0.0, lim.max_radius_m)
+    vel = _list(o.get("velocity", [0.0, 0.0]), f"{path}.velocity", 2, 2)
+    velocity = (_num(vel[0], f"{path}.velocity[0]", -lim.max_object_speed_mps, lim.max_object_speed_mps),
+                _num(vel[1], f"{path}.velocity[1]", -lim.max_object_speed_mps, lim.max_object_speed_mps))
+    if math.hypot(*velocity) > lim.max_object_speed_mps:
+        raise _Reject(Reason.BOUNDS, f"{path}.velocity exceeds {lim.max_object_speed_mps} m/s")
+    cls = o["class"]
+    if cls not in wire.OBJECT_CLASSES:
+        raise _Reject(Reason.SCHEMA, f"{path}.class must be one of {wire.OBJECT_CLASSES}")
+    human = _bool(o.get("human_evidence", False), f"{path}.human_evidence")
+    cells = _mask(o["cells"], f"{path}.cells", cfg) if "cells" in o else 0
+    if cells & ~coverage:
+        raise _Reject(Reason.BOUNDS, f"{path}.cells must lie inside body.coverage")
+    return DetectedObject(ident, Shape.hull(points, radius), velocity, cls, human, cells)
+
+
+def _tags_body(body: Mapping, cfg: CellConfig) -> TagSnapshot:
+    _table(body, "body", {"tags"}, {"tags"})
+    readings = []
+    for i, entry in enumerate(_list(body["tags"], "body.tags", cfg.limits.max_tags)):
+        path = f"body.tags[{i}]"
+        t = _table(entry, path, {"tag", "position", "dispersion"}, {"tag", "position", "dispersion"})
+        x, y = _point(t["position"], f"{path}.position", cfg)
+        dispersion = _num(t["dispersion"], f"{path}.dispersion", 1e-6, 10.0)
+        readings.append(TagReading(_text(t["tag"], f"{path}.tag", cfg.limits.max_id_len), x, y, dispersion))
+    if len({r.tag for r in readings}) != len(readings):
+        raise _Reject(Reason.SCHEMA, "body.tags repeats a tag")
+    return TagSnapshot(tuple(readings))
+
+
+def _count_body(body: Mapping, cfg: CellConfig) -> PeopleCount:
+    _table(body, "body", {"count", "rezero"}, {"count"})
+    return PeopleCount(_int(body, "count", 0, cfg.limits.max_people, "body."),
+                       _bool(body.get("rezero", False), "body.rezero"))
+
+
+def _machine_body(body: Mapping, cfg: CellConfig) -> MachineReport:
+    _table(body, "body", {"position", "heading_rad", "speed_mps"}, {"position", "heading_rad", "speed_mps"})
+    x, y = _point(body["position"], "body.position", cfg)
+    heading = _num(body["heading_rad"], "body.heading_rad", -4 * math.pi, 4 * math.pi)
+    speed = _num(body["speed_mps"], "body.speed_mps", 0.0, cfg.limits.max_object_speed_mps)
+    return MachineReport(x, y, heading, speed)
+
+
+_BODY = {"objects": _objects_body, "tags": _tags_body, "people_count": _count_body, "machine_state": _machine_body}

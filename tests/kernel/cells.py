@@ -1,0 +1,62 @@
+"""Shared scenario helpers for the kernel tests: the DESIGN §7 cell and a fake camera advancing a fake clock."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from kernel import Arbiter, CellConfig
+from kernel import wire
+from models.grid import format_mask
+
+MS = 1_000_000
+CELLS = Path(__file__).resolve().parents[2] / "workcell" / "cells"
+KEY = "00112233445566778899aabbccddeeff"
+
+
+def design7_text() -> str:
+    return (CELLS / "design7.toml").read_text()
+
+
+def design7() -> CellConfig:
+    return CellConfig.from_toml(design7_text())
+
+
+def person_at(distance_m: float, ident: str = "p1", width: float = 0.4, y: float = 0.0, cls: str = "human",
+              human_evidence: bool = False):
+    """A person whose nearest point is ``distance_m`` from the robot along +x."""
+    d = distance_m
+    return wire.object_entry(ident, [[d, y - width / 2], [d + width, y - width / 2], [d + width, y + width / 2],
+                                     [d, y + width / 2]], cls, human_evidence=human_evidence)
+
+
+class FakeCamera:
+    """An objects source: numbered claims sealed with the source's integrity mode."""
+
+    def __init__(self, source: str = "cam1", mode: str = "crc32", key: bytes | None = None, coverage: int | None = None,
+                 cfg: CellConfig | None = None):
+        self.source, self.mode, self.key, self.seq, self.epoch = source, mode, key, 0, 0
+        self.coverage = coverage if coverage is not None else (cfg.grid.full_mask if cfg else 0)
+
+    def claim(self, t_ns: int, objects=(), coverage: int | None = None) -> dict:
+        self.seq += 1
+        cov = format_mask(self.coverage if coverage is None else coverage)
+        return wire.seal(wire.objects_claim(self.source, self.epoch, self.seq, t_ns, cov, list(objects)), self.mode,
+                         self.key)
+
+
+def started_arbiter(cfg: CellConfig, camera: FakeCamera, now: int = 0):
+    """An arbiter taken through start-up and reset with a clear camera: SAFE at the returned now."""
+    arb = Arbiter(cfg)
+    t = now
+    arb.submit(camera.claim(t), t)
+    arb.decide(t)
+    arb.set_reset_input(True, t + 50 * MS)
+    arb.decide(t + 50 * MS)
+    arb.set_reset_input(False, t + 100 * MS)
+    hold = cfg.timing.hold_ns
+    t_end = t + 50 * MS + hold + 100 * MS
+    tick = t + 100 * MS
+    while tick <= t_end:
+        arb.submit(camera.claim(tick), tick)
+        arb.decide(tick)
+        tick += 50 * MS
+    return arb, tick
