@@ -192,7 +192,7 @@ def _edges(core: tuple[Point, ...]) -> list[tuple[Point, Point]]:
 
 def _inside_polygon(core: tuple[Point, ...], p: Point) -> bool:
     """Is p inside or on a CCW convex polygon (>= 3 vertices)? Closed: a point on an edge is inside."""
-    return all(_cross(a, b, p) >= 0 for a, b in _edges(core))
+    return all(_cross(a, b, p) > 0 for a, b in _edges(core))
 
 
 def _point_segment_distance(p: Point, a: Point, b: Point) -> float:
@@ -229,17 +229,20 @@ def _core_point_distance(core: tuple[Point, ...], p: Point) -> float:
     return min(_point_segment_distance(p, a, b) for a, b in _edges(core))
 
 
-def _candidate_axes(core: tuple[Point, ...]) -> list[Point]:
-    """Normals and directions of every edge. Together with the x and y axes, the axes of two cores include every
-    edge direction of their Minkowski difference, so if the cores are disjoint one of the axes separates them —
-    degenerate cores (points, segments, collinear pairs) included."""
-    axes = []
+def _edge_normals(core: tuple[Point, ...]) -> list[Point]:
+    """Normals of every non-degenerate edge.
+
+    Why these axes suffice (with the x and y axes added by the caller): two convex cores are disjoint iff the origin
+    is outside their Minkowski difference, whose edges are parallel to edges of one core or the other, so one of
+    these normals separates them. When the difference is degenerate (both cores points, or segments on parallel
+    lines) it is a point or a segment, and either the x or the y axis is not perpendicular to it and separates.
+    """
+    normals = []
     for a, b in _edges(core):
         ex, ey = b[0] - a[0], b[1] - a[1]
         if ex or ey:
-            axes.append((-ey, ex))
-            axes.append((ex, ey))
-    return axes
+            normals.append((-ey, ex))
+    return normals
 
 
 def _separated(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> bool:
@@ -247,7 +250,7 @@ def _separated(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> bool:
 
     Rounding can only hide a tiny gap (reporting contact), which is the safe direction.
     """
-    for ax, ay in [(1.0, 0.0), (0.0, 1.0)] + _candidate_axes(ca) + _candidate_axes(cb):
+    for ax, ay in [(1.0, 0.0), (0.0, 1.0)] + _edge_normals(ca) + _edge_normals(cb):
         pa = [x * ax + y * ay for x, y in ca]
         pb = [x * ax + y * ay for x, y in cb]
         if min(pa) > max(pb) or min(pb) > max(pa):
@@ -259,7 +262,8 @@ def _core_distance(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> float:
     """Exact Euclidean distance between two convex cores (0.0 when they meet)."""
     if not _separated(ca, cb):
         return 0.0
-    # Disjoint convex sets: the closest pair lies on their boundaries.
+    # Disjoint convex sets: the closest pair lies on their boundaries. The crossing check inside the segment
+    # distance is a second line of defence should rounding ever make the axis test call crossing cores separated.
     return min(_segment_segment_distance(a, b, c, d) for a, b in _edges(ca) for c, d in _edges(cb))
 
 
