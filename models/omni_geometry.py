@@ -318,10 +318,11 @@ def presence_areas(region: Sequence[Point], cameras: Sequence[tuple[CameraPose, 
 
 
 def cells_inside_convex(grid, polygon: Sequence[Point]) -> int:
-    """Bitset of the grid cells whose closed square lies entirely inside the convex polygon (never more).
+    """Bitset of the grid cells whose closed square lies entirely inside the convex polygon.
 
-    A square lies in a convex polygon iff its four corners do; a corner must be inside by at least 1e-9 m, so
-    rounding never adds a cell.
+    A square lies in a convex polygon iff its four corners do. A corner may lie up to 1e-9 m outside an edge, so a
+    cell bounded by an edge drawn on a grid line is not lost to rounding (1e-9 m is far below any physical tolerance
+    of a detection range).
     """
     poly = convex_hull(polygon)
     if len(poly) < 3:
@@ -333,6 +334,6 @@ def cells_inside_convex(grid, polygon: Sequence[Point]) -> int:
             index = row * grid.ncols + col
             x0, y0, x1, y1 = grid.cell_bounds(index)
             corners = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
-            if all(inside_convex(poly, c, tol=-1e-9) for c in corners):
+            if all(inside_convex(poly, c, tol=1e-9) for c in corners):
                 mask |= 1 << index
     return mask
