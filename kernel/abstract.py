@@ -14,8 +14,19 @@ from kernel.claims import Claim, DetectedObject, MachineReport, ObjectSnapshot, 
 from kernel.config import CellConfig
 from kernel.facts import NO_ZONE, AbstractInput, ObjectFacts
 from models.blockade import Blockade, machine_blockade, person_blockade
-from models.geometry import Shape, contains, distance, overlaps, point_distance
+from models.geometry import EPS, Shape, contains, distance, point_distance
+from models.geometry import overlaps as exact_overlaps
 from models.tagmatch import camera_error_m, match_radius, match_tags
+
+
+def overlaps(a: Shape, b: Shape) -> bool:
+    """models.geometry.overlaps behind a bounding-box test: boxes further apart than its contact tolerance EPS
+    mean shapes apart, so the shortcut never misses an overlap that overlaps() would report."""
+    ax0, ay0, ax1, ay1 = a.bbox()
+    bx0, by0, bx1, by1 = b.bbox()
+    if ax1 + EPS < bx0 or bx1 + EPS < ax0 or ay1 + EPS < by0 or by1 + EPS < ay0:
+        return False
+    return exact_overlaps(a, b)
 
 
 # --- what the arbiter remembers between decisions and hands in ---------------------------------------------------
@@ -93,13 +104,13 @@ class MachineLayers:
         self.geo = geo
         if cfg.profile == "zones":
             self.shapes = tuple(z.shape for z in cfg.zones)
-            self.masks = tuple((m,) for m in geo.zone_masks)
+            self._masks = tuple((m,) for m in geo.zone_masks)
             self.own_area = geo.own_area
             self.watched = geo.watched | geo.extra_watched
             return
         report = machine_report(cfg, ctx)
         if report is None:   # never heard: the machine source is lost, which demands INTERLOCK (C2)
-            self.shapes, self.masks, self.own_area, self.watched = (), (), None, geo.extra_watched
+            self.shapes, self._masks, self.own_area, self.watched = (), (), None, geo.extra_watched
             return
         spec = cfg.machine
         body = oriented_rectangle(report.x, report.y, report.heading_rad, spec.length_m, spec.width_m)
@@ -107,10 +118,17 @@ class MachineLayers:
         layers = machine_blockade(body, report.heading_rad, speed, spec.reaction_time_s, spec.deceleration_mps2,
                                   spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s)
         self.shapes = (layers.object, layers.stop, layers.warning)
-        margins = geo.object_margins("unknown")
-        self.masks = tuple(tuple(grid.mask_of(shape.dilate(margin)) for margin in margins) for shape in self.shapes)
+        self._masks = None   # computed on first use: only cells (shadows, unobserved regions) need them
         self.own_area = body.dilate(cfg.self_tolerance_m)
         self.watched = grid.mask_of(layers.warning) | geo.extra_watched
+
+    @property
+    def masks(self) -> tuple[tuple[int, ...], ...]:
+        """Per machine layer, per object layer: the cells from which an unknown object reaches that layer."""
+        if self._masks is None:
+            margins, grid = self.geo.object_margins("unknown"), self.geo.cfg.grid
+            self._masks = tuple(tuple(grid.mask_of(shape.dilate(m)) for m in margins) for shape in self.shapes)
+        return self._masks
 
     def cell_mask(self, machine_layer: int, object_layer: int, cls: str) -> int:
         """Cells from which an object of this class, occupying them, reaches the machine layer with its layer."""
@@ -221,7 +239,11 @@ def layer_pairs(body: Shape, cells: int, cls: str, geo: CellGeometry, layers: Ma
             if overlaps(shape, body) or cells & layers.masks[m][0]:
                 pairs.add((m, 0))
         return frozenset(pairs)
+    if not layers.shapes:
+        return frozenset()
     obj_layers = geo.person_layers(body, cls)
+    if not cells and not overlaps(layers.shapes[-1], obj_layers.warning):
+        return frozenset()   # the layers nest: outermost apart means every pair apart
     for m, shape in enumerate(layers.shapes):
         for o, obj_shape in enumerate((obj_layers.object, obj_layers.stop, obj_layers.warning)):
             if overlaps(shape, obj_shape) or (cells and cells & layers.cell_mask(m, o, cls)):

@@ -13,6 +13,7 @@ from models.geometry import Shape
 
 MASK_EPS = 1e-6  # metres: mask_of widens every interval by this (>> geometry.EPS), so rounding never drops a cell
 
+_HEX_DIGITS = frozenset("0123456789abcdef")
 MAX_GRID_CELLS = 1_000_000  # a larger grid is a configuration error, not a slow decide()
 
 
@@ -128,7 +129,7 @@ class Grid:
             raise ValueError("bitset must be a non-empty hex string")
         if len(text) > (self.ncells + 3) // 4 + 1:
             raise ValueError("bitset longer than the grid")
-        if any(ch not in "0123456789abcdef" for ch in text):
+        if not set(text) <= _HEX_DIGITS:
             raise ValueError("bitset must be lowercase hex digits only")
         value = int(text, 16)
         if value >> self.ncells:
