@@ -1,0 +1,430 @@
+"""Depth change against a reference recording -> an ``objects`` claim (seed 001 §3.2, Algorithm 1 steps 3-13).
+
+UNTRUSTED. The adapter describes what the camera saw; it never decides (DESIGN §2). Per frame:
+
+1. Point3D_diff = |reference - actual| per axis (Algorithm 1 step 6).
+2. NaN and out-of-room values removed (step 8): a pixel is *valid* when every axis change is finite and at most the
+   room's largest possible change. Unlike the seed (which writes 0, "no change"), invalid pixels are *unknown*:
+   they are never counted as seen floor.
+3. The 0.3 m noise gate (step 8): a valid pixel has *changed* when any axis moved by >= 0.3 m ("a shift in one axis").
+4. Scaling (eq. 4) and Otsu (step 10) - see ``binarize`` below - and blobs (step 11): 8-connected components, the
+   regions inside the external contours ``cv2.findContours(RETR_EXTERNAL)`` would draw, minus holes, with blobs
+   inside another's hole kept as blobs of their own.
+5. For each blob, the nearest point to the robot centre (eq. 9-10), its extent and pixel count, converted to the
+   cell frame with the camera pose (eq. 11-12 in general form, ``camera_pose``).
+
+The NaN-speckle rule (issue "tiny blobs"): NaN pixels next to changed pixels (within ``bridge_px``) join the blob,
+so NaN holes inside a real object never cut it into fragments. A blob is reported when its *changed, valid* pixel
+count reaches ``min_valid_fraction`` of the area a ``detection_capability_m`` square would cover at the blob's mean
+depth (and at least ``min_blob_px``): an object at least that size in every direction, at least that fraction of it
+measured, is always reported; speckle is not. The pixels of blobs that are not reported are not counted as seen
+floor either, so a dropped blob can only shrink coverage, never clear it.
+
+Binarization (``binarize``): ``"gate"`` (default) takes every pixel past the noise gate. ``"seed_otsu"`` follows
+the seed literally - eq. 4 scaling to 0..255 and Otsu's threshold on top - and is kept for comparison only: after
+the gate, Otsu can only *raise* the threshold, and on a scene with a tall and a low object it erases the low one
+(test ``test_seed_otsu_can_erase_a_low_trolley``).
+
+Coverage (DESIGN §3 "Coverage"): for every pixel the adapter knows, from the pose, which floor cell its ray meets.
+A pixel *looks at* that cell when the reference shows the floor there (or is NaN: unknown counts against the cell);
+pixels that end on the static scene (walls, fixtures) occlude their cell. A cell is covered when at least
+``coverage_min_fraction`` of the pixels looking at it are resolved this frame - valid and unchanged (floor seen), or
+part of a reported object (the view ends on it). Each object's ``cells`` are its footprint cells plus the floor cells
+its body shadows; they are always part of the coverage.
+
+Reference refresh (seed 001 §4, lighting drift): after ``refresh_after_empty_ns`` of frames with no reported object,
+the pixels that are valid and within the noise gate are copied from the current frame into the reference. A frame
+with any reported object resets the timer; pixels past the gate are never absorbed.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from kernel.wire import object_entry, objects_claim
+from models.geometry import Shape
+from models.grid import Grid, format_mask
+from perception_adapters._seed001_boxes import overlap_matrix
+from perception_adapters.camera_pose import CameraPose, Intrinsics
+
+ADAPTER_NAME = "depth_change/seed001"
+NOISE_GATE_M = 0.3   # seed 001 §3.2: "An experimentally minimum change value for a shift in one axis of 0.3 m"
+MIN_RANGE_M = 0.2    # seed 001 §3.1: the ZED measures depth from 0.2 m
+_PIXEL_CORNERS = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
+_NEIGHBOURS = np.ones((3, 3), np.uint8)
+
+
+@dataclass(frozen=True)
+class DepthChangeConfig:
+    noise_gate_m: float = NOISE_GATE_M
+    max_change_m: float | None = None         # None: the room's largest possible change (grid diagonal, height)
+    detection_capability_m: float = 0.10      # smallest object always reported (in every direction)
+    min_valid_fraction: float = 0.25          # ... when at least this fraction of its pixels is measured
+    min_blob_px: int = 6                      # core pixels; above isolated noise clusters
+    bridge_px: int = 2                        # NaN pixels within this many pixels of a change join its blob
+    coverage_min_fraction: float = 0.8        # resolved share of a cell's pixels for the cell to count as seen
+    floor_tolerance_m: float = 0.10           # reference point this close to the floor plane counts as floor
+    hidden_depth_m: float = 0.30              # the body behind its visible surface, added away from the camera
+    footprint_margin_m: float = 0.05          # ``radius`` of each footprint (depth noise, pixel size)
+    max_footprint_points: int = 16            # more hull points -> the hull's minimum-area rectangle (contains it)
+    max_objects: int = 32                     # more blobs -> the farthest are dropped and their cells uncovered
+    refresh_after_empty_ns: int = 30_000_000_000
+    binarize: str = "gate"                    # "gate" or "seed_otsu"
+
+    def __post_init__(self) -> None:
+        if not 0 < self.noise_gate_m:
+            raise ValueError("noise gate must be > 0")
+        if self.max_change_m is not None and self.max_change_m <= self.noise_gate_m:
+            raise ValueError("max change must exceed the noise gate")
+        if not (0 < self.min_valid_fraction <= 1 and 0 < self.coverage_min_fraction <= 1):
+            raise ValueError("fractions must be in (0, 1]")
+        if self.refresh_after_empty_ns <= 0:
+            raise ValueError("reference refresh time must be > 0 (0 is never 'disabled')")
+        if self.binarize not in ("gate", "seed_otsu"):
+            raise ValueError("binarize must be 'gate' or 'seed_otsu'")
+        if self.max_objects < 1 or self.max_footprint_points < 3 or self.bridge_px < 0 or self.min_blob_px < 1:
+            raise ValueError("max_objects >= 1, max_footprint_points >= 3, bridge_px >= 0, min_blob_px >= 1")
+
+
+@dataclass
+class DepthBlob:
+    """One reported change blob, in image and cell coordinates."""
+
+    id: str
+    bbox: tuple[int, int, int, int]           # (x, y, w, h) pixels
+    n_changed: int                            # changed valid pixels
+    n_bridged: int                            # NaN pixels joined to it
+    mean_depth_m: float
+    nearest_point: tuple[float, float, float]  # cell frame, eq. 9-10
+    nearest_distance_m: float                  # 3D distance to the robot centre, eq. 9-10
+    floor_distance_m: float                    # horizontal distance of the nearest point to the robot centre
+    extent: tuple[float, float, float, float, float, float]  # cell-frame xmin, ymin, zmin, xmax, ymax, zmax
+    footprint: list[tuple[float, float]]
+    cells: int
+    human_evidence: bool = False
+
+
+@dataclass
+class DepthSnapshot:
+    t_ns: int
+    blobs: list[DepthBlob]
+    coverage: int
+    n_dropped_blobs: int
+    valid_fraction: float
+    reference_refreshed: bool
+    processing_ns: int
+    claim: dict | None = None
+
+
+@dataclass
+class _Reference:
+    xyz: np.ndarray          # (H, W, 3) float32
+    z: np.ndarray            # (H, W) float32, its depth channel
+    valid: np.ndarray        # (H, W) uint8 255 where the reference measured a depth inside the room
+    floor_px: np.ndarray     # (H, W) uint8 255 where the pixel looks at a floor cell (floor or NaN in reference)
+    cell_of_px: np.ndarray   # (H, W) int32 floor cell the pixel's ray meets, -1 if none / occluded
+    expected: np.ndarray     # (ncells,) int64 pixels looking at each cell
+
+
+class DepthChangeAdapter:
+    """Seed 001 §3.2 depth-change detector for one camera; holds its source id, epoch and sequence counter."""
+
+    def __init__(self, source: str, grid: Grid, intrinsics: Intrinsics, pose: CameraPose,
+                 robot_centre=(0.0, 0.0, 0.0), config: DepthChangeConfig | None = None, epoch: int = 0) -> None:
+        self.source, self.grid, self.intrinsics, self.pose = source, grid, intrinsics, pose
+        self.config = config or DepthChangeConfig()
+        self.epoch, self.seq, self.frame = epoch, 0, 0
+        self.robot_centre = np.asarray(robot_centre, dtype=np.float64).reshape(3)
+        self.robot_in_camera = pose.to_camera(self.robot_centre)      # (x1, y1, z1) of eq. 9
+        self.max_change_m = self.config.max_change_m or self._room_max_change()
+        self._floor_cell, self._floor_z = self._floor_geometry()
+        self._kernel = np.ones((2 * self.config.bridge_px + 1,) * 2, np.uint8)
+        rays = intrinsics.rays()
+        self._axis_scale = np.maximum(1.0, np.maximum(np.abs(rays[..., 0]), np.abs(rays[..., 1])))
+        self._gate_z = (self.config.noise_gate_m / self._axis_scale).astype(np.float32)
+        self._z_min, self._z_max = MIN_RANGE_M, float(self.max_change_m)
+        self._ref: _Reference | None = None
+        self._empty_since_ns: int | None = None
+
+    # -- set-up -------------------------------------------------------------------------------------------------
+
+    def _room_max_change(self) -> float:
+        g = self.grid
+        return math.hypot(g.xmax - g.xmin, g.ymax - g.ymin, max(self.pose.position[2], 1.0))
+
+    def _floor_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per pixel: the floor cell its ray meets (-1 outside the grid / above the horizon) and that hit's z."""
+        rays = self.intrinsics.rays()
+        hits = self.pose.floor_hits(rays)
+        g = self.grid
+        with np.errstate(invalid="ignore"):
+            col = np.floor((hits[..., 0] - g.xmin) / g.res)
+            row = np.floor((hits[..., 1] - g.ymin) / g.res)
+        inside = np.isfinite(col) & (col >= 0) & (col < g.ncols) & (row >= 0) & (row < g.nrows)
+        cell = np.where(inside, np.nan_to_num(row) * g.ncols + np.nan_to_num(col), -1).astype(np.int32)
+        floor_z = self.pose.to_camera(hits)[..., 2].astype(np.float32)
+        return cell, np.where(inside, floor_z, np.nan).astype(np.float32)
+
+    def record_reference(self, frames) -> None:
+        """Seed 001 Algorithm 1 step 3: the empty-room reference; several frames are combined per pixel by median."""
+        stack = np.asarray(frames)
+        if stack.ndim == 3:
+            stack = stack[None]
+        for f in stack:
+            self._check_frame(f)
+            self._check_pinhole(f)
+        with np.errstate(all="ignore"):
+            ref = stack[0] if len(stack) == 1 else np.nanmedian(stack, axis=0)
+        self._set_reference(np.ascontiguousarray(ref, dtype=np.float32))
+
+    def _set_reference(self, ref: np.ndarray) -> None:
+        z = ref[..., 2]
+        tol = np.maximum(self.config.floor_tolerance_m, 0.05 * self._floor_z)
+        with np.errstate(invalid="ignore"):
+            sees_floor = np.isnan(z) | (z >= self._floor_z - tol)
+        looks = (self._floor_cell >= 0) & sees_floor
+        cell_of_px = np.where(looks, self._floor_cell, -1).astype(np.int32)
+        expected = np.bincount(cell_of_px[looks], minlength=self.grid.ncells).astype(np.int64)
+        valid = cv2.inRange(np.ascontiguousarray(z), self._z_min, self._z_max)
+        self._ref = _Reference(ref, np.ascontiguousarray(z), valid, looks.astype(np.uint8) * 255, cell_of_px,
+                               expected)
+
+    @property
+    def reference(self) -> np.ndarray | None:
+        return None if self._ref is None else self._ref.xyz
+
+    # -- per frame ----------------------------------------------------------------------------------------------
+
+    def _check_frame(self, xyz) -> None:
+        shape = (self.intrinsics.height, self.intrinsics.width, 3)
+        if not isinstance(xyz, np.ndarray):
+            raise ValueError("point cloud must be a numpy array")
+        if xyz.shape != shape:
+            raise ValueError(f"point cloud must have shape {shape}, got {xyz.shape}")
+        if xyz.dtype != np.float32:
+            raise ValueError(f"point cloud must be float32 metres, got {xyz.dtype}")
+
+    def _check_pinhole(self, xyz: np.ndarray) -> None:
+        """The point cloud must be the pinhole projection the intrinsics describe (x = z u', y = z v')."""
+        sample = xyz[::7, ::7].reshape(-1, 3).astype(np.float64)
+        rays = self.intrinsics.rays()[::7, ::7].reshape(-1, 3)
+        ok = np.isfinite(sample).all(axis=1)
+        err = np.abs(sample[ok, :2] - sample[ok, 2:3] * rays[ok, :2])
+        if err.size and float(err.max()) > 1e-3 + 1e-4 * float(np.abs(sample[ok, 2]).max()):
+            raise ValueError("point cloud does not match the camera intrinsics (x != z u' or y != z v')")
+
+    def process(self, xyz: np.ndarray, t_ns: int, human_boxes=()) -> DepthSnapshot:
+        """analyse + claim: one frame in, one claim out (``snapshot.claim``)."""
+        snap = self.analyse(xyz, t_ns)
+        self.claim(snap, human_boxes)
+        return snap
+
+    def process_depth(self, depth: np.ndarray, t_ns: int, human_boxes=()) -> DepthSnapshot:
+        """The same from a depth map (z in metres) and the adapter's intrinsics."""
+        return self.process(self.intrinsics.xyz_from_depth(depth), t_ns, human_boxes)
+
+    def analyse(self, xyz: np.ndarray, t_ns: int) -> DepthSnapshot:
+        start = time.perf_counter_ns()
+        if self._ref is None:
+            raise ValueError("no reference recording: call record_reference() first")
+        self._check_frame(xyz)
+        if not isinstance(t_ns, int) or isinstance(t_ns, bool) or t_ns < 0:
+            raise ValueError("t_ns must be a non-negative integer (the frame's sampling time)")
+        masks = self._change_masks(xyz)
+        labels, found, n_dropped = self._blobs(xyz, masks)
+        blobs = [self._describe(xyz, labels, masks, f, i) for i, f in enumerate(found)]
+        coverage = self._coverage(labels, masks, [f[0] for f in found], blobs)
+        valid_fraction = cv2.countNonZero(masks["valid"]) / masks["valid"].size
+        refreshed = self._maybe_refresh(xyz, masks, t_ns, bool(blobs))
+        elapsed = time.perf_counter_ns() - start
+        return DepthSnapshot(t_ns, blobs, coverage, n_dropped, valid_fraction, refreshed, elapsed)
+
+    def _change_masks(self, xyz: np.ndarray) -> dict[str, np.ndarray]:
+        """Algorithm 1 steps 6-10 as uint8 masks (255 = true): valid, unchanged, changed.
+
+        Every point of a pixel lies on that pixel's ray, p = z (u', v', 1), so the per-axis change of step 6 is
+        |dz| (|u'|, |v'|, 1) and "a shift in one axis of at least the gate" is |dz| >= gate / max(1, |u'|, |v'|):
+        one channel instead of three, the same pixels (the reference is checked against the intrinsics).
+        """
+        z = cv2.extractChannel(xyz, 2)
+        valid = cv2.bitwise_and(cv2.inRange(z, self._z_min, self._z_max), self._ref.valid)  # step 8: NaN, room
+        dz = cv2.absdiff(z, self._ref.z)                                                      # step 6
+        changed = cv2.bitwise_and(cv2.compare(dz, self._gate_z, cv2.CMP_GE), valid)           # step 8: the gate
+        if self.config.binarize == "seed_otsu":
+            changed = self._seed_otsu(dz, changed)
+        unchanged = cv2.bitwise_xor(valid, changed)
+        return {"valid": valid, "unchanged": unchanged, "changed": changed}
+
+    def _seed_otsu(self, dz: np.ndarray, changed: np.ndarray) -> np.ndarray:
+        """Seed 001 eq. 4 (scale gate..max to 0..255, round) then Otsu's threshold (eq. 5-8) via cv2.threshold."""
+        gate, top = self.config.noise_gate_m, self.max_change_m
+        value = np.where(changed > 0, dz * self._axis_scale, gate)
+        scaled = np.clip(np.rint(255.0 * (value - gate) / (top - gate)), 0, 255).astype(np.uint8)  # eq. 4
+        _, binary = cv2.threshold(scaled, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        return cv2.bitwise_and(binary, changed)
+
+    def _blobs(self, xyz, masks):
+        """Connected components of (changed + bridged NaN), filtered by the NaN-speckle rule.
+
+        Returns the label image, the listed blobs [(label, bbox, n_changed, mean z)] nearest first, and the number
+        of components not listed.
+        """
+        cfg = self.config
+        changed = masks["changed"]
+        invalid = cv2.bitwise_not(masks["valid"])
+        blob_px = changed
+        if cfg.bridge_px:
+            blob_px = cv2.bitwise_or(changed, cv2.bitwise_and(cv2.dilate(changed, self._kernel), invalid))
+        n, labels = cv2.connectedComponents(blob_px, connectivity=8, ltype=cv2.CV_32S)
+        pts = cv2.findNonZero(changed)
+        if pts is None or n <= 1:
+            return labels, [], 0
+        xs, ys = pts[:, 0, 0], pts[:, 0, 1]
+        lab = labels[ys, xs]
+        n_changed = np.bincount(lab, minlength=n)
+        mean_z = np.bincount(lab, weights=xyz[ys, xs, 2], minlength=n) / np.maximum(n_changed, 1)
+        # Flying pixels sit at the rim of a matching failure: only changed pixels with no invalid neighbour count
+        # as evidence of size (they still belong to the blob).
+        core = cv2.findNonZero(cv2.bitwise_and(changed, cv2.bitwise_not(cv2.dilate(invalid, _NEIGHBOURS))))
+        n_core = np.zeros(n, np.int64) if core is None else np.bincount(
+            labels[core[:, 0, 1], core[:, 0, 0]], minlength=n)
+        side_px = cfg.detection_capability_m * self.intrinsics.focal_px / np.maximum(mean_z, 1e-3)
+        needed = np.maximum(cfg.min_blob_px, cfg.min_valid_fraction * side_px ** 2)
+        big = np.flatnonzero(n_core >= needed)
+        big = big[big > 0]
+        found = [(int(k), self._bbox(xs, ys, lab == k), int(n_changed[k]), float(mean_z[k])) for k in big]
+        if len(found) > cfg.max_objects:
+            found.sort(key=lambda f: self._nearest_distance(xyz, labels, f))
+            found = found[: cfg.max_objects]
+        return labels, found, int(np.count_nonzero(n_changed[1:])) - len(found)
+
+    def _bbox(self, xs, ys, sel) -> tuple[int, int, int, int]:
+        """Box of a blob's changed pixels grown by the bridge width (its NaN pixels lie within it)."""
+        b, H, W = self.config.bridge_px, self.intrinsics.height, self.intrinsics.width
+        x0, x1 = max(int(xs[sel].min()) - b, 0), min(int(xs[sel].max()) + b, W - 1)
+        y0, y1 = max(int(ys[sel].min()) - b, 0), min(int(ys[sel].max()) + b, H - 1)
+        return (x0, y0, x1 - x0 + 1, y1 - y0 + 1)
+
+    def _blob_pixels(self, xyz, labels, masks, found):
+        """The blob's pixels inside its box: membership, changed-and-valid points (camera frame)."""
+        k, (x, y, w, h) = found[0], found[1]
+        inside = labels[y:y + h, x:x + w] == k
+        changed = inside & (masks["changed"][y:y + h, x:x + w] > 0)
+        return inside, xyz[y:y + h, x:x + w][changed].astype(np.float64)
+
+    def _nearest_distance(self, xyz, labels, found) -> float:
+        x, y, w, h = found[1]
+        pts = xyz[y:y + h, x:x + w][labels[y:y + h, x:x + w] == found[0]]
+        d2 = ((pts[np.isfinite(pts).all(axis=1)] - self.robot_in_camera) ** 2).sum(axis=1)
+        return float(np.sqrt(d2.min()))
+
+    def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
+        k, (x, y, w, h), n_changed, mean_z = found
+        inside, pts = self._blob_pixels(xyz, labels, masks, found)
+        d = np.sqrt(((pts - self.robot_in_camera) ** 2).sum(axis=1))       # eq. 9-10, every point of the blob
+        i = int(np.argmin(d))
+        cell_pts = self.pose.to_cell(pts)
+        nearest = cell_pts[i]
+        footprint = self._footprint(cell_pts[:, :2])
+        shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside]
+        cells = self._cells_mask(shadow[shadow >= 0]) | self.grid.mask_of(
+            Shape.hull(footprint, self.config.footprint_margin_m))
+        lo, hi = cell_pts.min(axis=0), cell_pts.max(axis=0)
+        floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
+        return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(inside.sum()) - n_changed, mean_z,
+                         tuple(float(v) for v in nearest), float(d[i]), floor_d,
+                         tuple(float(v) for v in (*lo, *hi)), footprint, cells)
+
+    def _footprint(self, xy: np.ndarray) -> list[tuple[float, float]]:
+        """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
+        (the unseen back of the body), clipped to the floor area.
+
+        The hull is taken of the projection rasterised at <= 1 cm (each occupied raster cell by its four corners),
+        so it contains the exact hull; over ``max_footprint_points`` vertices -> its minimum-area rectangle.
+        """
+        lo = xy.min(axis=0)
+        res = max(0.01, float((xy.max(axis=0) - lo).max()) / 256)
+        q = ((xy - lo) / res).astype(np.int32)
+        raster = np.zeros((int(q[:, 1].max()) + 1, int(q[:, 0].max()) + 1), np.uint8)
+        raster[q[:, 1], q[:, 0]] = 255
+        contours, _ = cv2.findContours(raster, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        vertices = cv2.convexHull(np.vstack(contours).reshape(-1, 2)).reshape(-1, 2)
+        corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res + lo
+        view = corners.mean(axis=0) - self.pose.position[:2]
+        view *= self.config.hidden_depth_m / max(math.hypot(view[0], view[1]), 1e-9)
+        poly = cv2.convexHull(np.vstack([corners, corners + view]).astype(np.float32)).reshape(-1, 2)
+        g = self.grid
+        floor = np.array([[g.xmin, g.ymin], [g.xmax, g.ymin], [g.xmax, g.ymax], [g.xmin, g.ymax]], np.float32)
+        if len(poly) >= 3:
+            _, clipped = cv2.intersectConvexConvex(poly, floor)
+            if clipped is not None and len(clipped) >= 1:
+                poly = clipped.reshape(-1, 2)
+        poly = np.clip(poly, floor[0], floor[2])
+        if len(poly) > self.config.max_footprint_points:
+            poly = np.clip(cv2.boxPoints(cv2.minAreaRect(poly)), floor[0], floor[2])
+        return [(float(px), float(py)) for px, py in poly]
+
+    def _cells_mask(self, cells: np.ndarray) -> int:
+        bits = np.zeros(self.grid.ncells, np.uint8)
+        bits[cells] = 1
+        return int.from_bytes(np.packbits(bits, bitorder="little").tobytes(), "little")
+
+    def _coverage(self, labels, masks, listed: Sequence[int], blobs: Sequence[DepthBlob]) -> int:
+        """Cells whose looking pixels are resolved (floor seen unchanged, or view ending on a listed object)."""
+        ref = self._ref
+        not_seen = cv2.bitwise_and(ref.floor_px, cv2.bitwise_not(masks["unchanged"]))
+        pts = cv2.findNonZero(not_seen)
+        unresolved = np.zeros(self.grid.ncells, np.int64)
+        if pts is not None:
+            xs, ys = pts[:, 0, 0], pts[:, 0, 1]
+            lab = labels[ys, xs]
+            lost = ~np.isin(lab, np.asarray(listed, dtype=lab.dtype)) if listed else np.ones(lab.shape, bool)
+            unresolved = np.bincount(ref.cell_of_px[ys[lost], xs[lost]], minlength=self.grid.ncells)
+        expected = ref.expected
+        covered = (expected > 0) & (expected - unresolved >= self.config.coverage_min_fraction * expected)
+        mask = int.from_bytes(np.packbits(covered.astype(np.uint8), bitorder="little").tobytes(), "little")
+        for blob in blobs:
+            mask |= blob.cells
+        return mask
+
+    def _maybe_refresh(self, xyz, masks, t_ns: int, anything_reported: bool) -> bool:
+        """Seed 001 §4 reference refresh: only after ``refresh_after_empty_ns`` with nothing reported."""
+        if anything_reported:
+            self._empty_since_ns = None
+            return False
+        if self._empty_since_ns is None or t_ns < self._empty_since_ns:
+            self._empty_since_ns = t_ns
+            return False
+        if t_ns - self._empty_since_ns < self.config.refresh_after_empty_ns:
+            return False
+        ref = self._ref.xyz.copy()
+        take = masks["unchanged"] > 0
+        ref[take] = xyz[take]
+        self._set_reference(ref)
+        self._empty_since_ns = t_ns
+        return True
+
+    # -- claim --------------------------------------------------------------------------------------------------
+
+    def claim(self, snap: DepthSnapshot, human_boxes=()) -> dict:
+        """The snapshot as a wire ``objects`` claim; blobs overlapped by a person box carry human evidence."""
+        start = time.perf_counter_ns()
+        boxes = np.asarray(list(human_boxes), dtype=np.float64).reshape(-1, 4)
+        if len(boxes) and snap.blobs:
+            hit = overlap_matrix(np.array([b.bbox for b in snap.blobs]), boxes).any(axis=1)
+            for blob, evidence in zip(snap.blobs, hit):
+                blob.human_evidence = bool(evidence)
+        objects = [object_entry(b.id, b.footprint, "unknown", radius=self.config.footprint_margin_m,
+                                human_evidence=b.human_evidence, cells=format_mask(b.cells)) for b in snap.blobs]
+        snap.processing_ns += time.perf_counter_ns() - start
+        meta = {"processing_ns": int(snap.processing_ns), "adapter": ADAPTER_NAME, "frame": self.frame}
+        snap.claim = objects_claim(self.source, self.epoch, self.seq, snap.t_ns, format_mask(snap.coverage),
+                                   objects, meta)
+        self.seq += 1
+        self.frame += 1
+        return snap.claim
