@@ -22,7 +22,7 @@ from models.geometry import Shape
 ENVELOPE_KEYS = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body", "meta"}
 MAX_EPOCH = 2**31 - 1
 MAX_SEQ = 2**63 - 1
-MAX_META_KEYS = 16
+META_KEYS = {"processing_ns", "adapter", "frame"}
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ def _check(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | None) -
         raise _Reject(Reason.NOT_A_CLAIM, f"expected a JSON object, got {type(raw).__name__}")
     if raw.get("schema") != wire.SCHEMA:
         raise _Reject(Reason.SCHEMA, f"schema must be {wire.SCHEMA!r}")
-    if raw.get("version") != wire.VERSION or isinstance(raw.get("version"), bool):
+    if type(raw.get("version")) is not int or raw.get("version") != wire.VERSION:
         raise _Reject(Reason.VERSION, f"version must be {wire.VERSION}")
     source = cfg.source(raw.get("source")) if isinstance(raw.get("source"), str) else None
     if source is None:
@@ -202,16 +202,11 @@ def _meta(value: Any) -> int | None:
     """Informational only (never read for a decision), but bounded like everything else."""
     if value is None:
         return None
-    meta = _table(value, "meta")
-    if len(meta) > MAX_META_KEYS:
-        raise _Reject(Reason.BOUNDS, f"meta has more than {MAX_META_KEYS} fields")
-    for key, item in meta.items():
-        if not isinstance(key, str) or len(key) > 64:
-            raise _Reject(Reason.SCHEMA, "meta keys must be strings of at most 64 characters")
-        if isinstance(item, str) and len(item) > 256 or not isinstance(item, (str, int, float, bool)):
-            raise _Reject(Reason.SCHEMA, f"meta.{key} must be a short scalar")
-        if isinstance(item, float) and not math.isfinite(item):
-            raise _Reject(Reason.BOUNDS, f"meta.{key} must be finite")
+    meta = _table(value, "meta", META_KEYS)
+    if "adapter" in meta:
+        _text(meta["adapter"], "meta.adapter", 64)
+    if "frame" in meta:
+        _int(meta, "frame", 0, MAX_SEQ, "meta.")
     if "processing_ns" in meta:
         return _int(meta, "processing_ns", 0, 3_600 * 10**9, "meta.")
     return None
