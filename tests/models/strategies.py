@@ -5,7 +5,7 @@ import math
 
 from hypothesis import strategies as st
 
-from models.geometry import Shape, distance
+from models.geometry import Shape, _core_distance
 
 coord = st.floats(min_value=-4.0, max_value=4.0, allow_nan=False, allow_infinity=False)
 radius = st.one_of(st.just(0.0), st.floats(min_value=0.0, max_value=1.5))
@@ -47,6 +47,11 @@ def translated(s: Shape, dx: float, dy: float) -> Shape:
     return Shape(tuple((x + dx, y + dy) for x, y in s.core), s.radius)
 
 
+def _raw_gap(a: Shape, b: Shape) -> float:
+    """The gap before the EPS snap: used only to place b at true contact; the tests judge with oracles."""
+    return _core_distance(a.core, b.core) - a.radius - b.radius
+
+
 @st.composite
 def shape_pairs(draw) -> tuple[Shape, Shape]:
     """Independent pairs, and pairs pushed to within a hair of contact (the cases that matter)."""
@@ -56,17 +61,20 @@ def shape_pairs(draw) -> tuple[Shape, Shape]:
     # Slide b along a random direction to the touching position (bisection), then offset by a small gap.
     theta = draw(st.floats(min_value=0.0, max_value=2 * math.pi))
     ux, uy = math.cos(theta), math.sin(theta)
+    # Start from b centred on a's core centroid (certainly overlapping: both centroids lie in their cores).
+    (acx, acy), (bcx, bcy) = a.centroid(), b.centroid()
+    b = translated(b, acx - bcx, acy - bcy)
     far = 30.0
-    lo, hi = 0.0, far  # b moved by -lo*u overlaps or is the start; moved by -hi*u ... find the contact shift
+    lo, hi = 0.0, far  # b moved by (far - lo) u is apart, by (far - hi) u it meets a
     start = translated(b, far * ux, far * uy)
-    if distance(a, start) == 0.0:
+    if _raw_gap(a, start) <= 0.0:
         return a, b
-    for _ in range(60):
+    for _ in range(80):
         mid = (lo + hi) / 2
-        if distance(a, translated(b, (far - mid) * ux, (far - mid) * uy)) == 0.0:
+        if _raw_gap(a, translated(b, (far - mid) * ux, (far - mid) * uy)) <= 0.0:
             hi = mid
         else:
             lo = mid
-    offset = draw(st.sampled_from([-1e-3, -1e-6, 0.0, 1e-6, 1e-3, 0.05]))
+    offset = draw(st.sampled_from([-1e-3, -1e-6, 0.0, 1e-10, 1e-6, 1e-3, 0.05]))
     shift = far - lo + offset
     return a, translated(b, shift * ux, shift * uy)
