@@ -396,7 +396,7 @@ def _footprint(xy: np.ndarray, grid: Grid, max_points: int) -> tuple[tuple[float
     if len(hull) > max_points:
         hull = cv2.boxPoints(cv2.minAreaRect(xy.astype(np.float32))).astype(np.float64)
         hull = _grow(hull, 1e-4)   # float32 rounding must not shave the rectangle
-    clipped = _clip_to_rect(hull, grid.xmin, grid.ymin, grid.xmax, grid.ymax)
+    clipped = clip_to_rect(hull, grid.xmin, grid.ymin, grid.xmax, grid.ymax)
     if len(clipped) == 0:
         return None
     return tuple((float(x), float(y)) for x, y in clipped)
@@ -409,7 +409,7 @@ def _grow(polygon: np.ndarray, margin: float) -> np.ndarray:
     return polygon + direction / norms * margin
 
 
-def _clip_to_rect(polygon: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+def clip_to_rect(polygon: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
     """Sutherland-Hodgman clipping of a convex polygon (or point / segment) to a rectangle."""
     points = [tuple(p) for p in polygon]
     for axis, bound, keep_above in ((0, x0, True), (0, x1, False), (1, y0, True), (1, y1, False)):
