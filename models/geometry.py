@@ -73,9 +73,24 @@ def _convex_hull(points: Iterable[Point]) -> tuple[Point, ...]:
         while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0:
             upper.pop()
         upper.append(p)
-    hull = lower[:-1] + upper[:-1]
-    # All collinear: the chains collapse to the two extreme points.
-    return tuple(hull) if len(hull) >= 3 else (pts[0], pts[-1])
+    hull = []
+    for p in lower[:-1] + upper[:-1]:
+        # Nearly collinear input can make rounding keep a middle point in both chains: drop the repeat.
+        if p not in hull:
+            hull.append(p)
+    # All collinear (or a sliver of zero computed area): the extreme points, which span every input point.
+    if len(hull) < 3 or _twice_area(hull) <= 0.0:
+        return (pts[0], pts[-1])
+    return tuple(hull)
+
+
+def _twice_area(poly) -> float:
+    """Shoelace sum relative to the first vertex (better conditioned far from the origin): > 0 for CCW."""
+    ox, oy = poly[0]
+    total = 0.0
+    for (ax, ay), (bx, by) in zip(poly, list(poly[1:]) + [poly[0]]):
+        total += (ax - ox) * (by - oy) - (bx - ox) * (ay - oy)
+    return total
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -161,13 +176,17 @@ class Shape:
             return core[0]
         if len(core) == 2:
             return ((core[0][0] + core[1][0]) / 2, (core[0][1] + core[1][1]) / 2)
-        # Shoelace sums relative to the first vertex (better conditioned far from the origin).
         ox, oy = core[0]
-        area2 = cx = cy = 0.0
+        area2 = _twice_area(core)
+        width = max(p[0] for p in core) - min(p[0] for p in core)
+        height = max(p[1] for p in core) - min(p[1] for p in core)
+        if area2 <= 1e-12 * (width * width + height * height):
+            # A sliver: the area-weighted ratio is ill-conditioned; the vertex mean lies in the core anyway.
+            return (sum(p[0] for p in core) / len(core), sum(p[1] for p in core) / len(core))
+        cx = cy = 0.0
         for (ax, ay), (bx, by) in zip(core, core[1:] + core[:1]):
             ax, ay, bx, by = ax - ox, ay - oy, bx - ox, by - oy
             w = ax * by - bx * ay
-            area2 += w
             cx += (ax + bx) * w
             cy += (ay + by) * w
         return (ox + cx / (3 * area2), oy + cy / (3 * area2))

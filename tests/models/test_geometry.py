@@ -206,3 +206,15 @@ def test_segment_distance_helper_sees_a_crossing_on_its_own():
     assert _segment_segment_distance((-1, -1), (1, 1), (-1, 1), (1, -1)) == 0.0
     assert _segment_segment_distance((0, 0), (1, 0), (0, 1), (1, 1)) == 1.0
     assert _segment_segment_distance((0, 0), (2, 0), (1, 0), (1, 3)) == 0.0   # T junction
+
+
+def test_nearly_collinear_points_give_a_clean_core():
+    # Found by hypothesis: rounding kept the middle point in both monotone chains, so the hull repeated a vertex
+    # and had zero area (the centroid divided by zero). The core must stay duplicate-free and usable.
+    pts = ((-3.0, -1.9930593600850621), (-1.3125, -0.8719634700372146), (-0.75, -0.49826484002126553),
+           (-1.3125, -0.8719634700372146))
+    s = Shape(pts)
+    assert len(set(s.core)) == len(s.core)
+    cx, cy = s.centroid()
+    assert -3.0 <= cx <= -0.75 and -1.9930593600850621 <= cy <= -0.49826484002126553
+    assert all(s.contains_point(x, y) for x, y in pts)
