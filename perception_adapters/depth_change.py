@@ -105,7 +105,8 @@ class DepthBlob:
     floor_distance_m: float                    # horizontal distance of the nearest point to the robot centre
     extent: tuple[float, float, float, float, float, float]  # cell-frame xmin, ymin, zmin, xmax, ymax, zmax
     footprint: list[tuple[float, float]]
-    cells: int
+    cells: int                                 # footprint cells | shadow cells (the view ends on the body)
+    footprint_cells: int
     human_evidence: bool = False
 
 
@@ -290,7 +291,8 @@ class DepthChangeAdapter:
         mean_z = np.bincount(lab, weights=xyz[ys, xs, 2], minlength=n) / np.maximum(n_changed, 1)
         # Flying pixels sit at the rim of a matching failure: only changed pixels with no invalid neighbour count
         # as evidence of size (they still belong to the blob).
-        core = cv2.findNonZero(cv2.bitwise_and(changed, cv2.bitwise_not(cv2.dilate(invalid, _NEIGHBOURS))))
+        masks["core"] = cv2.bitwise_and(changed, cv2.bitwise_not(cv2.dilate(invalid, _NEIGHBOURS)))
+        core = cv2.findNonZero(masks["core"])
         n_core = np.zeros(n, np.int64) if core is None else np.bincount(
             labels[core[:, 0, 1], core[:, 0, 0]], minlength=n)
         side_px = cfg.detection_capability_m * self.intrinsics.focal_px / np.maximum(mean_z, 1e-3)
@@ -298,6 +300,7 @@ class DepthChangeAdapter:
         big = np.flatnonzero(n_core >= needed)
         big = big[big > 0]
         found = [(int(k), self._bbox(xs, ys, lab == k), int(n_changed[k]), float(mean_z[k])) for k in big]
+        self._last_masks = masks
         if len(found) > cfg.max_objects:
             found.sort(key=lambda f: self._nearest_distance(xyz, labels, f))
             found = found[: cfg.max_objects]
@@ -311,34 +314,35 @@ class DepthChangeAdapter:
         return (x0, y0, x1 - x0 + 1, y1 - y0 + 1)
 
     def _blob_pixels(self, xyz, labels, masks, found):
-        """The blob's pixels inside its box: membership, changed-and-valid points (camera frame)."""
+        """The blob's pixels inside its box, and the camera-frame points of its core pixels (changed, valid, no
+        invalid neighbour: the rim of a matching failure carries flying pixels, so it gives no geometry)."""
         k, (x, y, w, h) = found[0], found[1]
         inside = labels[y:y + h, x:x + w] == k
-        changed = inside & (masks["changed"][y:y + h, x:x + w] > 0)
-        return inside, xyz[y:y + h, x:x + w][changed].astype(np.float64)
+        core = inside & (masks["core"][y:y + h, x:x + w] > 0)
+        return inside, xyz[y:y + h, x:x + w][core].astype(np.float64)
 
     def _nearest_distance(self, xyz, labels, found) -> float:
         x, y, w, h = found[1]
-        pts = xyz[y:y + h, x:x + w][labels[y:y + h, x:x + w] == found[0]]
-        d2 = ((pts[np.isfinite(pts).all(axis=1)] - self.robot_in_camera) ** 2).sum(axis=1)
+        _, pts = self._blob_pixels(xyz, labels, self._last_masks, found)
+        d2 = ((pts - self.robot_in_camera) ** 2).sum(axis=1)
         return float(np.sqrt(d2.min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
         k, (x, y, w, h), n_changed, mean_z = found
         inside, pts = self._blob_pixels(xyz, labels, masks, found)
-        d = np.sqrt(((pts - self.robot_in_camera) ** 2).sum(axis=1))       # eq. 9-10, every point of the blob
+        d = np.sqrt(((pts - self.robot_in_camera) ** 2).sum(axis=1))       # eq. 9-10 over the blob's core points
         i = int(np.argmin(d))
         cell_pts = self.pose.to_cell(pts)
         nearest = cell_pts[i]
         footprint = self._footprint(cell_pts[:, :2])
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside]
-        cells = self._cells_mask(shadow[shadow >= 0]) | self.grid.mask_of(
-            Shape.hull(footprint, self.config.footprint_margin_m))
+        footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
+        cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells
         lo, hi = cell_pts.min(axis=0), cell_pts.max(axis=0)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
         return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(inside.sum()) - n_changed, mean_z,
                          tuple(float(v) for v in nearest), float(d[i]), floor_d,
-                         tuple(float(v) for v in (*lo, *hi)), footprint, cells)
+                         tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
 
     def _footprint(self, xy: np.ndarray) -> list[tuple[float, float]]:
         """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
