@@ -20,15 +20,13 @@ UNTRUSTED. Matches the left and right images one scan line (image row) at a time
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from perception_adapters.stereo import as_grey, texture_mask
-
-UNMATCHED = np.nan
-
 
 @dataclass(frozen=True)
 class LaminatedSettings:
@@ -230,11 +228,9 @@ def _reject_ambiguous(parallax: np.ndarray, cost: np.ndarray, uniqueness: float)
     s = np.where(valid, parallax, 0).astype(np.int64)
     chosen = np.take_along_axis(cost, s[..., None], axis=2)[..., 0]
     finite = np.where(np.isfinite(cost), cost, np.nan)
-    with np.errstate(all="ignore"):
-        import warnings
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            typical = np.nanmedian(finite, axis=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)        # all-NaN pixels: typical is NaN, pixel rejected
+        typical = np.nanmedian(finite, axis=2)
     levels = np.arange(depth)[None, None, :]
     far = np.abs(levels - s[..., None]) >= 2
     rival = np.where(far, cost, np.inf).min(axis=2)

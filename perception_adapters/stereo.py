@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cv2
@@ -477,15 +478,14 @@ class StereoMonitor:
     def capture_reference(self, pairs) -> np.ndarray:
         """§3.4: the reference disparity of the empty scene, the per-pixel median over ``pairs`` (NaN where the
         matcher found no disparity in half of them or more)."""
-        stack = np.stack([self._disparity(left, right) for left, right in pairs])
-        if stack.shape[0] == 0:
+        disparities = [self._disparity(left, right) for left, right in pairs]
+        if not disparities:
             raise ValueError("capture_reference needs at least one pair")
+        stack = np.stack(disparities)
         valid = np.isfinite(stack).sum(axis=0) * 2 > stack.shape[0]
-        with np.errstate(all="ignore"):
-            import warnings
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                median = np.nanmedian(stack, axis=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)             # all-NaN pixels stay NaN
+            median = np.nanmedian(stack, axis=0)
         self.reference = np.where(valid, median, np.nan).astype(np.float32)
         return self.reference
 
