@@ -35,7 +35,7 @@ from kernel.wire import object_entry, objects_claim
 from models.geometry import Shape
 from models.grid import Grid, format_mask
 from perception_adapters.laminated import LaminatedSettings, match_scanlines
-from perception_adapters.stereo import clip_to_rect, mask_from_cells
+from perception_adapters.stereo import bounded_footprint, mask_from_cells
 
 ADAPTER_NAME = "laminated-elevation-seed003"
 UNMEASURED = 999     # the seed's value for an unmeasured cell (cm tables only; arrays use NaN)
@@ -258,7 +258,7 @@ class HeadPose:
 
 
 def map_objects_and_coverage(emap: ElevationMap, grid: Grid, pose: HeadPose, margin_m: float,
-                             max_points: int = 64):
+                             max_points: int = 16):
     """Obstacle groups as footprints in the cell frame, and the floor-grid coverage the map supports: a grid cell is
     covered when every map cell its square may touch is known (free or obstacle), or when it meets an obstacle."""
     layout = emap.layout
@@ -272,11 +272,9 @@ def map_objects_and_coverage(emap: ElevationMap, grid: Grid, pose: HeadPose, mar
         corners_a = np.concatenate([ahead, ahead])
         corners_l = np.concatenate([left, left[::-1]])
         x, y = pose.to_cell(corners_a, corners_l)
-        hull = cv2.convexHull(np.stack([x, y], 1).astype(np.float32)).reshape(-1, 2).astype(np.float64)
-        hull = clip_to_rect(hull, grid.xmin, grid.ymin, grid.xmax, grid.ymax)
-        if len(hull) == 0 or len(hull) > max_points:
+        footprint = bounded_footprint(np.stack([x, y], 1), grid, max_points)
+        if footprint is None:            # wholly outside the floor area: not the cell's business
             continue
-        footprint = tuple((float(a), float(b)) for a, b in hull)
         cells = grid.mask_of(Shape.hull(footprint, margin_m))
         objects.append((footprint, cells, float(np.nanmax(emap.top[rows, cols]))))
     coverage = _grid_coverage(emap, grid, pose)

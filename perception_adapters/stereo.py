@@ -382,7 +382,7 @@ def measure_region(camera: StereoCamera, disparity: np.ndarray, region: np.ndarr
     bpoints = points_from_disparity(camera, disparity[bvs, bus], bus.astype(float), bvs.astype(float))
     shadow = view.floor_points[vs, us]
     shadow = shadow[np.all(np.isfinite(shadow), axis=1)]
-    footprint = _footprint(np.vstack([points[:, :2], shadow]), grid, max_points)
+    footprint = bounded_footprint(np.vstack([points[:, :2], shadow]), grid, max_points)
     if footprint is None:
         return None
     return StereoObject(gravity=tuple(float(v) for v in points[nearest]),
@@ -390,7 +390,7 @@ def measure_region(camera: StereoCamera, disparity: np.ndarray, region: np.ndarr
                         height=float(np.percentile(points[:, 2], 98)), pixels=int(us.size), footprint=footprint)
 
 
-def _footprint(xy: np.ndarray, grid: Grid, max_points: int) -> tuple[tuple[float, float], ...] | None:
+def bounded_footprint(xy: np.ndarray, grid: Grid, max_points: int) -> tuple[tuple[float, float], ...] | None:
     """Convex hull of floor points, with no more than ``max_points`` vertices (else its minimum-area enclosing
     rectangle, which contains it), clipped to the floor area; None when nothing is left inside it."""
     hull = cv2.convexHull(xy.astype(np.float32)).reshape(-1, 2).astype(np.float64)
