@@ -33,7 +33,6 @@ outliers, inpainted pixels) removes the cells behind it.
 """
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
