@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
@@ -179,8 +180,12 @@ class DepthChangeAdapter:
         for f in stack:
             self._check_frame(f)
             self._check_pinhole(f)
-        with np.errstate(all="ignore"):
-            ref = stack[0] if len(stack) == 1 else np.nanmedian(stack, axis=0)
+        if len(stack) == 1:
+            ref = stack[0]
+        else:
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)   # all-NaN pixels stay NaN: unknown
+                ref = np.nanmedian(stack, axis=0)
         self._set_reference(np.ascontiguousarray(ref, dtype=np.float32))
 
     def _set_reference(self, ref: np.ndarray) -> None:
