@@ -4,7 +4,7 @@ UNTRUSTED. The adapter filters each tag's noise, converts positions to the cell 
 one may be. It never matches a tag to an object and never grants anything: the kernel does both (DESIGN §3, H2).
 
 - Noise filtering ("reading data, noise filtering" on the seed's embedded platform, method not given): the
-  per-axis median of the tag's readings within the last ``window_ns``.
+  per-axis median of the tag's readings within ``window_ns`` before its newest reading.
 - Coordinate unification (§3.4: "the coordinate systems need to be unified"; Algorithm 1 step 2 sets the known
   offsets between camera, robot and the RTLS origin): a planar rigid transform RTLS -> cell. The seed converts the
   camera's points into the RTLS frame; we convert the tags into the cell frame instead, so that every claim the
@@ -91,10 +91,10 @@ class RtlsAdapter:
             buf = self._buffers[tag]
             while buf and buf[0][0] < t_ns - max(cfg.window_ns, cfg.max_age_ns):
                 buf.popleft()
-            window = [r for r in buf if t_ns - cfg.window_ns <= r[0] <= t_ns]
             newest = max((r[0] for r in buf if r[0] <= t_ns), default=None)
-            if not window or newest is None or t_ns - newest > cfg.max_age_ns:
+            if newest is None or t_ns - newest > cfg.max_age_ns:
                 continue
+            window = [r for r in buf if newest - cfg.window_ns <= r[0] <= newest]
             arr = np.array(window)
             mx, my = float(np.median(arr[:, 1])), float(np.median(arr[:, 2]))
             spread = float(np.max(np.hypot(arr[:, 1] - mx, arr[:, 2] - my))) if len(arr) > 1 else 0.0
