@@ -51,8 +51,27 @@ def _separation(a, b, theta: np.ndarray) -> np.ndarray:
     return min_a - max_b
 
 
+def _candidate_angles(a, b) -> np.ndarray:
+    """Directions where the maximum gap of two convex hulls can sit: along the line between a vertex of one and a
+    vertex of the other (vertex-vertex closest pair), or perpendicular to the line through two vertices of the same
+    shape (vertex-edge closest pair). All pairs of vertices are taken, hull or not, so nothing is borrowed from the
+    code's own hull."""
+    va, vb = np.asarray(a.core, dtype=float), np.asarray(b.core, dtype=float)
+    cross = (vb[None, :, :] - va[:, None, :]).reshape(-1, 2)       # a -> b: projections of b exceed a's ...
+    angles = [np.arctan2(-cross[:, 1], -cross[:, 0])]               # ... so min_A - max_B is largest along b -> a
+    for v in (va, vb):
+        d = (v[None, :, :] - v[:, None, :]).reshape(-1, 2)
+        angles.append(np.arctan2(d[:, 0], -d[:, 1]))               # both normals of every vertex pair
+        angles.append(np.arctan2(-d[:, 0], d[:, 1]))
+    return np.concatenate(angles)
+
+
 def support_lower_bound(a, b, n: int = 2048) -> float:
-    """max over directions of the projection gap (a certain lower bound on the distance; <= 0 when they meet)."""
+    """max over directions of the projection gap (a certain lower bound on the distance; <= 0 when they meet).
+
+    Evaluated on a uniform grid of directions, on the candidate directions of ``_candidate_angles`` (where, for
+    convex hulls, the maximum is attained, so the bound is tight), and refined locally around the best grid point.
+    """
     theta = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
     gaps = _separation(a, b, theta)
     best = int(gaps.argmax())
@@ -67,7 +86,8 @@ def support_lower_bound(a, b, n: int = 2048) -> float:
         else:
             hi = m2
     refined = float(_separation(a, b, np.array([(lo + hi) / 2]))[0])
-    return max(float(gaps[best]), refined)
+    candidates = float(_separation(a, b, _candidate_angles(a, b)).max())
+    return max(float(gaps[best]), refined, candidates)
 
 
 def point_in_shape_lower(shape, x: float, y: float, per_pair: int = 24) -> bool:
