@@ -60,6 +60,17 @@ class Abstraction:
     observed_empty: bool = False                                 # no object, no unobserved watched cell
 
 
+def cells_inside(grid, shape: Shape) -> int:
+    """Cells wholly inside a shape: used wherever cells are exempted from watching (the masked envelope, an exempt
+    vehicle's shadow allowance), so that never more than the configured region is left blind."""
+    inside = 0
+    for index in grid.cells_of(grid.mask_of(shape)):
+        x0, y0, x1, y1 = grid.cell_bounds(index)
+        if contains(shape, Shape.rectangle(x0, y0, x1, y1)):
+            inside |= 1 << index
+    return inside
+
+
 # --- static geometry of the cell, computed once -------------------------------------------------------------------
 class CellGeometry:
     def __init__(self, cfg: CellConfig):
@@ -76,21 +87,20 @@ class CellGeometry:
             self.extra_watched |= grid.mask_of(shape)
 
     def _cells_inside(self, shape: Shape) -> int:
-        """Cells wholly inside a shape (the masked envelope): never more than that is left unwatched."""
-        inside = 0
-        for index in self.cfg.grid.cells_of(self.cfg.grid.mask_of(shape)):
-            x0, y0, x1, y1 = self.cfg.grid.cell_bounds(index)
-            if contains(shape, Shape.rectangle(x0, y0, x1, y1)):
-                inside |= 1 << index
-        return inside
+        return cells_inside(self.cfg.grid, shape)
+
+
+    def class_margin(self, cls: str) -> float:
+        """T2: a label can only enlarge margins: every object gets at least the human and the unclassified ones."""
+        return max(self.cfg.class_margin(cls), self.cfg.class_margin("human"), self.cfg.class_margin("unknown"))
 
     def person_layers(self, body: Shape, cls: str) -> Blockade:
         """T2: every object gets at least the human margins; a class margin only enlarges them."""
         return person_blockade(body, self.cfg.person_speed_mps, self.cfg.person_response_s,
-                               self.cfg.person_warning_margin_m, self.cfg.class_margin(cls))
+                               self.cfg.person_warning_margin_m, self.class_margin(cls))
 
     def object_margins(self, cls: str) -> tuple[float, ...]:
-        stop = self.person_stop_m + self.cfg.class_margin(cls)
+        stop = self.person_stop_m + self.class_margin(cls)
         return (0.0, stop, stop + self.cfg.person_warning_margin_m)
 
 
@@ -296,7 +306,7 @@ def judge_candidate(s: Seen, cfg: CellConfig, ctx: Context, geo: CellGeometry, l
     if rule is None:
         return
     cx, cy = s.obj.body.centroid()
-    allowance = cfg.grid.mask_of(Shape.circle(cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m))
+    allowance = cells_inside(cfg.grid, Shape.circle(cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m))
     s.shadow = s.obj.cells & ~allowance
     s.cells = s.obj.cells & allowance
     fits = contains(Shape.circle(cx, cy, rule.envelope_radius_m), s.obj.body)
@@ -304,7 +314,7 @@ def judge_candidate(s: Seen, cfg: CellConfig, ctx: Context, geo: CellGeometry, l
     zone_ok = zone == NO_ZONE or layer_names(cfg)[zone] in rule.zones
     started = ctx.exceptions.started_at(s.tag)
     duration_ok = s.tag not in ctx.expired_tags and (started is None or ctx.now - started < rule.max_duration_ns)
-    s.candidate = fits and zone_ok and duration_ok and not s.human and not s.merged
+    s.candidate = fits and zone_ok and duration_ok   # human evidence and merges are judged by the step (H1)
 
 
 # --- unknown regions (V1) -----------------------------------------------------------------------------------------
@@ -375,7 +385,8 @@ def object_facts(s: Seen, seen: list[Seen], regions, cfg, ctx, geo: CellGeometry
         near = near_objects(s, seen, regions, geo)
         covers = detector_covers(s, cfg, ctx)
     return ObjectFacts(s.ident, s.source, pairs, merged=s.merged, human=s.human, candidate=s.candidate,
-                       tag=s.tag, detector_covers=covers, near=near)
+                       tag=s.tag, detector_covers=covers, near=near,
+                       counts_as_person=s.human or s.obj.cls == "unknown")
 
 
 def near_objects(s: Seen, seen: list[Seen], regions, geo: CellGeometry) -> frozenset[str]:

@@ -13,9 +13,9 @@ from typing import Any
 from kernel.abstract import Abstraction, CellGeometry, Context, ExceptionMemory, abstract
 from kernel.claims import Claim
 from kernel.config import SCHEMA_VERSION, CellConfig
-from kernel.facts import MachineState, TimingInput
+from kernel.facts import NO_ZONE, MachineState, TimingInput
 from kernel.severity import Reason, ReasonCode, Severity
-from kernel.step import step
+from kernel.step import step, zone_of
 from kernel.validate import Rejection, SequenceMemory, check_claim, gap_of
 
 
@@ -196,7 +196,8 @@ class Arbiter:
     def _remember_exceptions(self, now: int, exempt: frozenset[str], abstraction: Abstraction) -> None:
         """H2: the maximum duration runs per tag from its first exempt decision; after it, no exception until the
         tag has been seen outside all zones for the hold time."""
-        for ident in sorted(exempt):
+        inside = {o.ident for o in abstraction.facts.objects if zone_of(o) != NO_ZONE}
+        for ident in sorted(exempt & inside):   # the duration runs once the exempt vehicle is in a zone
             tag = abstraction.tag_of.get(ident)
             if tag:
                 self._exceptions.setdefault(tag, now)
@@ -204,6 +205,8 @@ class Arbiter:
             rule = self.config.exception_for(tag)
             if rule is not None and now - started >= rule.max_duration_ns:
                 self._expired.add(tag)
+        for tag in sorted(set(self._outside_since) - set(abstraction.tag_outside)):
+            del self._outside_since[tag]        # unread is not outside: the hold restarts at the next reading
         for tag, outside in sorted(abstraction.tag_outside.items()):
             if not outside:
                 self._outside_since.pop(tag, None)

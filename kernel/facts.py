@@ -26,6 +26,9 @@ class ObjectFacts:
     tag: str = ""                   # the matched exception tag, if any
     detector_covers: bool = False   # H3: a fresh person detector covers its cells
     near: frozenset[str] = frozenset()  # H1: objects within the human stop-layer distance of it
+    # F2: a human or unclassified detection, which may account for a counted person. False for a vehicle or machine
+    # label and for unobserved cells: not counting them can only raise a people count error.
+    counts_as_person: bool = False
 
 
 @dataclass(frozen=True)

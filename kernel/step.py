@@ -92,10 +92,11 @@ def layer_detail(obj: ObjectFacts, tables: Tables) -> str:
 
 
 def persons_seen(facts: AbstractInput, exempt: frozenset[str]) -> int:
-    """F2: a lower bound of the people seen: the most seen by any one source (sources may see the same person)."""
+    """F2: a lower bound of the people seen: the most seen by any one source (sources may see the same person).
+    Only humans and unclassified objects count; an exempt vehicle, a labelled vehicle or an unobserved region not."""
     per_source: dict[str, int] = {}
     for o in facts.objects:
-        if not o.unobserved and o.ident not in exempt:
+        if o.counts_as_person and o.ident not in exempt:
             per_source[o.source] = per_source.get(o.source, 0) + 1
     return max(per_source.values(), default=0)
 

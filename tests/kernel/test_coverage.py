@@ -99,7 +99,6 @@ def test_shadow_within_the_allowance_is_attributed_to_the_trolley():
     assert "EXCEPTION_GRANTED" in decision.reason_names()
 
 
-@pytest.mark.xfail(strict=True, reason="kernel bug: the shadow allowance is grid.mask_of(circle), cells merely touching the bound are attributed (abstract.judge_candidate)")
 def test_shadow_cell_partly_beyond_the_allowance_stays_unknown():
     """DESIGN §3: only the cells occluded within envelope + allowance are attributed; "the shadow beyond stays
     unknown". A shadow reaching x = 4.95 at |y| <= 0.2 occupies the cells [4.75, 5.0] x [-0.25, 0.25], whose far

@@ -188,7 +188,6 @@ def test_tagged_person_gets_no_exception(how):
     assert "EXCEPTION_GRANTED" not in decision.reason_names()
 
 
-@pytest.mark.xfail(strict=True, reason="kernel bug: EXCEPTION_CANCELLED_HUMAN is unreachable, candidate already requires not human (abstract.judge_candidate, step.cancel_reason)")
 @pytest.mark.parametrize("how", ["class_human", "human_evidence", "detector_overlap"])
 def test_tagged_person_reasons_name_the_cancelled_exception(how):
     """A1 / DESIGN §3 "Outputs": the reasons name the rules involved - here H1, the exception configured for

@@ -177,7 +177,6 @@ def test_count_equal_to_persons_seen_is_no_error():
     assert decision.state == Severity.SAFE and "PEOPLE_COUNT_ERROR" not in decision.reason_names()
 
 
-@pytest.mark.xfail(strict=True, reason="kernel bug: persons_seen counts every non-exempt object, vehicles and machines included (step.persons_seen)")
 def test_a_vehicle_does_not_account_for_a_counted_person():
     """DESIGN §3: the count is compared with "the humans and possible persons seen"; a possible person is an
     unclassified object. A blob labelled vehicle (or machine) is neither, so one counted person with only a vehicle

@@ -184,7 +184,6 @@ def severity_by_class(class_margins: str, side: str, d: float) -> dict:
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="kernel bug: a class margin replaces the unknown one instead of adding to it (abstract.CellGeometry.person_layers uses class_margin(cls) only)")
 def test_a_label_cannot_shrink_the_unknown_margin():
     """DESIGN §1/§3: a class label may only make a decision stricter. With an extra margin configured for
     unclassified objects, labelling the same blob "vehicle" or "machine" must not drop it."""
@@ -197,7 +196,6 @@ def test_a_label_cannot_shrink_the_unknown_margin():
     assert states["machine"] >= states["unknown"], states
 
 
-@pytest.mark.xfail(strict=True, reason="kernel bug: unclassified and other classes do not get the human class margin (abstract.CellGeometry.person_layers)")
 def test_unclassified_gets_at_least_the_human_margins():
     """DESIGN §3: every object gets at least the human margins (an unclassified object is a possible person)."""
     # the same arithmetic with the 0.5 m on the human class: human -> WARN, bare margins -> SAFE.
