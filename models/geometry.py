@@ -150,7 +150,13 @@ class Shape:
 
     def dilate(self, margin: float) -> "Shape":
         """Minkowski sum with a disc of ``margin`` (>= 0): grows the shape by ``margin`` in every direction (T2)."""
-        return Shape(self.core, self.radius + _non_negative(margin, "dilation margin"))
+        grown = self.radius + _non_negative(margin, "dilation margin")
+        # The core is already a normalised hull: copy it instead of recomputing it (dilation is on every
+        # decision's hot path). Only the radius changes, and it was just checked.
+        shape = object.__new__(Shape)
+        object.__setattr__(shape, "core", self.core)
+        object.__setattr__(shape, "radius", grown)
+        return shape
 
     def stretch(self, dx: float, dy: float) -> "Shape":
         """Minkowski sum with the segment (0,0)-(dx,dy): every point the shape sweeps while moving by (dx, dy).
