@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = {"kernel", "models", "perception_adapters", "proofs", "workcell"}
 BUILD_TIMEOUT_S = 60
 SKIP = shutil.ignore_patterns(".git", ".venv", "venv", "build", "dist", "*.egg-info", "__pycache__", ".hypothesis",
-                              ".pytest_cache", "*.pyc")
+                              ".pytest_cache", "*.pyc", "out", "mutants",
+                              ".benchmarks")
 
 
 @pytest.fixture(scope="module")
