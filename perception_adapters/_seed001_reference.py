@@ -90,17 +90,17 @@ def _measure(pixels, actual, valid, changed, robot, adapter, H, W):
             continue
         p = actual[y][x]
         n_changed += 1
-        z_sum += p[2]
         xs.append(x)
         ys.append(y)
         if not all(valid[yy][xx] for yy in range(max(y - 1, 0), min(y + 1, H - 1) + 1)
                    for xx in range(max(x - 1, 0), min(x + 1, W - 1) + 1)):
             continue                                   # rim of a matching failure: no size, no geometry
         n_core += 1
+        z_sum += p[2]
         d = math.sqrt((p[0] - robot[0]) ** 2 + (p[1] - robot[1]) ** 2 + (p[2] - robot[2]) ** 2)  # eq. 9-10
         if d < best:
             best, best_point = d, p
-    mean_z = z_sum / n_changed if n_changed else math.inf
+    mean_z = z_sum / n_core if n_core else math.inf
     side = cfg.detection_capability_m * adapter.intrinsics.focal_px / max(mean_z, 1e-3)
     needed = max(cfg.min_blob_px, cfg.min_valid_fraction * side * side)
     box = (min(xs), min(ys), max(xs) - min(xs) + 1, max(ys) - min(ys) + 1) if xs else None

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 SEED001_HEIGHT_M = 2.5        # seed 001 §3.2: "The camera is 2.5 m above the ground"
@@ -124,14 +125,12 @@ class CameraPose:
         return CameraPose(np.column_stack([right, down, forward]), np.asarray(position, dtype=np.float64))
 
     def to_cell(self, points_cam: np.ndarray) -> np.ndarray:
-        """(..., 3) camera-frame points -> cell frame."""
-        p = np.asarray(points_cam, dtype=np.float64)
-        return p @ self.rotation.T + self.position
+        """(..., 3) camera-frame points -> cell frame (float64)."""
+        return _affine(points_cam, self.rotation, self.position)
 
     def to_camera(self, points_cell: np.ndarray) -> np.ndarray:
-        """(..., 3) cell-frame points -> camera frame."""
-        p = np.asarray(points_cell, dtype=np.float64)
-        return (p - self.position) @ self.rotation
+        """(..., 3) cell-frame points -> camera frame (float64)."""
+        return _affine(points_cell, self.rotation.T, -self.rotation.T @ self.position)
 
     def floor_hits(self, rays_cam: np.ndarray) -> np.ndarray:
         """Where camera rays (..., 3) meet the floor plane z = 0, in the cell frame; NaN for rays that never do."""
@@ -139,6 +138,14 @@ class CameraPose:
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(d[..., 2] < -1e-9, -self.position[2] / d[..., 2], np.nan)
         return self.position + d * t[..., None]
+
+
+def _affine(points, rotation: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """rotation @ p + offset for every point; cv2.transform (numpy's matmul is slow for an inner size of 3)."""
+    p = np.asarray(points, dtype=np.float64)
+    flat = np.ascontiguousarray(p.reshape(-1, 1, 3))
+    out = cv2.transform(flat, np.hstack([rotation, offset.reshape(3, 1)]))
+    return out.reshape(p.shape)
 
 
 def seed001_mount(robot_xy=(0.0, 0.0), yaw_rad: float = math.pi / 2, height_m: float = SEED001_HEIGHT_M,

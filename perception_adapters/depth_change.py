@@ -60,6 +60,15 @@ _PIXEL_CORNERS = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
 _NEIGHBOURS = np.ones((3, 3), np.uint8)
 
 
+def _column_min(a: np.ndarray) -> np.ndarray:
+    """Per-column minimum of an (N, k) array (column by column: ~10x faster than ``min(axis=0)`` for small k)."""
+    return np.array([a[:, i].min() for i in range(a.shape[1])])
+
+
+def _column_max(a: np.ndarray) -> np.ndarray:
+    return np.array([a[:, i].max() for i in range(a.shape[1])])
+
+
 @dataclass(frozen=True)
 class DepthChangeConfig:
     noise_gate_m: float = NOISE_GATE_M
@@ -277,8 +286,8 @@ class DepthChangeAdapter:
     def _blobs(self, xyz, masks):
         """Connected components of (changed + bridged NaN), filtered by the NaN-speckle rule.
 
-        Returns the label image, the listed blobs [(label, bbox, n_changed, mean z)] nearest first, and the number
-        of components not listed.
+        Returns the label image, the listed blobs [(label, bbox, mean core depth)], and the number of components
+        not listed.
         """
         cfg = self.config
         changed = masks["changed"]
@@ -287,36 +296,44 @@ class DepthChangeAdapter:
         if cfg.bridge_px:
             blob_px = cv2.bitwise_or(changed, cv2.bitwise_and(cv2.dilate(changed, self._kernel), invalid))
         n, labels = cv2.connectedComponents(blob_px, connectivity=8, ltype=cv2.CV_32S)
-        pts = cv2.findNonZero(changed)
-        if pts is None or n <= 1:
-            return labels, [], 0
-        xs, ys = pts[:, 0, 0], pts[:, 0, 1]
-        lab = labels[ys, xs]
-        n_changed = np.bincount(lab, minlength=n)
-        mean_z = np.bincount(lab, weights=xyz[ys, xs, 2], minlength=n) / np.maximum(n_changed, 1)
-        # Flying pixels sit at the rim of a matching failure: only changed pixels with no invalid neighbour count
-        # as evidence of size (they still belong to the blob).
+        # Flying pixels sit at the rim of a matching failure: only changed pixels with no invalid neighbour (the
+        # core) count as evidence of size and give geometry; the rim still belongs to the blob.
         masks["core"] = cv2.bitwise_and(changed, cv2.bitwise_not(cv2.dilate(invalid, _NEIGHBOURS)))
+        self._last_masks = masks
         core = cv2.findNonZero(masks["core"])
-        n_core = np.zeros(n, np.int64) if core is None else np.bincount(
-            labels[core[:, 0, 1], core[:, 0, 0]], minlength=n)
+        if core is None or n <= 1:
+            return labels, [], n - 1
+        xs, ys = core[:, 0, 0], core[:, 0, 1]
+        lab = labels[ys, xs]
+        n_core = np.bincount(lab, minlength=n)
+        mean_z = np.bincount(lab, weights=xyz[ys, xs, 2], minlength=n) / np.maximum(n_core, 1)
         side_px = cfg.detection_capability_m * self.intrinsics.focal_px / np.maximum(mean_z, 1e-3)
         needed = np.maximum(cfg.min_blob_px, cfg.min_valid_fraction * side_px ** 2)
         big = np.flatnonzero(n_core >= needed)
         big = big[big > 0]
-        found = [(int(k), self._bbox(xs, ys, lab == k), int(n_changed[k]), float(mean_z[k])) for k in big]
-        self._last_masks = masks
+        found = [(int(k), self._component_box(labels, xs[lab == k], ys[lab == k], int(k)), float(mean_z[k]))
+                 for k in big]
         if len(found) > cfg.max_objects:
             found.sort(key=lambda f: self._nearest_distance(xyz, labels, f))
             found = found[: cfg.max_objects]
-        return labels, found, int(np.count_nonzero(n_changed[1:])) - len(found)
+        return labels, found, (n - 1) - len(found)
 
-    def _bbox(self, xs, ys, sel) -> tuple[int, int, int, int]:
-        """Box of a blob's changed pixels grown by the bridge width (its NaN pixels lie within it)."""
-        b, H, W = self.config.bridge_px, self.intrinsics.height, self.intrinsics.width
-        x0, x1 = max(int(xs[sel].min()) - b, 0), min(int(xs[sel].max()) + b, W - 1)
-        y0, y1 = max(int(ys[sel].min()) - b, 0), min(int(ys[sel].max()) + b, H - 1)
-        return (x0, y0, x1 - x0 + 1, y1 - y0 + 1)
+    def _component_box(self, labels, xs, ys, k: int) -> tuple[int, int, int, int]:
+        """Exact box (x, y, w, h) of component k: its core points' box, grown until the component no longer
+        reaches the box's border (rim and bridged NaN pixels lie outside the core)."""
+        H, W = self.intrinsics.height, self.intrinsics.width
+        cx0, cx1, cy0, cy1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
+        grow = self.config.bridge_px + 1
+        while True:
+            x0, x1 = max(cx0 - grow, 0), min(cx1 + grow, W - 1)
+            y0, y1 = max(cy0 - grow, 0), min(cy1 + grow, H - 1)
+            crop = labels[y0:y1 + 1, x0:x1 + 1] == k
+            if not ((x0 > 0 and crop[:, 0].any()) or (x1 < W - 1 and crop[:, -1].any())
+                    or (y0 > 0 and crop[0].any()) or (y1 < H - 1 and crop[-1].any())):
+                break
+            grow *= 4
+        rows, cols = np.flatnonzero(crop.any(axis=1)), np.flatnonzero(crop.any(axis=0))
+        return (x0 + int(cols[0]), y0 + int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1))
 
     def _blob_pixels(self, xyz, labels, masks, found):
         """The blob's pixels inside its box, and the camera-frame points of its core pixels (changed, valid, no
@@ -329,13 +346,16 @@ class DepthChangeAdapter:
     def _nearest_distance(self, xyz, labels, found) -> float:
         x, y, w, h = found[1]
         _, pts = self._blob_pixels(xyz, labels, self._last_masks, found)
-        d2 = ((pts - self.robot_in_camera) ** 2).sum(axis=1)
+        diff = pts - self.robot_in_camera
+        d2 = np.einsum("ij,ij->i", diff, diff)
         return float(np.sqrt(d2.min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
-        k, (x, y, w, h), n_changed, mean_z = found
+        k, (x, y, w, h), mean_z = found
         inside, pts = self._blob_pixels(xyz, labels, masks, found)
-        d = np.sqrt(((pts - self.robot_in_camera) ** 2).sum(axis=1))       # eq. 9-10 over the blob's core points
+        n_changed = int(np.count_nonzero(inside & (masks["changed"][y:y + h, x:x + w] > 0)))
+        diff = pts - self.robot_in_camera                                   # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
+        d = np.sqrt(np.einsum("ij,ij->i", diff, diff))                      # eq. 10, over the blob's core points
         i = int(np.argmin(d))
         cell_pts = self.pose.to_cell(pts)
         nearest = cell_pts[i]
@@ -343,9 +363,9 @@ class DepthChangeAdapter:
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
         cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells
-        lo, hi = cell_pts.min(axis=0), cell_pts.max(axis=0)
+        lo, hi = _column_min(cell_pts), _column_max(cell_pts)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
-        return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(inside.sum()) - n_changed, mean_z,
+        return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(np.count_nonzero(inside)) - n_changed, mean_z,
                          tuple(float(v) for v in nearest), float(d[i]), floor_d,
                          tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
 
@@ -356,10 +376,10 @@ class DepthChangeAdapter:
         The hull is taken of the projection rasterised at <= 1 cm (each occupied raster cell by its four corners),
         so it contains the exact hull; over ``max_footprint_points`` vertices -> its minimum-area rectangle.
         """
-        lo = xy.min(axis=0)
-        res = max(0.01, float((xy.max(axis=0) - lo).max()) / 256)
+        lo = _column_min(xy)
+        res = max(0.01, float((_column_max(xy) - lo).max()) / 256)
         q = ((xy - lo) / res).astype(np.int32)
-        raster = np.zeros((int(q[:, 1].max()) + 1, int(q[:, 0].max()) + 1), np.uint8)
+        raster = np.zeros((int(_column_max(q)[1]) + 1, int(_column_max(q)[0]) + 1), np.uint8)
         raster[q[:, 1], q[:, 0]] = 255
         contours, _ = cv2.findContours(raster, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         vertices = cv2.convexHull(np.vstack(contours).reshape(-1, 2)).reshape(-1, 2)
@@ -387,13 +407,13 @@ class DepthChangeAdapter:
         """Cells whose looking pixels are resolved (floor seen unchanged, or view ending on a listed object)."""
         ref = self._ref
         not_seen = cv2.bitwise_and(ref.floor_px, cv2.bitwise_not(masks["unchanged"]))
+        for k, blob in zip(listed, blobs):                     # the view ends on a listed object: resolved
+            x, y, w, h = blob.bbox
+            not_seen[y:y + h, x:x + w][labels[y:y + h, x:x + w] == k] = 0
         pts = cv2.findNonZero(not_seen)
         unresolved = np.zeros(self.grid.ncells, np.int64)
         if pts is not None:
-            xs, ys = pts[:, 0, 0], pts[:, 0, 1]
-            lab = labels[ys, xs]
-            lost = ~np.isin(lab, np.asarray(listed, dtype=lab.dtype)) if listed else np.ones(lab.shape, bool)
-            unresolved = np.bincount(ref.cell_of_px[ys[lost], xs[lost]], minlength=self.grid.ncells)
+            unresolved = np.bincount(ref.cell_of_px[pts[:, 0, 1], pts[:, 0, 0]], minlength=self.grid.ncells)
         expected = ref.expected
         covered = (expected > 0) & (expected - unresolved >= self.config.coverage_min_fraction * expected)
         mask = int.from_bytes(np.packbits(covered.astype(np.uint8), bitorder="little").tobytes(), "little")

@@ -76,8 +76,9 @@ def detect_full(hog: cv2.HOGDescriptor, image: np.ndarray) -> tuple[np.ndarray, 
     return np.asarray(rects, dtype=np.int32).reshape(-1, 4), np.asarray(weights, dtype=np.float64).reshape(-1)
 
 
-def gated_regions(blob_boxes, width: int, height: int) -> list[tuple[tuple[int, int, int, int], float]]:
-    """Region around each depth blob and the factor that resizes it to ``GATED_ROI_HEIGHT_PX``.
+def gated_regions(blob_boxes, width: int, height: int,
+                  roi_height_px: float = GATED_ROI_HEIGHT_PX) -> list[tuple[tuple[int, int, int, int], float]]:
+    """Region around each depth blob and the factor that resizes it to ``roi_height_px``.
 
     The blob is extended 25 % of its height downwards (the lowest ~0.3 m of a body is under the depth noise gate)
     and 15 % upwards, widened to half its height, then padded by the window margin at the chosen scale."""
@@ -85,7 +86,7 @@ def gated_regions(blob_boxes, width: int, height: int) -> list[tuple[tuple[int, 
     for x, y, w, h in np.asarray(blob_boxes, dtype=np.float64).reshape(-1, 4):
         top, bottom = y - 0.15 * h, y + 1.25 * h
         rh = bottom - top
-        scale = float(np.clip(GATED_ROI_HEIGHT_PX / rh, *GATED_SCALE_LIMITS))
+        scale = float(np.clip(roi_height_px / rh, *GATED_SCALE_LIMITS))
         margin = 16 / scale
         half_w = max(w, rh / 2) / 2 + margin
         cx = x + w / 2
@@ -96,12 +97,16 @@ def gated_regions(blob_boxes, width: int, height: int) -> list[tuple[tuple[int, 
     return regions
 
 
-def detect_gated(hog: cv2.HOGDescriptor, image: np.ndarray, blob_boxes) -> tuple[np.ndarray, np.ndarray]:
-    """HOG only around depth blobs: each region resized, searched with the seed's parameters, boxes mapped back."""
+def detect_gated(hog: cv2.HOGDescriptor, image: np.ndarray, blob_boxes,
+                 roi_height_px: float = GATED_ROI_HEIGHT_PX) -> tuple[np.ndarray, np.ndarray]:
+    """HOG only around depth blobs: each region resized, searched with the seed's parameters, boxes mapped back.
+
+    A larger ``roi_height_px`` also finds smaller windows inside a blob (e.g. the legs of a person cut off by the
+    image edge) at a higher cost."""
     image = _check_image(image)
     boxes, weights = [], []
     win_w, win_h = HOG_WINDOW
-    for (x0, y0, w, h), scale in gated_regions(blob_boxes, image.shape[1], image.shape[0]):
+    for (x0, y0, w, h), scale in gated_regions(blob_boxes, image.shape[1], image.shape[0], roi_height_px):
         roi = image[y0:y0 + h, x0:x0 + w]
         size = (max(int(round(w * scale)), win_w + 16), max(int(round(h * scale)), win_h + 16))
         roi = cv2.resize(roi, size, interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)
@@ -141,12 +146,14 @@ class PersonDetectorAdapter:
 
     def __init__(self, source: str, grid: Grid, intrinsics: Intrinsics, pose: CameraPose, mode: str = "gated",
                  epoch: int = 0, min_person_height_m: float = 1.5, min_person_px: float = MIN_PERSON_PX,
-                 max_depression_deg: float = 50.0, person_radius_m: float = 0.25) -> None:
+                 max_depression_deg: float = 50.0, person_radius_m: float = 0.25,
+                 roi_height_px: float = GATED_ROI_HEIGHT_PX) -> None:
         if mode not in ("full", "gated"):
             raise ValueError("mode must be 'full' or 'gated'")
         self.source, self.grid, self.intrinsics, self.pose, self.mode = source, grid, intrinsics, pose, mode
         self.epoch, self.seq, self.frame = epoch, 0, 0
         self.hog = people_detector()
+        self.roi_height_px = roi_height_px
         self.static_coverage = self._static_coverage(min_person_height_m, min_person_px, max_depression_deg,
                                                      person_radius_m)
 
@@ -186,7 +193,7 @@ class PersonDetectorAdapter:
         if self.mode == "full":
             boxes, weights = detect_full(self.hog, image)
         else:
-            boxes, weights = detect_gated(self.hog, image, blob_boxes)
+            boxes, weights = detect_gated(self.hog, image, blob_boxes, self.roi_height_px)
         evidence = blob_evidence(blob_boxes, boxes)
         objects, unplaced = self._objects(boxes, blobs, blob_boxes)
         coverage = self._coverage(depth)
