@@ -74,6 +74,19 @@ class _Source:
         return False
 
 
+class _AgvBody:
+    """The closed-loop AGV as a body the renderers can draw (its pose is where it has driven to)."""
+
+    def __init__(self, agv):
+        self.agv, self.name, self.kind, self.size, self.tag = agv, agv.body.name, "agv", agv.body.size, ""
+
+    def pose(self, t_ms):
+        return self.agv.position()
+
+    def footprint(self, t_ms):
+        return self.agv.footprint()
+
+
 def _silent(scen: Scenario, source: str, t: int) -> bool:
     return any(f["kind"] == "silence" and f["source"] == source and f["from_ms"] <= t < f.get("to_ms", 1 << 62)
                for f in scen.faults)
@@ -124,8 +137,14 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
         sources.append(_Source(d["source"], d.get("period_ms", 200), d.get("latency_ms", 40), d.get("phase_ms", 0)))
     pd = scen.person_detector
     if pd:
-        detector = S.PersonDetector(pd["source"], cfg, depth[pd["camera"]], pd.get("mode", "model"),
-                                    float(pd.get("recall", 0.9)), float(pd.get("false_alarm", 0.0)), scen.seed + 5)
+        if pd.get("mode", "model") == "hog":
+            from workcell.hog_glue import HogOnRenders
+            detector = HogOnRenders(pd["source"], cfg, depth[pd["camera"]], pd.get("hog_mode", "gated"),
+                                    float(pd.get("min_person_px", 110)), scen.seed + 5)
+        else:
+            detector = S.PersonDetector(pd["source"], cfg, depth[pd["camera"]], pd.get("mode", "model"),
+                                        float(pd.get("recall", 0.9)), float(pd.get("false_alarm", 0.0)),
+                                        scen.seed + 5)
         detector_seq = 0
     rtls = None
     if scen.rtls:
@@ -217,15 +236,25 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
                     claim = history[k]
             elif name in depth:
                 sensor = depth[name]
-                frame, names = sensor.render(bodies, t)
+                seen_bodies = bodies + ([_AgvBody(agv)] if agv is not None else [])
+                frame, names = sensor.render(seen_bodies, t)
                 boxes = []
-                if detector is not None and detector.depth is sensor:
-                    boxes, floor_pts = detector.detect(frame, names, bodies, t)
+                if detector is not None and detector.depth is sensor and hasattr(detector, "adapter"):
+                    snap = sensor.analyse(frame, t * MS)          # the real HOG adapter looks at it first
+                    psnap = detector.detect(frame, names, bodies, t, snap)
                     if not _silent(scen, detector.source, t):
-                        detector_seq += 1
-                        pending.append((t + src.latency, order, detector.claim(t * MS, detector_seq, floor_pts)))
+                        pending.append((t + src.latency, order, S._seal(cfg, psnap.claim)))
                         order += 1
-                claim = sensor.claim(frame, t * MS, boxes)
+                    claim = sensor.claim_of(snap, [tuple(b) for b in psnap.boxes])
+                else:
+                    if detector is not None and detector.depth is sensor:
+                        boxes, floor_pts = detector.detect(frame, names, bodies, t)
+                        if not _silent(scen, detector.source, t):
+                            detector_seq += 1
+                            pending.append((t + src.latency, order,
+                                            detector.claim(t * MS, detector_seq, floor_pts)))
+                            order += 1
+                    claim = sensor.claim(frame, t * MS, boxes)
             elif name in stereo:
                 sensor = stereo[name]
                 shapes = [(b.footprint(t), b.size[2]) for b in bodies]
@@ -271,7 +300,7 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
     if progress:
         progress(total, total)
     anchors = Anchors(scen, agv_track)
-    checks = evaluate(scen, decisions, anchors)
+    checks = evaluate(scen, decisions, anchors, rejections)
     return RunResult(scen, decisions, checks, log, head, counts, rejections, nearest, snapshots,
                      detector.stats if detector else None, detector.adapter_name if detector else None,
                      time.perf_counter() - start_wall, agv_track)

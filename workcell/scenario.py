@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from kernel import CellConfig, ConfigError, Severity
-from models.geometry import overlaps
+from models.geometry import distance, overlaps
 from workcell.world import Agv, Body, World, WorldError, make_body
 
 HERE = Path(__file__).resolve().parent
@@ -40,6 +40,7 @@ class Expectation:
     all: bool
     reason: str | None
     why: str
+    never_touch: tuple = ()
 
 
 @dataclass
@@ -93,7 +94,7 @@ def load(path: Path | str) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(fname, "<toml>", f"not valid TOML: {exc}") from None
     known = {"scenario", "cell_overrides", "clock", "depth", "stereo", "person_detector", "rtls", "gate", "machine",
-             "bodies", "resets", "faults", "expect", "expect_sequence"}
+             "bodies", "resets", "faults", "expect", "expect_sequence", "expect_rejections"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ScenarioError(fname, unknown[0], f"unknown table (allowed: {', '.join(sorted(known))})")
@@ -148,7 +149,7 @@ def load(path: Path | str) -> Scenario:
         if op not in ("==", ">=", "<="):
             raise ScenarioError(fname, f"expect[{i}].op", "must be '==', '>=' or '<='")
         expects.append(Expectation(str(e["from"]), str(e["to"]), state, op, bool(e.get("all", True)),
-                                   e.get("reason"), e.get("why", "")))
+                                   e.get("reason"), e.get("why", ""), tuple(e.get("never_touch", ()))))
     seq = data.get("expect_sequence", {}).get("states")
     scen = Scenario(path, sc["name"], sc.get("title", sc["name"]), sc.get("reference", ""), cell_file, cell_dict,
                     config, int(sc["duration_ms"]), int(sc.get("seed", 0)), int(clock.get("decide_ms", 50)),
@@ -237,6 +238,14 @@ class Anchors:
                     return t
             raise ValueError(f"the script never {'puts' if fn == 'enter' else 'takes'} {body} "
                              f"{'into' if fn == 'enter' else 'out of'} {zone}")
+        if fn == "gap":
+            # the first time the two bodies' footprints come within `metres` of each other (script / route)
+            a, b, metres = args[0], args[1], float(args[2])
+            for t in range(0, self.scen.duration_ms + 1, self.step):
+                fa, fb = self.footprint(a, t), self.footprint(b, t)
+                if fa is not None and fb is not None and distance(fa, fb) <= metres:
+                    return t
+            raise ValueError(f"{a} and {b} never come within {metres} m")
         if fn == "reset":
             return self.scen.resets[int(args[0]) - 1]
         if fn in ("fault", "fault_end"):
@@ -262,9 +271,19 @@ def _holds(state: Severity, op: str, want: Severity) -> bool:
     return state == want if op == "==" else (state >= want if op == ">=" else state <= want)
 
 
-def evaluate(scen: Scenario, decisions, anchors: Anchors) -> list[Check]:
-    """decisions: [(now_ms, Decision)] in order."""
+def evaluate(scen: Scenario, decisions, anchors: Anchors, rejections=()) -> list[Check]:
+    """decisions: [(now_ms, Decision)] in order; rejections: [(now_ms, source, reason)] of the kernel's verdicts."""
     checks = []
+    for e in scen.raw.get("expect_rejections", []):
+        t0, t1 = anchors.time(str(e["from"])), anchors.time(str(e["to"]))
+        hits = [r for r in rejections if t0 <= r[0] < t1 and r[1] == e["source"]
+                and (r[2] in e.get("reasons", [r[2]]))]
+        outside = [r for r in rejections if r[1] == e["source"] and not t0 <= r[0] < t1]
+        want = int(e.get("min_count", 1))
+        ok = len(hits) >= want and (not e.get("only_inside", True) or not outside)
+        label = f"{e.get('why', 'rejections')}: [{t0}, {t1}) ms: >= {want} claims of {e['source']} rejected " \
+                f"({', '.join(e.get('reasons', ['any reason']))}), none outside the window"
+        checks.append(Check(ok, label + ("" if ok else f" -- FAILED: {len(hits)} inside, {len(outside)} outside")))
     for e in scen.expects:
         try:
             t0, t1 = anchors.time(e.start), anchors.time(e.end)
@@ -273,6 +292,14 @@ def evaluate(scen: Scenario, decisions, anchors: Anchors) -> list[Check]:
             continue
         window = [(t, d) for t, d in decisions if t0 <= t < t1]
         label = f"{e.why or 'expectation'}: [{t0}, {t1}) ms"
+        if e.never_touch:
+            a, b = e.never_touch
+            gaps = [distance(fa, fb) for t in range(t0, t1 + 1, anchors.step)
+                    if (fa := anchors.footprint(a, t)) is not None and (fb := anchors.footprint(b, t)) is not None]
+            ok = bool(gaps) and min(gaps) > 0
+            checks.append(Check(ok, f"{label}: {a} and {b} never touch (smallest gap "
+                                    f"{min(gaps) if gaps else float('nan'):.2f} m)" + ("" if ok else " -- FAILED")))
+            continue
         if not window:
             checks.append(Check(False, f"{label}: the window is empty"))
             continue

@@ -4,8 +4,8 @@ from the world's truth, except where a sensor *is* a report of a state (the gate
 position), exactly as the real devices report it.
 
 - ``DepthSensor``: seed 001's ZED point cloud (``workcell.sim.depth_camera``) -> ``perception_adapters.depth_change``.
-- ``PersonDetector``: person evidence for the same camera. ``mode = "hog"`` runs OpenCV's HOG people detector on an
-  RGB render (when a renderer is available); ``mode = "model"`` is a *stated* detector model: each person whose feet
+- ``PersonDetector``: person evidence for the same camera. ``mode = "hog"`` runs the real adapter on RGB renders
+  (``workcell.hog_glue``); ``mode = "model"`` is a *stated* detector model: each person whose feet
   lie in the detector's coverage is detected per frame with probability ``recall``, and each frame carries a false
   alarm with probability ``false_alarm``; the box is the person's rendered pixels. The model is reported as such in
   every claim's ``meta.adapter`` and in the run summary.
@@ -98,41 +98,16 @@ class DepthSensor:
     def claim(self, frame, t_ns: int, human_boxes=()) -> dict:
         snap = self.adapter.process(frame.xyz, t_ns, human_boxes)
         self.last_snapshot = snap
-        _repair_whole_floor(snap, self.cfg.grid, self.adapter.config)
-        return _seal(self.cfg, _onto_floor(snap.claim, self.cfg.grid))
+        return _seal(self.cfg, snap.claim)
 
+    def analyse(self, frame, t_ns: int):
+        """The depth snapshot alone (for a person detector that looks at it before the claim is made)."""
+        snap = self.adapter.analyse(frame.xyz, t_ns)
+        self.last_snapshot = snap
+        return snap
 
-def _repair_whole_floor(snap, grid: Grid, adapter_cfg) -> None:
-    """Work around a depth-adapter defect (reported to its owner): its floor clipping occasionally returns the whole
-    floor rectangle as a blob's footprint. Replace exactly that case by the blob's cell-frame extent grown by the
-    adapter's hidden depth and raster step in every direction: it contains the unclipped polygon the adapter meant
-    (its corners lie within the extent, moved by at most the hidden depth), so the claim stays an over-approximation."""
-    for blob, obj in zip(snap.blobs, snap.claim["body"]["objects"]):
-        xs = [p[0] for p in obj["footprint"]]
-        ys = [p[1] for p in obj["footprint"]]
-        whole = (abs(min(xs) - grid.xmin) < 1e-3 and abs(max(xs) - grid.xmax) < 1e-3 and
-                 abs(min(ys) - grid.ymin) < 1e-3 and abs(max(ys) - grid.ymax) < 1e-3)
-        if not whole:
-            continue
-        x0, y0, _, x1, y1, _ = blob.extent
-        grow = adapter_cfg.hidden_depth_m + 0.02
-        x0, x1 = max(grid.xmin, x0 - grow), min(grid.xmax, x1 + grow)
-        y0, y1 = max(grid.ymin, y0 - grow), min(grid.ymax, y1 + grow)
-        obj["footprint"] = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
-
-
-def _onto_floor(claim: dict, grid: Grid) -> dict:
-    """The adapter computes footprints in float32; a point on the floor's edge can come out 6e-9 m beyond it and the
-    kernel rejects the whole claim (BOUNDS). Snap coordinates within 1 mm of the edge onto it (nothing else moves)."""
-    def snap(v, lo, hi):
-        if lo - 1e-3 <= v < lo:
-            return lo
-        if hi < v <= hi + 1e-3:
-            return hi
-        return v
-    for obj in claim["body"]["objects"]:
-        obj["footprint"] = [[snap(x, grid.xmin, grid.xmax), snap(y, grid.ymin, grid.ymax)] for x, y in obj["footprint"]]
-    return claim
+    def claim_of(self, snap, human_boxes=()) -> dict:
+        return _seal(self.cfg, self.adapter.claim(snap, human_boxes))
 
 
 # --- person evidence -------------------------------------------------------------------------------------------------
@@ -146,10 +121,6 @@ class PersonDetector:
         self.rng = np.random.default_rng(seed)
         self.coverage = detector_coverage(cfg.grid, depth.intrinsics, depth.pose, person_height_m)
         self.stats = {"frames": 0, "persons_visible": 0, "persons_detected": 0, "false_alarms": 0}
-        self.hog = None
-        if mode == "hog":
-            from workcell import hog_glue
-            self.hog = hog_glue.HogOnRenders(depth)
         self.adapter_name = (f"detector-model recall={recall} false_alarm={false_alarm}" if mode == "model"
                              else "opencv-hog-default-people")
 
@@ -158,12 +129,6 @@ class PersonDetector:
         self.stats["frames"] += 1
         persons = {b.name: b for b in bodies if b.kind == "person"}
         boxes, floor = [], []
-        if self.mode == "hog":
-            found, visible = self.hog.detect(frame, names, persons, t_ms, self.coverage)
-            self.stats["persons_visible"] += visible
-            self.stats["persons_detected"] += sum(1 for f in found if f[2])
-            self.stats["false_alarms"] += sum(1 for f in found if not f[2])
-            return [f[0] for f in found], [f[1] for f in found]
         for k, name in enumerate(names):
             body = persons.get(name)
             if body is None:
