@@ -8,7 +8,8 @@ The space is factored (docs/PROOFS.md, "The enumerated space"):
 * ``joint``: two objects enumerated jointly, because exceptions and counts are where objects interact: one
   overlap set per (severity, zone) class the profile's matrix produces x the five flags x "near the other" for
   each object, x the global facts that read objects: (a) without a count error possible (no count, or every
-  count fresh and zero) x declaration; (b) with a fresh count of 1, 2 or 3 x same or different source.
+  count fresh and zero) x declaration; (b) with a fresh count of 1 or 2 x same or different source, with
+  "counts as a person" enumerated per object.
 * ``transitions``: the state machine: state x run memory x last decide (none, on time, gap, in the future) x
   ever reset x the six global rules x object demand (SAFE..INTERLOCK) x reset edge x clock ok x evidence age,
   at the boundaries of hold and max_cycle.
@@ -39,6 +40,9 @@ PROFILES = {
 # (people_count, counts_fresh_zero): the consistent combinations (counts_fresh_zero implies a fresh count of 0)
 COUNT_FACTS = ((None, False), (0, False), (0, True), (1, False), (2, False), (3, False))
 FLAGS = list(itertools.product((False, True), repeat=5))  # human, candidate, detector_covers, merged, unobserved
+# counts_as_person (F2) only matters where a count can exceed the persons seen; abstract() never sets it on an
+# unobserved region. With it: the flags of the parts where counts are enumerated.
+COUNT_FLAGS = [f + (c,) for f in FLAGS for c in ((False,) if f[4] else (False, True))]
 
 RULE_REASON = {"clock_fault": Reason.CLOCK_BACKWARDS, "source_lost": Reason.SOURCE_LOST,
                "source_stale": Reason.SOURCE_STALE, "cycle_gap": Reason.CYCLE_GAP, "overspeed": Reason.OVERSPEED,
@@ -74,10 +78,11 @@ def class_representatives(sm: spec.SpecMatrix) -> list[frozenset]:
 
 
 def make_object(ident, source, overlaps, flags, near=()):
-    human, candidate, det, merged, unobserved = flags
+    human, candidate, det, merged, unobserved = flags[:5]
+    counts = flags[5] if len(flags) > 5 else not unobserved
     return ObjectFacts(ident, source, overlaps, merged=merged, human=human, unobserved=unobserved,
                        candidate=candidate, tag="T1" if candidate else "", detector_covers=det,
-                       near=frozenset(near))
+                       near=frozenset(near), counts_as_person=counts)
 
 
 SAFE_MACHINE = MachineState(int(Severity.SAFE), None, 9_990, True)
@@ -92,7 +97,7 @@ def single_points(profile: str):
     pairs = all_pairs(sm)
     for r in range(len(pairs) + 1):
         for subset in itertools.combinations(pairs, r):
-            for flags in FLAGS:
+            for flags in COUNT_FLAGS:
                 obj = make_object("a", "cam", frozenset(subset), flags)
                 for decl in (False, True):
                     for count, cfz in COUNT_FACTS:
@@ -101,24 +106,29 @@ def single_points(profile: str):
                         yield SAFE_MACHINE, facts, PLAIN_TIMING
 
 
-# (same source, declaration, people_count, counts_fresh_zero). A count of 0 exceeds nothing (F2), so with
-# counts_fresh_zero false it reads as no count; with a count of 1..3 the declaration is void (H3), so it reads false.
-JOINT_GLOBALS = ((True, False, None, False), (True, True, None, False), (True, False, 0, True), (True, True, 0, True),
-                 *((same, False, count, False) for count in (1, 2, 3) for same in (True, False)))
+# (same source, declaration, people_count, counts_fresh_zero). (a) No count error is possible: no count, or
+# every count fresh and zero (a count of 0 exceeds nothing, F2), x declaration; counts_as_person is then read by
+# nothing and kept at "not unobserved". (b) A fresh count of 1 or 2 (the persons seen range over 0..2; a count of
+# 3 exceeds any two objects and is covered by the single part) x same/different source, with counts_as_person
+# enumerated; the declaration is void there (H3: it needs every count at zero), so it reads false.
+NO_COUNT_GLOBALS = ((True, False, None, False), (True, True, None, False), (True, False, 0, True),
+                    (True, True, 0, True))
+COUNT_GLOBALS = tuple((same, False, count, False) for count in (1, 2) for same in (True, False))
 
 
 def joint_points(profile: str):
     tables, sm = tables_for(profile)
     reps = class_representatives(sm)
-    per_object = list(itertools.product(reps, FLAGS, (False, True)))
-    for (ov_a, fl_a, near_a), (ov_b, fl_b, near_b) in itertools.product(per_object, repeat=2):
-        a = make_object("a", "cam1", ov_a, fl_a, ("b",) if near_a else ())
-        b1 = make_object("b", "cam1", ov_b, fl_b, ("a",) if near_b else ())
-        b2 = make_object("b", "cam2", ov_b, fl_b, ("a",) if near_b else ())
-        for same, decl, count, cfz in JOINT_GLOBALS:
-            facts = AbstractInput((a, b1 if same else b2), people_count=count, counts_fresh_zero=cfz,
-                                  people_excluded_declared=decl)
-            yield SAFE_MACHINE, facts, PLAIN_TIMING
+    for flags, globals_ in ((FLAGS, NO_COUNT_GLOBALS), (COUNT_FLAGS, COUNT_GLOBALS)):
+        per_object = list(itertools.product(reps, flags, (False, True)))
+        for (ov_a, fl_a, near_a), (ov_b, fl_b, near_b) in itertools.product(per_object, repeat=2):
+            a = make_object("a", "cam1", ov_a, fl_a, ("b",) if near_a else ())
+            b1 = make_object("b", "cam1", ov_b, fl_b, ("a",) if near_b else ())
+            b2 = make_object("b", "cam2", ov_b, fl_b, ("a",) if near_b else ())
+            for same, decl, count, cfz in globals_:
+                facts = AbstractInput((a, b1 if same else b2), people_count=count, counts_fresh_zero=cfz,
+                                      people_excluded_declared=decl)
+                yield SAFE_MACHINE, facts, PLAIN_TIMING
 
 
 HOLD, CYCLE = 1_000, 50

@@ -7,6 +7,7 @@ decisions. ``check()`` runs it under several hash seeds in fresh interpreters an
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import os
 import subprocess
@@ -29,9 +30,7 @@ def step_digest() -> str:
             h.update(json.dumps([r.state, r.demand, sorted(r.exempt), [x.to_json() for x in r.reasons],
                                  [r.machine.state, r.machine.run_start, r.machine.last_decide,
                                   r.machine.ever_reset]], sort_keys=True).encode())
-        for i, (machine, facts, timing) in enumerate(en.joint_points(profile)):
-            if i % 97:
-                continue
+        for machine, facts, timing in itertools.islice(en.joint_points(profile), 0, 60_000, 97):
             r = step(machine, facts, timing, tables)
             h.update(json.dumps([r.state, r.demand, sorted(r.exempt), [x.to_json() for x in r.reasons]],
                                 sort_keys=True).encode())

@@ -10,8 +10,9 @@ Readings chosen where DESIGN leaves room (each is stated in docs/PROOFS.md):
   H1 cancellation (a class label can only make decisions stricter; only a vetted exception candidate is not one).
 * *Zones.* An object's zone is the innermost machine layer any of its layers meets; an object meeting no machine
   layer is in the outermost "zone beyond the zones", so two such objects are in the same zone.
-* *Persons seen (F2).* A lower bound: the most non-exempt detected objects reported by any single source (sources
-  may see the same person); an unobserved region counts as none, because it may hide any number of people.
+* *Persons seen (F2).* A lower bound: the most non-exempt human or unclassified detections reported by any single
+  source (sources may see the same person); an unobserved region counts as none, because it may hide any number
+  of people, and a labelled vehicle or machine as none, because it is no person.
 """
 from __future__ import annotations
 
@@ -65,6 +66,7 @@ class Obj:
     det: Any            # H3: a fresh person detector covers it
     near: tuple         # near[j]: object j is within the human stop-layer distance of this one (H1)
     src: Any            # index of the reporting source (F2 counts per source)
+    counts: Any = False  # F2: a human or unclassified detection, which may account for a counted person
 
 
 @dataclass
@@ -182,9 +184,9 @@ def exemptions(ops, pt: Point, faults=frozenset()):
 
 
 def persons_seen(ops, pt: Point, exempt):
-    """F2: a lower bound of the people seen (most non-exempt detected objects from any one source)."""
+    """F2: a lower bound of the people seen (most non-exempt human/unclassified detections from any one source)."""
     n = len(pt.objects)
-    per_source = [ops.Sum([ops.If(ops.And(o.src == s, ops.Not(o.unobserved), ops.Not(exempt[i])), 1, 0)
+    per_source = [ops.Sum([ops.If(ops.And(o.src == s, o.counts, ops.Not(o.unobserved), ops.Not(exempt[i])), 1, 0)
                            for i, o in enumerate(pt.objects)]) for s in range(n)]
     return ops.Max(0, *per_source)
 

@@ -21,7 +21,7 @@ def sym_point(n_objects: int, n_machine: int, n_object: int, tag: str = "") -> t
         near = tuple(B(f"o{i}.near{j}") if j != i else False for j in range(n_objects))
         objects.append(Obj(ov=ov, merged=B(f"o{i}.merged"), human=B(f"o{i}.human"),
                            unobserved=B(f"o{i}.unobserved"), candidate=B(f"o{i}.candidate"), det=B(f"o{i}.det"),
-                           near=near, src=I(f"o{i}.src")))
+                           near=near, src=I(f"o{i}.src"), counts=B(f"o{i}.counts")))
     pt = Point(n_machine, n_object, objects,
                clock_fault=B("clock_fault"), lost=B("lost"), stale=B("stale"), overspeed=B("overspeed"),
                has_count=B("has_count"), count=I("count"), cfz=B("cfz"), decl=B("decl"),
@@ -40,6 +40,7 @@ def domain(pt: Point) -> list:
          z3.Implies(pt.cfz, z3.And(pt.has_count, pt.count == 0))]  # "every count source fresh and zero"
     for o in pt.objects:
         c += [o.src >= 0, o.src < max(n, 1)]
+        c.append(z3.Implies(o.unobserved, z3.Not(o.counts)))   # abstract(): an unobserved region is no detection
     return c
 
 
@@ -64,7 +65,7 @@ def point_of(machine, facts, timing, n_machine: int, n_object: int) -> Point:
         ov = {(m, k): (m, k) in o.overlaps for m in range(n_machine) for k in range(n_object)}
         objects.append(Obj(ov=ov, merged=o.merged, human=o.human, unobserved=o.unobserved, candidate=o.candidate,
                            det=o.detector_covers, near=tuple(j in o.near for j in idents),
-                           src=sources.index(o.source)))
+                           src=sources.index(o.source), counts=o.counts_as_person))
     return Point(n_machine, n_object, objects,
                  clock_fault=facts.clock_fault, lost=bool(facts.lost_sources), stale=bool(facts.stale_sources),
                  overspeed=facts.overspeed, has_count=facts.people_count is not None,

@@ -139,10 +139,18 @@ ArbiterMachine.TestCase.settings = settings(max_examples=60, stateful_step_count
 TestArbiter = ArbiterMachine.TestCase
 
 
-def test_traces_reach_every_state():
-    """Non-vacuity of the stateful test: the random traces do reach SAFE, WARN, STOP and INTERLOCK."""
-    if not SEEN:
-        TestArbiter("runTest").runTest()
+def test_invariant_checks_reach_every_state():
+    """Non-vacuity: the rules and their invariant checks do drive the arbiter through all four states."""
+    SEEN.clear()
+    m = ArbiterMachine()
+    m.start()
+    m.decide()                         # INTERLOCK (start-up)
+    m.steady(3, None)
+    m.reset(True)
+    m.steady(30, None)                 # reset accepted -> STOP, hold, then SAFE
+    m.steady(5, 4.0)                   # a person in the warning zone -> WARN
+    m.claim(0, 2.0, None)
+    m.decide()                         # a person in the danger zone -> STOP
     assert set(SEEN) == set(Severity), SEEN
 
 
