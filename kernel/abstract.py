@@ -60,6 +60,22 @@ class Abstraction:
     observed_empty: bool = False                                 # no object, no unobserved watched cell
 
 
+def cells_inside_circle(grid, cx: float, cy: float, r: float) -> int:
+    """Cells wholly inside a disc, row by row: a square is inside a disc iff its corners are, and in a row band the
+    narrowest chord is at the band edge farthest from the centre. Exact, and O(rows) on every decision."""
+    mask = 0
+    for row in range(max(grid.row_of(cy - r), 0), min(grid.row_of(cy + r), grid.nrows - 1) + 1):
+        y0 = grid.ymin + row * grid.res
+        far = max(abs(y0 - cy), abs(y0 + grid.res - cy))
+        if far >= r:
+            continue
+        half = math.sqrt(r * r - far * far)
+        col0 = math.ceil((cx - half - grid.xmin) / grid.res - 1e-9)
+        col1 = math.floor((cx + half - grid.xmin) / grid.res + 1e-9) - 1
+        mask |= grid.span_mask(row, col0, col1)
+    return mask
+
+
 def cells_inside(grid, shape: Shape) -> int:
     """Cells wholly inside a shape: used wherever cells are exempted from watching (the masked envelope, an exempt
     vehicle's shadow allowance), so that never more than the configured region is left blind."""
@@ -124,7 +140,10 @@ class MachineLayers:
             return
         spec = cfg.machine
         body = oriented_rectangle(report.x, report.y, report.heading_rad, spec.length_m, spec.width_m)
-        speed = max(report.speed_mps, ctx.permitted_speed_mps)       # T2: max(reported, permitted)
+        # T2: max(reported, permitted). The speed SAFE permits is used whatever the current state: a larger
+        # stretch only over-approximates, and layers that shrank when WARN lowered the speed would let the
+        # decision chatter between WARN and SAFE every cycle.
+        speed = max(report.speed_mps, ctx.permitted_speed_mps, cfg.safe_speed * cfg.machine.max_speed_mps)
         layers = machine_blockade(body, report.heading_rad, speed, spec.reaction_time_s, spec.deceleration_mps2,
                                   spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s)
         self.shapes = (layers.object, layers.stop, layers.warning)
@@ -306,7 +325,7 @@ def judge_candidate(s: Seen, cfg: CellConfig, ctx: Context, geo: CellGeometry, l
     if rule is None:
         return
     cx, cy = s.obj.body.centroid()
-    allowance = cells_inside(cfg.grid, Shape.circle(cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m))
+    allowance = cells_inside_circle(cfg.grid, cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m)
     s.shadow = s.obj.cells & ~allowance
     s.cells = s.obj.cells & allowance
     fits = contains(Shape.circle(cx, cy, rule.envelope_radius_m), s.obj.body)
@@ -399,12 +418,15 @@ def near_objects(s: Seen, seen: list[Seen], regions, geo: CellGeometry) -> froze
 
 
 def detector_covers(s: Seen, cfg: CellConfig, ctx: Context) -> bool:
-    """H3: every cell of the object lies in the coverage of some fresh person detector."""
+    """H3: a fresh person detector covers the object: every cell wholly inside its body, and the cell of its
+    centroid (so the requirement is never empty). Its shadow is not part of it: the shadow within the configured
+    allowance is the stated blind region of the exception, and beyond it stays unknown (V1)."""
     covered = 0
     for claim in fresh_claims(cfg, ctx, "person_detector"):
         covered |= claim.body.coverage
-    needed = cfg.grid.mask_of(s.obj.body) | s.cells
-    return covered != 0 and needed & ~covered == 0
+    centre = cfg.grid.cell_index(*s.obj.body.centroid())
+    needed = cells_inside(cfg.grid, s.obj.body) | (1 << centre if centre is not None else 0)
+    return centre is not None and needed & ~covered == 0
 
 
 def tag_outside(reading, layers: MachineLayers) -> bool:

@@ -201,6 +201,9 @@ class Arbiter:
             tag = abstraction.tag_of.get(ident)
             if tag:
                 self._exceptions.setdefault(tag, now)
+        for obj in abstraction.facts.objects:
+            if obj.human and obj.tag and self.config.exception_for(obj.tag):
+                self._expired.add(obj.tag)      # H1: a tag matched to a human loses its exception until it leaves
         for tag, started in sorted(self._exceptions.items()):
             rule = self.config.exception_for(tag)
             if rule is not None and now - started >= rule.max_duration_ns:
