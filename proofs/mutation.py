@@ -54,7 +54,8 @@ def main() -> int:
     for status in res.values():
         counts[status] = counts.get(status, 0) + 1
     killed = counts.get("killed", 0) + counts.get("timeout", 0)
-    survived = sorted(n for n, s in res.items() if s == "survived")
+    # a mutant no selected test reaches ("no tests") is as alive as a survivor: it counts against the score
+    survived = sorted(n for n, s in res.items() if s in ("survived", "no tests"))
     tested = killed + len(survived)
     score = 100.0 * killed / tested if tested else 0.0
     print(f"mutants: {len(res)}  " + "  ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
@@ -63,7 +64,7 @@ def main() -> int:
     known = explained()
     unexplained = [n for n in survived if n not in known]
     for n in survived:
-        print(f"  survived: {n}{'' if n in known else '   <- unexplained'}")
+        print(f"  {res[n]}: {n}{'' if n in known else '   <- unexplained'}")
     print(f"survivors: {len(survived)}, explained in docs/PROOFS.md: {len(survived) - len(unexplained)}, "
           f"unexplained: {len(unexplained)}")
     return 1 if unexplained or not finished else 0
