@@ -17,7 +17,8 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from models.geometry import Shape, _finite, _non_negative
+from models.checks import finite as _finite, non_negative as _non_negative, positive as _positive
+from models.geometry import Shape
 
 
 class Layer(IntEnum):
@@ -47,11 +48,6 @@ class Blockade:
         raise ValueError(f"unknown blockade layer {l!r}")
 
 
-def _positive(value: object, what: str) -> float:
-    value = _finite(value, what)
-    if value <= 0:
-        raise ValueError(f"{what} must be > 0, got {value}")
-    return value
 
 
 def person_blockade(body: Shape, approach_speed_mps: float, response_time_s: float, warning_margin_m: float,

@@ -22,6 +22,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterable
 
+from models.checks import finite as _finite, non_negative as _non_negative
+
 Point = tuple[float, float]
 
 EPS = 1e-9           # metres: a computed gap this small reads as contact (over-approximate, never under)
@@ -32,21 +34,8 @@ CONTAIN_TOL = 1e-12  # metres: rounding slack accepted by contains(); << EPS, so
 # validation and small vector helpers
 
 
-def _finite(value: object, what: str) -> float:
-    """A finite real number as float, or ValueError naming the offending quantity."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{what} must be finite, got {value}")
-    return value
 
 
-def _non_negative(value: object, what: str) -> float:
-    value = _finite(value, what)
-    if value < 0:
-        raise ValueError(f"{what} must be >= 0, got {value}")
-    return value
 
 
 def _cross(o: Point, a: Point, b: Point) -> float:

@@ -9,33 +9,18 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from models.checks import finite as _finite, non_negative as _non_negative, positive as _positive
+
 K_WALK_MM_S = 2000.0   # ISO 13855 first-step approach speed for a normal approach (hand / body)
 K_BODY_MM_S = 1600.0   # ISO 13855 walking speed (seed 001 §2.1: "the speed of the average human K ... 1.6 m/s")
 D_MAX_MM = 40.0        # the 2000 / 1600 two-step rule with C = 8 (d - 14) holds for detection capability d <= 40 mm
 H_MAX_MM = 1000.0      # highest detection plane for a horizontal approach
 
 
-def _finite(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{what} must be finite, got {value}")
-    return value
 
 
-def _non_negative(value: object, what: str) -> float:
-    value = _finite(value, what)
-    if value < 0:
-        raise ValueError(f"{what} must be >= 0, got {value}")
-    return value
 
 
-def _positive(value: object, what: str) -> float:
-    value = _finite(value, what)
-    if value <= 0:
-        raise ValueError(f"{what} must be > 0, got {value}")
-    return value
 
 
 def c_intrusion_mm(d_mm: float) -> float:

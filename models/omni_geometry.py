@@ -29,19 +29,14 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
+from models.checks import finite as _finite
+
 Point = tuple[float, float]
 TWO_PI = 2.0 * math.pi
 MAX_PIECE_RAD = math.pi / 2   # one wedge triangle spans at most 90 degrees
 OCTAGON = 8                   # sides of the polygon circumscribing the margin disc
 
 
-def _finite(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{what} must be finite, got {value}")
-    return value
 
 
 def _positive_int(value: object, what: str) -> int:

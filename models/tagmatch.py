@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from models.geometry import Shape, _finite, _non_negative, point_distance
+from models.checks import finite as _finite, non_negative as _non_negative
+from models.geometry import Shape, point_distance
 
 
 def match_radius(dispersion_m: float, camera_error_m: float, max_speed_mps: float, age_s: float) -> float:
