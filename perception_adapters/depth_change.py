@@ -29,8 +29,15 @@ Coverage (DESIGN §3 "Coverage"): for every pixel the adapter knows, from the po
 A pixel *looks at* that cell when the reference shows the floor there (or is NaN: unknown counts against the cell);
 pixels that end on the static scene (walls, fixtures) occlude their cell. A cell is covered when at least
 ``coverage_min_fraction`` of the pixels looking at it are resolved this frame - valid and unchanged (floor seen), or
-part of a reported object (the view ends on it). Each object's ``cells`` are its footprint cells plus the floor cells
-its body shadows; they are always part of the coverage.
+part of a reported object (the view ends on it). With ``speckle_rule`` an unresolved pixel counts against its cell
+only where it can belong to the image of an object the blob rule guarantees (inside, or within reach of, a fully
+unresolved block every such image contains); isolated speckle is discounted, and a cell still needs one resolved
+pixel (docs/perception-seed001.md "Coverage" has the argument). Each object's ``cells`` are its footprint cells, the
+floor cells its body shadows and the cells of its lone silhouette pixels; they are always part of the coverage.
+
+Footprints (``_footprint``): the hull of the core points' vertical projection plus the hidden depth, clipped to the
+floor rectangle exactly in float64 (``clip_to_rect``). Silhouette pixels with no changed neighbour near their own
+depth (background noise past the gate next to the body) give cells, not footprint geometry.
 
 Reference refresh (seed 001 §4, lighting drift): after ``refresh_after_empty_ns`` of frames with no reported object,
 the pixels that are valid and within the noise gate are copied from the current frame into the reference. A frame
@@ -38,6 +45,7 @@ with any reported object resets the timer; pixels past the gate are never absorb
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -58,6 +66,8 @@ NOISE_GATE_M = 0.3   # seed 001 §3.2: "An experimentally minimum change value f
 MIN_RANGE_M = 0.2    # seed 001 §3.1: the ZED measures depth from 0.2 m
 _PIXEL_CORNERS = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
 _NEIGHBOURS = np.ones((3, 3), np.uint8)
+_RING_DY = np.array([[-1, -1, -1, 0, 0, 1, 1, 1]])
+_RING_DX = np.array([[-1, 0, 1, -1, 1, -1, 0, 1]])
 
 
 def _column_min(a: np.ndarray) -> np.ndarray:
@@ -69,6 +79,97 @@ def _column_max(a: np.ndarray) -> np.ndarray:
     return np.array([a[:, i].max() for i in range(a.shape[1])])
 
 
+@functools.lru_cache(maxsize=32)
+def _disc_block(L: float, samples: int = 32) -> tuple[int, int]:
+    """The largest block (w, h), w >= h, such that every disc of diameter L, wherever it lies on the pixel grid,
+    contains all pixel centres of a w x h or an h x w block.
+
+    Checked over disc centres sampled every 1/``samples`` pixel: any centre lies within
+    delta = sqrt(2) / (2 samples) of a sample, so a disc of radius L/2 there contains the sample's disc of radius
+    L/2 - delta; the check uses that smaller radius, so it holds for every position, not just the samples.
+    """
+    delta = math.sqrt(2) / 2 / samples
+    rho = L / 2 - delta
+    R = int(math.ceil(L)) + 1
+    off = np.arange(-R, R + 1)
+    c = (np.arange(samples) + 0.5) / samples
+    cx, cy = (a.ravel() for a in np.meshgrid(c, c))
+    dx = off[None, None, :] - cx[:, None, None]
+    dy = off[None, :, None] - cy[:, None, None]
+    content = (dx * dx + dy * dy) <= rho * rho                      # (sample, row, col)
+    sat = np.zeros((content.shape[0], content.shape[1] + 1, content.shape[2] + 1), np.int32)
+    sat[:, 1:, 1:] = content.cumsum(1).cumsum(2)
+
+    def fits(w: int, h: int) -> np.ndarray:
+        win = sat[:, h:, w:] - sat[:, :-h, w:] - sat[:, h:, :-w] + sat[:, :-h, :-w]
+        return (win == w * h).any(axis=(1, 2))
+
+    best, key = (1, 1), (1, 1)
+    for w in range(1, 2 * R + 1):
+        for h in range(1, w + 1):
+            if (w * h, w) > key and (fits(w, h) | fits(h, w)).all():
+                best, key = (w, h), (w * h, w)
+    return best
+
+
+def _merge_boxes(boxes: np.ndarray) -> list[tuple[int, int, int, int]]:
+    """Union overlapping boxes (x0, y0, x1, y1) until none overlap."""
+    out = [list(map(int, b)) for b in boxes]
+    merged = True
+    while merged:
+        merged = False
+        result = []
+        for b in out:
+            for r in result:
+                if b[0] < r[2] and r[0] < b[2] and b[1] < r[3] and r[1] < b[3]:
+                    r[0], r[1], r[2], r[3] = min(r[0], b[0]), min(r[1], b[1]), max(r[2], b[2]), max(r[3], b[3])
+                    merged = True
+                    break
+            else:
+                result.append(b)
+        out = result
+    return [tuple(b) for b in out if b[2] > b[0] and b[3] > b[1]]
+
+
+def _dedupe(poly: np.ndarray) -> np.ndarray:
+    """Drop repeated consecutive vertices (the polygon is closed: the last one is compared with the first)."""
+    poly = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+    if len(poly) < 2:
+        return poly
+    keep = np.any(poly != np.roll(poly, 1, axis=0), axis=1)
+    return poly[keep] if keep.any() else poly[:1]
+
+
+def clip_to_rect(poly, xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
+    """A convex polygon (N, 2) intersected with the rectangle [xmin, xmax] x [ymin, ymax], in float64
+    (Sutherland-Hodgman). A vertex created on a clipping line gets that line's coordinate exactly, and the result
+    is clamped into the rectangle, so every point is inside it. Empty (0, 2) when they do not meet."""
+    arr = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+    if len(arr) and arr[:, 0].min() >= xmin and arr[:, 0].max() <= xmax and arr[:, 1].min() >= ymin \
+            and arr[:, 1].max() <= ymax:
+        return _dedupe(arr)                                   # wholly inside: nothing to clip
+    pts = [(float(px), float(py)) for px, py in np.asarray(poly, dtype=np.float64).reshape(-1, 2)]
+    for axis, bound, upper in ((0, xmin, False), (0, xmax, True), (1, ymin, False), (1, ymax, True)):
+        if not pts:
+            break
+        out = []
+        for i in range(len(pts)):
+            a, b = pts[i - 1], pts[i]
+            a_in = a[axis] <= bound if upper else a[axis] >= bound
+            b_in = b[axis] <= bound if upper else b[axis] >= bound
+            if a_in != b_in:
+                t = (bound - a[axis]) / (b[axis] - a[axis])
+                other = a[1 - axis] + t * (b[1 - axis] - a[1 - axis])
+                out.append((bound, other) if axis == 0 else (other, bound))
+            if b_in:
+                out.append(b)
+        pts = out
+    if not pts:
+        return np.zeros((0, 2))
+    arr = np.clip(np.array(pts, dtype=np.float64), (xmin, ymin), (xmax, ymax))
+    return _dedupe(arr)
+
+
 @dataclass(frozen=True)
 class DepthChangeConfig:
     noise_gate_m: float = NOISE_GATE_M
@@ -78,8 +179,10 @@ class DepthChangeConfig:
     min_blob_px: int = 6                      # core pixels; above isolated noise clusters
     bridge_px: int = 2                        # NaN pixels within this many pixels of a change join its blob
     coverage_min_fraction: float = 0.8        # resolved share of a cell's pixels for the cell to count as seen
+    speckle_rule: bool = True                 # unresolved pixels that cannot hide a capability object don't count
     floor_tolerance_m: float = 0.10           # reference point this close to the floor plane counts as floor
     hidden_depth_m: float = 0.30              # the body behind its visible surface, added away from the camera
+    surface_step_m: float = NOISE_GATE_M      # silhouette pixels need a changed neighbour this close in depth
     footprint_margin_m: float = 0.05          # ``radius`` of each footprint (depth noise, pixel size)
     max_footprint_points: int = 16            # more hull points -> the hull's minimum-area rectangle (contains it)
     max_objects: int = 32                     # more blobs -> the farthest are dropped and their cells uncovered
@@ -97,6 +200,8 @@ class DepthChangeConfig:
             raise ValueError("reference refresh time must be > 0 (0 is never 'disabled')")
         if self.binarize not in ("gate", "seed_otsu"):
             raise ValueError("binarize must be 'gate' or 'seed_otsu'")
+        if not self.surface_step_m > 0:
+            raise ValueError("surface step must be > 0")
         if self.max_objects < 1 or self.max_footprint_points < 3 or self.bridge_px < 0 or self.min_blob_px < 1:
             raise ValueError("max_objects >= 1, max_footprint_points >= 3, bridge_px >= 0, min_blob_px >= 1")
 
@@ -140,6 +245,7 @@ class _Reference:
     floor_px: np.ndarray     # (H, W) uint8 255 where the pixel looks at a floor cell (floor or NaN in reference)
     cell_of_px: np.ndarray   # (H, W) int32 floor cell the pixel's ray meets, -1 if none / occluded
     expected: np.ndarray     # (ncells,) int64 pixels looking at each cell
+    cell_box: np.ndarray     # (ncells, 4) int64 x0, y0, x1, y1 (exclusive) of the pixels looking at each cell
 
 
 class DepthChangeAdapter:
@@ -161,8 +267,25 @@ class DepthChangeAdapter:
         self._z_min, self._z_max = MIN_RANGE_M, float(self.max_change_m)
         self._ref: _Reference | None = None
         self._empty_since_ns: int | None = None
+        self.hiding_disc_px, self._hiding_block, self._hiding_reach = self._hiding_geometry()
 
     # -- set-up -------------------------------------------------------------------------------------------------
+
+    def _hiding_geometry(self) -> tuple[float, tuple[int, int], int]:
+        """The speckle rule's sizes (docs/perception-seed001.md "Coverage").
+
+        L: the image diameter, in pixels, of the smallest object the blob rule guarantees (at least the effective
+        detection capability max(detection_capability_m, sqrt(min_blob_px / min_valid_fraction) z / f) in every
+        direction), at the farthest depth the adapter accepts and the shorter focal length. Wherever such an
+        object's image lies, it contains every pixel centre within L/2 of its centre, and (``_disc_block``) a
+        w x h or an h x w block of pixels. Returns L, (w, h), and how far (Chebyshev, in pixels) the rest of the
+        disc can reach beyond the block: floor(L) + 1 - min(w, h).
+        """
+        cfg = self.config
+        f = min(self.intrinsics.fx, self.intrinsics.fy)
+        L = max(cfg.detection_capability_m * f / self.max_change_m, math.sqrt(cfg.min_blob_px / cfg.min_valid_fraction))
+        w, h = _disc_block(round(L, 6))
+        return L, (w, h), int(math.floor(L)) + 1 - h
 
     def _room_max_change(self) -> float:
         g = self.grid
@@ -206,8 +329,16 @@ class DepthChangeAdapter:
         cell_of_px = np.where(looks, self._floor_cell, -1).astype(np.int32)
         expected = np.bincount(cell_of_px[looks], minlength=self.grid.ncells).astype(np.int64)
         valid = cv2.inRange(np.ascontiguousarray(z), self._z_min, self._z_max)
+        ys, xs = np.nonzero(looks)
+        cells = cell_of_px[ys, xs]
+        box = np.zeros((self.grid.ncells, 4), np.int64)
+        box[:, 0], box[:, 1] = z.shape[1], z.shape[0]
+        np.minimum.at(box[:, 0], cells, xs)
+        np.minimum.at(box[:, 1], cells, ys)
+        np.maximum.at(box[:, 2], cells, xs + 1)
+        np.maximum.at(box[:, 3], cells, ys + 1)
         self._ref = _Reference(ref, np.ascontiguousarray(z), valid, looks.astype(np.uint8) * 255, cell_of_px,
-                               expected)
+                               expected, box)
 
     @property
     def reference(self) -> np.ndarray | None:
@@ -341,40 +472,88 @@ class DepthChangeAdapter:
         k, (x, y, w, h) = found[0], found[1]
         inside = labels[y:y + h, x:x + w] == k
         core = inside & (masks["core"][y:y + h, x:x + w] > 0)
-        return inside, xyz[y:y + h, x:x + w][core].astype(np.float64)
+        return inside, core, xyz[y:y + h, x:x + w][core].astype(np.float64)
+
+    def _lone_pixels(self, xyz, masks, found, changed: np.ndarray, core: np.ndarray) -> np.ndarray:
+        """Core pixels on the blob's silhouette with no changed neighbour within ``surface_step_m`` in depth (as a
+        z step, like the gate): one pixel the noise pushed past the gate next to the body, sitting on the background
+        behind it. They give no footprint geometry; the caller attributes their cells to the object instead.
+        (A changed 8-neighbour of a blob pixel is in the same blob.)"""
+        x, y, w, h = found[1]
+        interior = cv2.erode(changed.view(np.uint8), _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        ys, xs = np.nonzero(core & (interior == 0))
+        lone = np.zeros(core.shape, bool)
+        if ys.size == 0:
+            return lone
+        H, W = self.intrinsics.height, self.intrinsics.width
+        gy, gx = ys + y, xs + x
+        yy, xx = gy[:, None] + _RING_DY, gx[:, None] + _RING_DX          # (edge pixels, 8 neighbours)
+        ok = (yy >= 0) & (yy < H) & (xx >= 0) & (xx < W)
+        np.clip(yy, 0, H - 1, out=yy)
+        np.clip(xx, 0, W - 1, out=xx)
+        tol = self.config.surface_step_m / self._axis_scale[gy, gx]
+        with np.errstate(invalid="ignore"):
+            near = np.abs(xyz[yy, xx, 2] - xyz[gy, gx, 2][:, None]) <= tol[:, None]
+        supported = (ok & near & (masks["changed"][yy, xx] > 0)).any(axis=1)
+        lone[ys[~supported], xs[~supported]] = True
+        return lone
 
     def _nearest_distance(self, xyz, labels, found) -> float:
         x, y, w, h = found[1]
-        _, pts = self._blob_pixels(xyz, labels, self._last_masks, found)
+        _, _, pts = self._blob_pixels(xyz, labels, self._last_masks, found)
         diff = pts - self.robot_in_camera
         d2 = np.einsum("ij,ij->i", diff, diff)
         return float(np.sqrt(d2.min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
         k, (x, y, w, h), mean_z = found
-        inside, pts = self._blob_pixels(xyz, labels, masks, found)
-        n_changed = int(np.count_nonzero(inside & (masks["changed"][y:y + h, x:x + w] > 0)))
+        inside, core, pts = self._blob_pixels(xyz, labels, masks, found)
+        changed = inside & (masks["changed"][y:y + h, x:x + w] > 0)
+        n_changed = int(np.count_nonzero(changed))
         diff = pts - self.robot_in_camera                                   # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
         d = np.sqrt(np.einsum("ij,ij->i", diff, diff))                      # eq. 10, over the blob's core points
         i = int(np.argmin(d))
         cell_pts = self.pose.to_cell(pts)
         nearest = cell_pts[i]
-        footprint = self._footprint(cell_pts[:, :2])
+        lone = self._lone_pixels(xyz, masks, found, changed, core)
+        lone_cells = 0
+        geometry = cell_pts
+        if lone.any():
+            keep = ~lone[core]                                  # same order as pts (row-major over the core)
+            if keep.any():
+                geometry = cell_pts[keep]
+                lone_cells = self._point_cells(cell_pts[~keep, :2])
+        footprint = self._footprint(geometry[:, :2])
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
-        cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells
-        lo, hi = _column_min(cell_pts), _column_max(cell_pts)
+        cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells | lone_cells
+        lo, hi = _column_min(geometry), _column_max(geometry)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
         return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(np.count_nonzero(inside)) - n_changed, mean_z,
                          tuple(float(v) for v in nearest), float(d[i]), floor_d,
                          tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
 
+    def _point_cells(self, xy: np.ndarray) -> int:
+        """Floor cells within ``footprint_margin_m`` of each point (the square around it); off-floor parts ignored."""
+        g, r = self.grid, self.config.footprint_margin_m
+        mask = 0
+        for px, py in xy:
+            c0, c1 = max(g.col_of(px - r), 0), min(g.col_of(px + r), g.ncols - 1)
+            r0, r1 = max(g.row_of(py - r), 0), min(g.row_of(py + r), g.nrows - 1)
+            for row in range(r0, r1 + 1):
+                if c0 <= c1:
+                    mask |= g.span_mask(row, c0, c1)
+        return mask
+
     def _footprint(self, xy: np.ndarray) -> list[tuple[float, float]]:
         """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
-        (the unseen back of the body), clipped to the floor area.
+        (the unseen back of the body), clipped to the floor area in float64.
 
         The hull is taken of the projection rasterised at <= 1 cm (each occupied raster cell by its four corners),
-        so it contains the exact hull; over ``max_footprint_points`` vertices -> its minimum-area rectangle.
+        so it contains the exact hull. Every vertex is a measured point moved by at most one raster cell or the
+        hidden depth: the footprint is bounded by the camera's range, never by a ray reaching for the horizon.
+        Over ``max_footprint_points`` vertices -> the clipped polygon's minimum-area rectangle, clipped again (and,
+        should that still be too many, its axis-aligned box); all three contain the polygon they replace.
         """
         lo = _column_min(xy)
         res = max(0.01, float((_column_max(xy) - lo).max()) / 256)
@@ -383,20 +562,27 @@ class DepthChangeAdapter:
         raster[q[:, 1], q[:, 0]] = 255
         contours, _ = cv2.findContours(raster, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         vertices = cv2.convexHull(np.vstack(contours).reshape(-1, 2)).reshape(-1, 2)
-        corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res + lo
-        view = corners.mean(axis=0) - self.pose.position[:2]
+        corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res     # float64, local to lo
+        view = corners.mean(axis=0) + lo - self.pose.position[:2]
         view *= self.config.hidden_depth_m / max(math.hypot(view[0], view[1]), 1e-9)
-        poly = cv2.convexHull(np.vstack([corners, corners + view]).astype(np.float32)).reshape(-1, 2)
+        local = np.vstack([corners, corners + view])
+        # hull indices from float32 local coordinates (metres from lo: rounding ~1e-7 m), vertices in float64
+        idx = cv2.convexHull(local.astype(np.float32), returnPoints=False).reshape(-1)
+        poly = local[idx] + lo
         g = self.grid
-        floor = np.array([[g.xmin, g.ymin], [g.xmax, g.ymin], [g.xmax, g.ymax], [g.xmin, g.ymax]], np.float32)
-        if len(poly) >= 3:
-            _, clipped = cv2.intersectConvexConvex(poly, floor)
-            if clipped is not None and len(clipped) >= 1:
-                poly = clipped.reshape(-1, 2)
-        poly = np.clip(poly, floor[0], floor[2])
-        if len(poly) > self.config.max_footprint_points:
-            poly = np.clip(cv2.boxPoints(cv2.minAreaRect(poly)), floor[0], floor[2])
-        return [(float(px), float(py)) for px, py in poly]
+        box = (g.xmin, g.ymin, g.xmax, g.ymax)
+        clipped = clip_to_rect(poly, *box)
+        if len(clipped) == 0:          # the body lies wholly off the floor area: its nearest edge points
+            clipped = _dedupe(np.clip(poly, (g.xmin, g.ymin), (g.xmax, g.ymax)))
+        if len(clipped) > self.config.max_footprint_points:
+            c = clipped.mean(axis=0)
+            rect = cv2.boxPoints(cv2.minAreaRect((clipped - c).astype(np.float32))).astype(np.float64) + c
+            clipped = clip_to_rect(rect, *box)
+            if len(clipped) > self.config.max_footprint_points or len(clipped) == 0:
+                clipped = np.array([[poly[:, 0].min(), poly[:, 1].min()], [poly[:, 0].max(), poly[:, 1].min()],
+                                    [poly[:, 0].max(), poly[:, 1].max()], [poly[:, 0].min(), poly[:, 1].max()]])
+                clipped = _dedupe(np.clip(clipped, (g.xmin, g.ymin), (g.xmax, g.ymax)))
+        return [(float(px), float(py)) for px, py in clipped]
 
     def _cells_mask(self, cells: np.ndarray) -> int:
         bits = np.zeros(self.grid.ncells, np.uint8)
@@ -404,22 +590,77 @@ class DepthChangeAdapter:
         return int.from_bytes(np.packbits(bits, bitorder="little").tobytes(), "little")
 
     def _coverage(self, labels, masks, listed: Sequence[int], blobs: Sequence[DepthBlob]) -> int:
-        """Cells whose looking pixels are resolved (floor seen unchanged, or view ending on a listed object)."""
+        """Cells whose looking pixels are resolved (floor seen unchanged, or view ending on a listed object).
+
+        With ``speckle_rule``, an unresolved pixel counts against its cell only where it could be part of the image
+        of an object the blob rule guarantees: inside, or within reach of, a fully unresolved block of
+        ``_hiding_block`` pixels. Isolated speckle (a hole narrower or shorter than that block) is discounted; a
+        cell still needs one resolved pixel of its own."""
         ref = self._ref
-        not_seen = cv2.bitwise_and(ref.floor_px, cv2.bitwise_not(masks["unchanged"]))
+        unresolved_px = cv2.bitwise_not(masks["unchanged"])     # NaN, changed, out of range
         for k, blob in zip(listed, blobs):                     # the view ends on a listed object: resolved
             x, y, w, h = blob.bbox
-            not_seen[y:y + h, x:x + w][labels[y:y + h, x:x + w] == k] = 0
-        pts = cv2.findNonZero(not_seen)
-        unresolved = np.zeros(self.grid.ncells, np.int64)
-        if pts is not None:
-            unresolved = np.bincount(ref.cell_of_px[pts[:, 0, 1], pts[:, 0, 0]], minlength=self.grid.ncells)
+            unresolved_px[y:y + h, x:x + w][labels[y:y + h, x:x + w] == k] = 0
+        unresolved = self._per_cell(cv2.bitwise_and(ref.floor_px, unresolved_px))
         expected = ref.expected
-        covered = (expected > 0) & (expected - unresolved >= self.config.coverage_min_fraction * expected)
+        frac = self.config.coverage_min_fraction
+        covered = (expected > 0) & (expected - unresolved >= frac * expected)
+        if self.config.speckle_rule:
+            # only cells the plain rule leaves unresolved can change, and only if they saw something themselves
+            retry = np.flatnonzero((expected > 0) & ~covered & (unresolved < expected))
+            if retry.size:
+                counted = self._counted_unresolved(unresolved_px, retry)
+                covered[retry] = expected[retry] - counted[retry] >= frac * expected[retry]
         mask = int.from_bytes(np.packbits(covered.astype(np.uint8), bitorder="little").tobytes(), "little")
         for blob in blobs:
             mask |= blob.cells
         return mask
+
+    def _per_cell(self, px: np.ndarray) -> np.ndarray:
+        pts = cv2.findNonZero(px)
+        if pts is None:
+            return np.zeros(self.grid.ncells, np.int64)
+        return np.bincount(self._ref.cell_of_px[pts[:, 0, 1], pts[:, 0, 0]], minlength=self.grid.ncells)
+
+    def _counted_unresolved(self, unresolved_px: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Per cell (only ``cells`` are filled in): its looking pixels that could belong to a hidden object.
+
+        Worked out on crops around those cells' pixels, merged where they overlap. The margin keeps the crop's
+        border (treated as unresolved by the erosion, i.e. the cautious side) out of reach of the cells' pixels."""
+        ref = self._ref
+        H, W = unresolved_px.shape
+        m = 2 * max(self._hiding_block) + self._hiding_reach
+        boxes = ref.cell_box[cells] + np.array([-m, -m, m, m])
+        boxes = np.clip(boxes, 0, [W, H, W, H])
+        counted = np.zeros(self.grid.ncells, np.int64)
+        for x0, y0, x1, y1 in _merge_boxes(boxes):
+            hiding = self._hiding_pixels(unresolved_px[y0:y1, x0:x1])
+            if hiding is None:
+                continue
+            sel = cv2.bitwise_and(hiding, ref.floor_px[y0:y1, x0:x1])
+            pts = cv2.findNonZero(sel)
+            if pts is not None:
+                counted += np.bincount(ref.cell_of_px[y0:y1, x0:x1][pts[:, 0, 1], pts[:, 0, 0]],
+                                       minlength=self.grid.ncells)
+        return counted
+
+    def _hiding_pixels(self, unresolved_px: np.ndarray) -> np.ndarray | None:
+        """Unresolved pixels that can belong to a fully unresolved disc of diameter L: the pixels of every fully
+        unresolved w x h or h x w block, grown by the reach and kept where unresolved. None: no such block."""
+        w, h = self._hiding_block
+        g = self._hiding_reach
+        out = None
+        for bw, bh in {(w, h), (h, w)}:
+            anchors = cv2.erode(unresolved_px, np.ones((bh, bw), np.uint8))
+            if cv2.countNonZero(anchors) == 0:
+                continue
+            # erode marks p when the block [p - a, p - a + size) is unresolved (a = size // 2); dilating with the
+            # reflected anchor paints that block, and the extra g on every side paints the rest of the disc
+            kernel = np.ones((bh + 2 * g, bw + 2 * g), np.uint8)
+            anchor = (bw - 1 - bw // 2 + g, bh - 1 - bh // 2 + g)
+            grown = cv2.bitwise_and(cv2.dilate(anchors, kernel, anchor=anchor), unresolved_px)
+            out = grown if out is None else cv2.bitwise_or(out, grown)
+        return out
 
     def _maybe_refresh(self, xyz, masks, t_ns: int, anything_reported: bool) -> bool:
         """Seed 001 §4 reference refresh: only after ``refresh_after_empty_ns`` with nothing reported."""

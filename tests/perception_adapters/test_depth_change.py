@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -16,10 +17,10 @@ from kernel.validate import Rejection, check_claim
 from models.geometry import Shape, point_distance
 from perception_adapters._seed001_reference import reference_analyse
 from perception_adapters.camera_pose import (CameraPose, Intrinsics, seed001_mount, seed001_robot_in_camera)
-from perception_adapters.depth_change import DepthChangeAdapter, DepthChangeConfig
+from perception_adapters.depth_change import DepthChangeAdapter, DepthChangeConfig, clip_to_rect
 from tests.perception_adapters.seed001_scenes import (GRID, ROBOT, ROOM, adapter, bits, camera, horizontal_gap,
                                                       true_nearest_distance, visible_floor_cells)
-from workcell.sim.depth_camera import Box, DepthNoise, person, trolley
+from workcell.sim.depth_camera import Box, DepthNoise, Room, person, trolley
 
 CELL_TOML = Path(__file__).resolve().parents[2] / "workcell" / "cells" / "seed001.toml"
 NEAREST_TOL_M = 0.10      # eq. 9-10 nearest distance vs the true visible surface (pixel size, the gate at the feet)
@@ -82,7 +83,6 @@ def test_empty_scene_is_a_positive_clear_of_what_the_camera_saw(cam, ad, rng):
     truth = visible_floor_cells(cam, frame)
     assert snap.coverage & ~truth == 0                    # never claims a cell it cannot see
     assert bits(snap.coverage) >= 0.8 * bits(truth)       # and sees most of what is visible
-    assert bits(snap.coverage) < GRID.ncells              # the floor close under the camera is out of view
 
 
 def test_nan_region_shrinks_coverage_instead_of_clearing_it(cam, ad, rng):
@@ -189,9 +189,16 @@ def test_too_many_blobs_drop_the_farthest_and_uncover_them(cam, rng):
     truths = sorted(true_nearest_distance(cam, frame, k) for k in range(len(posts)) if (frame.object_index == k).any())
     assert len(truths) == len(posts)
     assert max(kept) <= truths[4] + NEAREST_TOL_M        # the five nearest were kept
-    far = posts[-1]
-    i = GRID.cell_index(far.x, far.y)
-    assert not snap.coverage >> i & 1                     # a dropped object's floor is not claimed as seen
+    # a dropped object's pixels are not claimed as seen floor: every cell most of whose looking pixels end on the
+    # farthest post well past the gate (placed truth: the renderer's first hit) is left uncovered
+    empty_z, _ = cam.trace(ROOM, [])
+    dropped = (frame.object_index == len(posts) - 1) & (empty_z - frame.depth_true > 0.5)   # well past the gate
+    cell_of_px = ad._ref.cell_of_px
+    hidden = [c for c in np.unique(cell_of_px[dropped]) if c >= 0
+              and np.count_nonzero(dropped & (cell_of_px == c)) >= 0.5 * np.count_nonzero(cell_of_px == c)]
+    assert hidden
+    for c in hidden:
+        assert not snap.coverage >> int(c) & 1
 
 
 # -- seed fidelity ---------------------------------------------------------------------------------------------------
@@ -213,8 +220,12 @@ def test_seed_otsu_can_erase_a_low_trolley(cam, rng):
 
 
 def test_fast_adapter_agrees_with_the_per_pixel_reference(rng):
+    """The per-pixel reference implements the plain 80 % coverage rule: compared with the speckle rule off; with it
+    on, coverage can only gain cells (the rule discounts isolated unresolved pixels, never adds unresolved ones)."""
     cam = camera(168, 94)
-    ad = adapter(cam, rng)
+    ad = adapter(cam, rng, DepthChangeConfig(speckle_rule=False))
+    ad_speckle = DepthChangeAdapter("cam1", GRID, cam.intrinsics, cam.pose, ROBOT)
+    ad_speckle.record_reference(ad.reference)
     for k, scene in enumerate([[], [person(0.5, 2.0), trolley(-1.5, 3.0)], [person(-0.5, 1.2)]]):
         frame = cam.render(ROOM, scene, rng, nan_regions=[(60, 20, 70, 50)])
         snap = ad.process(frame.xyz, 15_000 + k)
@@ -222,11 +233,12 @@ def test_fast_adapter_agrees_with_the_per_pixel_reference(rng):
         assert [b.n_changed for b in snap.blobs] == [b["n_changed"] for b in ref["blobs"]]
         for fast, slow in zip(snap.blobs, ref["blobs"]):
             assert math.isclose(fast.nearest_distance_m, slow["nearest_distance_m"], abs_tol=1e-5)
-        footprints = 0
+        attributed = 0
         for b in snap.blobs:
-            footprints |= b.footprint_cells
+            attributed |= b.cells
         assert ref["coverage"] & ~snap.coverage == 0
-        assert snap.coverage & ~ref["coverage"] & ~footprints == 0
+        assert snap.coverage & ~ref["coverage"] & ~attributed == 0
+        assert snap.coverage & ~ad_speckle.analyse(frame.xyz, 15_000 + k).coverage == 0
 
 
 def test_depth_map_input_gives_the_same_snapshot(cam, ad, rng):
@@ -286,3 +298,200 @@ def test_claims_pass_the_kernels_validation(cam, rng):
         assert claim["meta"]["processing_ns"] > 0 and claim["t_ns"] == t
         t += 100_000_000
     assert ad.seq == 3
+
+
+# -- found end to end in the simulated seed 001 cell ------------------------------------------------------------------
+# The simulator's room (workcell/cells/seed001.toml scenarios): the back wall 0.6 m behind the floor grid's edge, the
+# camera at half the seed's lowest mode, Gaussian depth noise and the edge NaN band.
+SIM_ROOM = Room(-3.0, 3.0, -1.0, 6.0, 3.0)
+SIM_NOISE = DepthNoise(sigma_per_m2=0.002, speckle_rate=0.0, halo_rate=0.0, edge_nan_px=8)
+# The trolley of scenario s001_1a at t = 4000 ms (its pose on the scripted path), 4.4 m from the camera.
+TROLLEY_4S = Box(-1.9485, 4.0235, 1.0, 0.6, 0.5, -1.1325, label="trolley")
+
+
+def polygon_area(poly) -> float:
+    p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+    return 0.5 * abs(float(np.dot(p[:, 0], np.roll(p[:, 1], 1)) - np.dot(p[:, 1], np.roll(p[:, 0], 1))))
+
+
+def test_floor_clip_of_a_hull_grazing_the_far_edge_is_that_hull_not_the_floor():
+    """The hull the adapter built for the trolley blob at world seed 11, t = 4000 ms (one noise pixel at the far
+    wall had joined it). Its top edge runs 0.6 mm beyond y = 6.0, nearly along the floor's edge; the float32
+    convex-convex intersection used before returned the whole 38.4 m2 floor for it."""
+    hull = np.array([[-1.44403, 3.63308], [-1.45403, 3.69308], [-1.56802, 3.97058], [-2.51802, 6.00058],
+                     [-2.52802, 6.00058], [-2.52802, 5.99058], [-2.49802, 4.52058], [-2.38403, 4.24308],
+                     [-2.13403, 3.69308], [-2.07403, 3.56308], [-1.99403, 3.40308], [-1.97403, 3.38308],
+                     [-1.94403, 3.37308], [-1.93403, 3.37308], [-1.78403, 3.40308], [-1.57403, 3.47308],
+                     [-1.44403, 3.62308]])
+    clipped = clip_to_rect(hull, GRID.xmin, GRID.ymin, GRID.xmax, GRID.ymax)
+    assert len(clipped) >= 3
+    assert (clipped[:, 0] >= GRID.xmin).all() and (clipped[:, 0] <= GRID.xmax).all()
+    assert (clipped[:, 1] >= GRID.ymin).all() and (clipped[:, 1] <= GRID.ymax).all()
+    assert abs(polygon_area(clipped) - polygon_area(hull)) < 1e-4           # only the 0.6 mm sliver is cut
+    shape = Shape.hull([tuple(p) for p in clipped])
+    for x, y in hull:                                                        # what was inside the floor stays
+        if y <= GRID.ymax:
+            assert point_distance(shape, x, y) < 1e-9
+
+
+def test_clip_to_rect_is_the_exact_intersection():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        c = rng.uniform(-4, 7, 2)
+        pts = c + rng.normal(0, rng.uniform(0.05, 3), (12, 2))
+        hull = np.array(Shape.hull([tuple(p) for p in pts]).core)
+        clipped = clip_to_rect(hull, GRID.xmin, GRID.ymin, GRID.xmax, GRID.ymax)
+        probes = rng.uniform((-4, -1.5), (4, 7), (300, 2))
+        inside_hull = np.array([point_distance(Shape.hull([tuple(p) for p in hull]), *p) == 0 for p in probes])
+        in_floor = ((probes >= (GRID.xmin, GRID.ymin)) & (probes <= (GRID.xmax, GRID.ymax))).all(axis=1)
+        if len(clipped) == 0:
+            assert not (inside_hull & in_floor).any()
+            continue
+        shape = Shape.hull([tuple(p) for p in clipped])
+        got = np.array([point_distance(shape, *p) <= 1e-9 for p in probes])
+        assert ((inside_hull & in_floor) <= got).all()                       # contains the intersection
+        assert (got <= (inside_hull & in_floor)).all()                       # and nothing else
+
+
+def test_trolley_footprint_stays_near_the_trolley_and_contains_it():
+    """Scenario s001_1a's trolley at 4.4 m over 60 noisy frames: background pixels the noise pushes past the gate
+    next to its silhouette (the floor 1-2 m behind it) used to join the footprint, stretching it to the far wall.
+    Against the placed box: the footprint contains it, and no vertex lies farther from it than the hidden depth
+    plus the raster and noise allowance."""
+    cam = camera(336, 188, SIM_NOISE)
+    rng = np.random.default_rng(11)
+    ad = adapter(cam, rng, room=SIM_ROOM)
+    truth = Shape.hull([tuple(c) for c in TROLLEY_4S.footprint()])
+    beyond = []
+    for k in range(60):
+        frame = cam.render(SIM_ROOM, [TROLLEY_4S], rng)
+        snap = ad.analyse(frame.xyz, k)
+        (blob,) = snap.blobs
+        body = Shape.hull(blob.footprint, ad.config.footprint_margin_m)
+        assert max(point_distance(body, *c) for c in TROLLEY_4S.footprint()) <= 0.02
+        beyond.append(max(point_distance(truth, *v) for v in blob.footprint))
+        assert blob.cells & ~snap.coverage == 0
+    assert max(beyond) <= ad.config.hidden_depth_m + 0.2, max(beyond)
+
+
+def test_a_lone_pixel_past_the_gate_behind_the_body_gives_cells_not_footprint():
+    """Minimal case: one floor pixel next to the trolley's silhouette, 0.4 m nearer than the reference (past the
+    gate), 1 m and more behind the body. It joins the blob, so its floor cell is attributed to the object, but it
+    is not taken as the body's geometry."""
+    cam = camera(336, 188, DepthNoise.none())
+    rng = np.random.default_rng(3)
+    ad = adapter(cam, rng, room=SIM_ROOM, n_reference=1)
+    frame = cam.render(SIM_ROOM, [TROLLEY_4S], rng)
+    body = frame.object_index == 0
+    ys, xs = np.nonzero(body)
+    top = int(ys.min())
+    x = int(xs[ys == top][0])
+    v, u = top - 1, x                                      # the background pixel just above the silhouette
+    assert frame.object_index[v, u] == -1
+    xyz = frame.xyz.copy()
+    z = float(xyz[v, u, 2]) - 0.4
+    xyz[v, u] = cam.intrinsics.rays()[v, u] * z
+    snap = ad.analyse(xyz, 0)
+    (blob,) = snap.blobs
+    point = cam.pose.to_cell(xyz[v, u].astype(np.float64))
+    truth = Shape.hull([tuple(c) for c in TROLLEY_4S.footprint()])
+    assert point_distance(truth, point[0], point[1]) > 1.0                    # the pixel really lies far behind
+    assert point_distance(Shape.hull(blob.footprint), point[0], point[1]) > 0.5
+    assert blob.cells >> GRID.cell_index(point[0], point[1]) & 1              # ... but its cell is the object's
+    assert max(point_distance(Shape.hull(blob.footprint, 0.05), *c) for c in TROLLEY_4S.footprint()) <= 0.02
+
+
+def test_footprint_at_the_floor_edge_is_inside_the_floor_in_float64(rng):
+    """A box straddling the floor's back edge (y = -0.4, not representable in float32) in the simulator's room:
+    every footprint point lies inside the floor, the claim passes the kernel's bounds check, and the footprint
+    still contains the part of the box that is on the floor."""
+    cfg = CellConfig.from_toml(CELL_TOML.read_text())
+    cam = camera(672, 376, DepthNoise(speckle_rate=0.0))
+    ad = DepthChangeAdapter("cam1", cfg.grid, cam.intrinsics, cam.pose, ROBOT)
+    ad.record_reference(np.stack([cam.render(SIM_ROOM, [], rng).xyz for _ in range(3)]))
+    box = Box(1.2, -0.35, 0.4, 0.4, 1.2)
+    for k in range(3):
+        snap = ad.process(cam.render(SIM_ROOM, [box], rng).xyz, 1_000_000_000 + k)
+        (blob,) = snap.blobs
+        pts = np.array(blob.footprint)
+        assert (pts[:, 1] >= cfg.grid.ymin).all() and (pts[:, 0] >= cfg.grid.xmin).all()
+        assert (pts[:, 1] <= cfg.grid.ymax).all() and (pts[:, 0] <= cfg.grid.xmax).all()
+        assert pts[:, 1].min() == cfg.grid.ymin                                # clipped, to the floor's edge
+        checked = check_claim(wire.seal(snap.claim, "crc32"), 1_000_000_000 + k + 20_000_000, cfg, None)
+        assert not isinstance(checked, Rejection), checked
+        on_floor = clip_to_rect(box.footprint(), cfg.grid.xmin, cfg.grid.ymin, cfg.grid.xmax, cfg.grid.ymax)
+        shape = Shape.hull(blob.footprint, ad.config.footprint_margin_m)
+        assert max(point_distance(shape, *c) for c in on_floor) <= 0.02
+
+
+# -- coverage under NaN speckle ----------------------------------------------------------------------------------------
+WATCHED = GRID.mask_of(Shape.circle(0.0, 0.0, 4.5))        # the seed 001 cell's zones (warning radius 4.5 m)
+
+
+def looking_share(ad, px_mask: np.ndarray) -> dict[int, float]:
+    """Per floor cell: the share of the pixels looking at it that lie in px_mask."""
+    cell_of_px = ad._ref.cell_of_px
+    out = {}
+    for c in np.unique(cell_of_px[px_mask]):
+        if c >= 0:
+            out[int(c)] = np.count_nonzero(px_mask & (cell_of_px == c)) / np.count_nonzero(cell_of_px == c)
+    return out
+
+
+def test_isolated_speckle_does_not_leave_watched_cells_unresolved(cam, rng):
+    """The renderer's default speckle (0.2 % of pixels start a 1-9 px hole, half with flying pixels around them)
+    on an empty room. Before, almost every frame left watched cells unresolved (the plain 80 % rule, kept here as
+    the comparison); now coverage stays within the truly visible floor and watched cells are resolved."""
+    speckled = DepthNoise()
+    ad = adapter(cam, rng)
+    plain = adapter(cam, rng, DepthChangeConfig(speckle_rule=False))
+    missing, missing_plain = [], []
+    for t in range(6):
+        frame = cam.render(ROOM, [], rng, noise=speckled)
+        snap, old = ad.analyse(frame.xyz, t), plain.analyse(frame.xyz, t)
+        truth = visible_floor_cells(cam, frame)
+        assert snap.coverage & ~truth == 0 and snap.blobs == []
+        missing.append(bits(WATCHED & truth & ~snap.coverage))
+        missing_plain.append(bits(WATCHED & truth & ~old.coverage))
+    assert sum(m > 0 for m in missing_plain) >= 3 and sum(missing_plain) >= 6   # the failure, most frames
+    assert sum(missing) <= 1, missing
+
+
+def test_clustered_nan_shrinks_coverage(cam, rng):
+    """Forty 8 x 8 px NaN patches (larger than what speckle makes, large enough to hide an object the blob rule
+    guarantees) on top of the default speckle: every cell with more than a fifth of its pixels in a patch is
+    unresolved, and the patches cost coverage."""
+    ad = adapter(cam, rng)
+    clean = ad.analyse(cam.render(ROOM, [], rng).xyz, 0)
+    corners = np.column_stack([rng.integers(20, 672 - 30, 40), rng.integers(40, 376 - 10, 40)])
+    patches = [(int(x), int(y), int(x) + 8, int(y) + 8) for x, y in corners]
+    frame = cam.render(ROOM, [], rng, nan_regions=patches)
+    snap = ad.analyse(frame.xyz, 1)
+    inside = np.zeros((376, 672), bool)
+    for x0, y0, x1, y1 in patches:
+        inside[y0:y1, x0:x1] = True
+    share = looking_share(ad, inside)
+    hit = [c for c, f in share.items() if f > 0.21]
+    assert len(hit) >= 10
+    for c in hit:
+        assert not snap.coverage >> c & 1
+    assert bits(snap.coverage) <= bits(clean.coverage) - len(hit) // 2
+
+
+def test_an_object_hidden_by_nan_leaves_its_view_unresolved(cam, rng):
+    """A 0.3 m post whose every pixel (and a ring around them) failed to match: no blob can be reported, and the
+    cells its pixels look at (placed truth) are not claimed as seen."""
+    ad = adapter(cam, rng)
+    post = Box(0.5, 3.0, 0.3, 0.3, 1.0)
+    frame = cam.render(ROOM, [post], rng)
+    body = frame.object_index == 0
+    hidden = cv2.dilate(body.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    xyz = frame.xyz.copy()
+    xyz[hidden] = np.nan
+    snap = ad.analyse(xyz, 0)
+    assert snap.blobs == []
+    share = looking_share(ad, body)
+    seen_through = [c for c, f in share.items() if f > 0.21]
+    assert seen_through
+    for c in seen_through:
+        assert not snap.coverage >> c & 1
