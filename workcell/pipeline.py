@@ -38,6 +38,7 @@ class Snapshot:
     tags: list              # (tag, x, y, dispersion)
     coverage: int
     agv: object = None
+    machine: tuple | None = None  # the machine controller's last report: (x, y, heading_rad, speed_mps)
 
 
 @dataclass
@@ -318,7 +319,12 @@ def _snapshot(t, d, bodies, last_claims, last_tags, cfg, agv_fp) -> Snapshot:
             shape = Shape.hull([tuple(p) for p in o["footprint"]], o.get("radius", 0.0))
             objects.append((src, shape, bool(o.get("human_evidence")) or role == "person_detector"))
     body_list = [(b.name, b.kind, b.footprint(t), b.tag) for b in bodies]
-    return Snapshot(t, d.state.name, body_list, objects, list(last_tags), coverage, agv_fp)
+    machine = None
+    for claim in last_claims.values():
+        if claim.get("kind") == "machine_state":
+            b = claim["body"]
+            machine = (b["position"][0], b["position"][1], b["heading_rad"], b["speed_mps"])
+    return Snapshot(t, d.state.name, body_list, objects, list(last_tags), coverage, agv_fp, machine)
 
 
 def timeline_text(result: RunResult, width: int = 72) -> str:

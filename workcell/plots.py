@@ -33,6 +33,33 @@ def _outline(shape):
     return list(Shape.hull(out).core)
 
 
+def _blockade_spaces(ax, cfg, snap) -> None:
+    """Seed 000 Fig. 5: the machine's stop and warning layers and every object's, as the kernel builds them."""
+    from kernel.abstract import CellGeometry, oriented_rectangle
+    from models.blockade import machine_blockade
+    geo = CellGeometry(cfg)
+    if snap.machine is not None:
+        x, y, heading, speed = snap.machine
+        spec = cfg.machine
+        body = oriented_rectangle(x, y, heading, spec.length_m, spec.width_m)
+        stretch = max(speed, cfg.safe_speed * spec.max_speed_mps)   # as the kernel: max(reported, permitted)
+        layers = machine_blockade(body, heading, stretch, spec.reaction_time_s, spec.deceleration_mps2,
+                                  spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s)
+        for shape, style in ((layers.stop, "-"), (layers.warning, "--")):
+            ax.add_patch(Polygon(_outline(shape), closed=True, fill=False, lw=1, ls=style, color="#37474f"))
+    from models.geometry import contains
+    own = None
+    if snap.machine is not None:
+        own = body.dilate(cfg.self_tolerance_m)
+    for src, shape, human in snap.objects:
+        if own is not None and contains(own, shape):
+            continue   # the machine's own detection: the kernel ignores it (seed 000 §2.4)
+        layers = geo.person_layers(shape, "human" if human else "unknown")
+        for layer, style in ((layers.stop, "-"), (layers.warning, "--")):
+            ax.add_patch(Polygon(_outline(layer), closed=True, fill=False, lw=0.8, ls=style,
+                                 color="#d81b60" if human else "#1565c0"))
+
+
 def cell_map(result, snap, path: Path) -> Path:
     scen, cfg = result.scenario, result.scenario.config
     g = cfg.grid
@@ -53,6 +80,8 @@ def cell_map(result, snap, path: Path) -> Path:
     for src, shape, human in snap.objects:
         ax.add_patch(Polygon(_outline(shape), closed=True, fill=False, lw=1.5,
                              color="#d81b60" if human else "#1565c0"))
+    if cfg.profile == "blockade":
+        _blockade_spaces(ax, cfg, snap)
     for name, kind, shape, tag in snap.bodies:
         ax.add_patch(Polygon(_outline(shape), closed=True, fill=True, color="black", alpha=0.5))
         cx, cy = shape.centroid()
@@ -69,8 +98,10 @@ def cell_map(result, snap, path: Path) -> Path:
     ax.set_aspect("equal")
     ax.set_title(f"{scen.name}  t = {snap.t_ms / 1000:.2f} s  {snap.state}", color=STATE_COLOUR[snap.state],
                  fontsize=9)
-    ax.set_xlabel("x (m); grey: watched floor no fresh camera observes; blue: reported objects, "
-                  "pink: human evidence; black: true bodies; green: tags", fontsize=6)
+    ax.set_xlabel("x (m); grey: floor no fresh camera observes; blue: reported objects,\n"
+                  "pink: human evidence; black: true bodies; green: tags"
+                  + ("; lines: stop layer, dashes: warning layer (seed 000 Fig. 5)" if cfg.profile == "blockade"
+                     else ""), fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
@@ -103,6 +134,8 @@ def write_all(result, out: Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     name = result.scenario.name
+    for stale in out.glob(f"{name}.map-*.png"):   # a previous run's state changes would mislead
+        stale.unlink()
     paths = [timeline(result, out / f"{name}.timeline.png")]
     for n, snap in enumerate(result.snapshots[:MAX_MAPS]):
         paths.append(cell_map(result, snap, out / f"{name}.map-{n:02d}-{snap.t_ms:06d}ms-{snap.state}.png"))
