@@ -132,11 +132,11 @@ class MachineLayers:
             self.shapes = tuple(z.shape for z in cfg.zones)
             self._masks = tuple((m,) for m in geo.zone_masks)
             self.own_area = geo.own_area
-            self.watched = geo.watched | geo.extra_watched
+            self._watched = geo.watched | geo.extra_watched
             return
         report = machine_report(cfg, ctx)
         if report is None:   # never heard: the machine source is lost, which demands INTERLOCK (C2)
-            self.shapes, self._masks, self.own_area, self.watched = (), (), None, geo.extra_watched
+            self.shapes, self._masks, self.own_area, self._watched = (), (), None, geo.extra_watched
             return
         spec = cfg.machine
         body = oriented_rectangle(report.x, report.y, report.heading_rad, spec.length_m, spec.width_m)
@@ -149,7 +149,22 @@ class MachineLayers:
         self.shapes = (layers.object, layers.stop, layers.warning)
         self._masks = None   # computed on first use: only cells (shadows, unobserved regions) need them
         self.own_area = body.dilate(cfg.self_tolerance_m)
-        self.watched = grid.mask_of(layers.warning) | geo.extra_watched
+        self._warning = layers.warning
+        self._watched = None
+
+    def watched_mask(self, observed: int) -> int:
+        """V1: the watched cells (the machine's warning layer, fixed watched areas) no fresh source observes.
+        When the sources observe every cell of the grid, nothing is unobserved and the rasterisation is skipped."""
+        full = self.geo.cfg.grid.full_mask
+        if observed & full == full:
+            return 0
+        return self.watched & ~observed
+
+    @property
+    def watched(self) -> int:
+        if self._watched is None:
+            self._watched = self.geo.cfg.grid.mask_of(self._warning) | self.geo.extra_watched
+        return self._watched
 
     @property
     def masks(self) -> tuple[tuple[int, ...], ...]:
@@ -230,11 +245,11 @@ class Seen:
 
 def own_detection(body: Shape, layers: MachineLayers) -> str:
     """T3 (seed 000 §2.4): 'self' inside the machine's own area (+ tolerance), 'merged' if it extends beyond it."""
-    if layers.own_area is None:
+    if layers.own_area is None or not overlaps(layers.own_area, body):   # bounding boxes first: cheap
         return ""
     if contains(layers.own_area, body):
         return "self"
-    return "merged" if overlaps(layers.own_area, body) else ""
+    return "merged"
 
 
 def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
@@ -248,7 +263,8 @@ def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
                 human = obj.cls == "human" or obj.human_evidence or role == "person_detector"
                 seen.append(Seen(f"{claim.source}/{obj.ident}", claim.source, obj, claim.t_eff,
                                  merged=own == "merged", human=human, cells=obj.cells))
-    detections = [s for s in seen if s.source in person_detector_ids(cfg)]
+    detector_ids = person_detector_ids(cfg)
+    detections = [s for s in seen if s.source in detector_ids]
     for s in seen:   # H1: human evidence from any source: a person detection overlapping this object
         if not s.human and any(overlaps(d.obj.body, s.obj.body) for d in detections):
             s.human = True
@@ -270,9 +286,10 @@ def layer_pairs(body: Shape, cells: int, cls: str, geo: CellGeometry, layers: Ma
         return frozenset(pairs)
     if not layers.shapes:
         return frozenset()
-    obj_layers = geo.person_layers(body, cls)
-    if not cells and not overlaps(layers.shapes[-1], obj_layers.warning):
+    outermost = body.dilate(geo.object_margins(cls)[-1])   # = the object's warning layer (person_blockade)
+    if not cells and not overlaps(layers.shapes[-1], outermost):
         return frozenset()   # the layers nest: outermost apart means every pair apart
+    obj_layers = geo.person_layers(body, cls)
     for m, shape in enumerate(layers.shapes):
         for o, obj_shape in enumerate((obj_layers.object, obj_layers.stop, obj_layers.warning)):
             if overlaps(shape, obj_shape) or (cells and cells & layers.cell_mask(m, o, cls)):
@@ -381,7 +398,7 @@ def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: Mac
     """V1: watched cells no fresh source observes, and an exempt candidate's shadow beyond its allowance that no
     other fresh source observes, each count as occupied by an unknown object."""
     regions = []
-    unobserved = layers.watched & ~observed
+    unobserved = layers.watched_mask(observed)
     if unobserved:
         regions.append(("unobserved", unobserved))
     for s in seen:

@@ -10,6 +10,7 @@ import json
 import math
 import tomllib
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 from typing import Any, Mapping
 
 from kernel.severity import Severity
@@ -140,7 +141,7 @@ class CellConfig:
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     # -- derived -------------------------------------------------------------------------------------------------
-    @property
+    @cached_property
     def hash(self) -> str:
         """SHA-256 of the canonical JSON of the configuration as given: every decision carries it."""
         text = json.dumps(self.raw, sort_keys=True, separators=(",", ":"), ensure_ascii=True, default=str)

@@ -157,11 +157,15 @@ class Shape:
         return Shape(self.core + tuple(moved), self.radius)
 
     def bbox(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of the whole shape, radius included."""
-        xs = [p[0] for p in self.core]
-        ys = [p[1] for p in self.core]
-        r = self.radius
-        return (min(xs) - r, min(ys) - r, max(xs) + r, max(ys) + r)
+        """(xmin, ymin, xmax, ymax) of the whole shape, radius included (computed once: shapes are immutable)."""
+        cached = self.__dict__.get("_bbox")
+        if cached is None:
+            xs = [p[0] for p in self.core]
+            ys = [p[1] for p in self.core]
+            r = self.radius
+            cached = (min(xs) - r, min(ys) - r, max(xs) + r, max(ys) + r)
+            object.__setattr__(self, "_bbox", cached)   # not a field: equality and repr are unchanged
+        return cached
 
     def centroid(self) -> tuple[float, float]:
         """Centre of gravity of the core (seed 000 §2.3 tracks "the gravity point"): area centroid of a polygon,
