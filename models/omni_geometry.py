@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 from models.checks import finite as _finite
+from models.geometry import _convex_hull as _geometry_hull
 
 Point = tuple[float, float]
 TWO_PI = 2.0 * math.pi
@@ -166,22 +167,8 @@ def _cross(o: Point, a: Point, b: Point) -> float:
 
 
 def convex_hull(points: Iterable[Point]) -> list[Point]:
-    """Andrew's monotone chain, counter-clockwise, collinear points dropped (1 or 2 points for degenerate input)."""
-    pts = sorted(set((float(x), float(y)) for x, y in points))
-    if len(pts) <= 2:
-        return pts
-    lower: list[Point] = []
-    for p in pts:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[Point] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    hull = lower[:-1] + upper[:-1]
-    return hull if len(hull) >= 3 else [pts[0], pts[-1]]
+    """Counter-clockwise hull, collinear points dropped (1 or 2 points for degenerate input): the geometry's own."""
+    return list(_geometry_hull((float(x), float(y)) for x, y in points))
 
 
 def polygon_area(poly: Sequence[Point]) -> float:
