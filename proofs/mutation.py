@@ -3,8 +3,8 @@
 Runs ``mutmut run`` (bounded by MUTATION_TIMEOUT seconds, default 3600) then ``mutmut results --all true``, prints
 per file the mutants generated and their outcomes, the score over the mutants that ran (killed / (killed +
 survived + no tests), a timeout counting as killed) and every survivor, and compares the survivors with the
-explained ones listed in docs/PROOFS.md ("Mutation survivors", each by its full name in backticks). Exit status 1
-if a survivor is unexplained or the run was cut short.
+explained ones listed in docs/PROOFS.md ("Mutation survivors") and docs/mutation/<module>.md, each by its full
+name in backticks. Exit status 1 if a survivor is unexplained or the run was cut short.
 
 Environment:
 
@@ -28,6 +28,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PROOFS_MD = os.path.join(ROOT, "docs", "PROOFS.md")
+MODULE_PAGES = os.path.join(ROOT, "docs", "mutation")
 STATUS = re.compile(r"^\s*(?P<name>[\w.\-]+__mutmut_\d+): (?P<status>.+?)\s*$")
 NAME = re.compile(r"`([\w.\-]+__mutmut_\d+)`")
 ALIVE = ("survived", "no tests")          # a mutant no selected test reaches is as alive as a survivor
@@ -35,11 +36,17 @@ DEAD = ("killed", "timeout")
 
 
 def explained(text: str | None = None) -> set[str]:
-    """Every full mutant name in backticks in docs/PROOFS.md's "## Mutation survivors" section."""
+    """Every full mutant name in backticks in docs/PROOFS.md's "## Mutation survivors" section and in the
+    per-module pages docs/mutation/<module>.md (one page per source module, each survivor with its reason)."""
     if text is None:
-        if not os.path.exists(PROOFS_MD):
-            return set()
-        text = open(PROOFS_MD, encoding="utf-8").read()
+        names = set()
+        if os.path.exists(PROOFS_MD):
+            names |= explained(open(PROOFS_MD, encoding="utf-8").read())
+        if os.path.isdir(MODULE_PAGES):
+            for page in sorted(os.listdir(MODULE_PAGES)):
+                if page.endswith(".md"):
+                    names |= set(NAME.findall(open(os.path.join(MODULE_PAGES, page), encoding="utf-8").read()))
+        return names
     if "## Mutation survivors" not in text:
         return set()
     section = text.split("## Mutation survivors", 1)[1]
