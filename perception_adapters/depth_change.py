@@ -6,7 +6,8 @@ UNTRUSTED. The adapter describes what the camera saw; it never decides (DESIGN ย
 2. NaN and out-of-room values removed (step 8): a pixel is *valid* when every axis change is finite and at most the
    room's largest possible change. Unlike the seed (which writes 0, "no change"), invalid pixels are *unknown*:
    they are never counted as seen floor.
-3. The 0.3 m noise gate (step 8): a valid pixel has *changed* when any axis moved by >= 0.3 m ("a shift in one axis").
+3. The 0.3 m noise gate (step 8): a valid pixel has *changed* when any axis moved by >= 0.3 m ("a shift in one axis"),
+   decided exactly on the float32 values (``_still_bounds``).
 4. Scaling (eq. 4) and Otsu (step 10) - see ``binarize`` below - and blobs (step 11): 8-connected components, the
    regions inside the external contours ``cv2.findContours(RETR_EXTERNAL)`` would draw, minus holes, with blobs
    inside another's hole kept as blobs of their own.
@@ -39,6 +40,11 @@ Footprints (``_footprint``): the hull of the core points' vertical projection pl
 floor rectangle exactly in float64 (``clip_to_rect``). Silhouette pixels with no changed neighbour near their own
 depth (background noise past the gate next to the body) give cells, not footprint geometry.
 
+Speed: the per-pixel stages (change masks, NaN bridging, the core, per-cell counts) run over horizontal bands on
+``workers`` threads into buffers the adapter keeps; stages that look at neighbours read a halo of rows, so the
+snapshot is the same for any number of threads (test ``test_the_snapshot_does_not_depend_on_the_number_of_threads``).
+Per blob, the work is on its core pixels' coordinates (found once for the whole frame), not on its bounding box.
+
 Reference refresh (seed 001 ยง4, lighting drift): after ``refresh_after_empty_ns`` of frames with no reported object,
 the pixels that are valid and within the noise gate are copied from the current frame into the reference. A frame
 with any reported object resets the timer; pixels past the gate are never absorbed.
@@ -47,8 +53,10 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
@@ -188,6 +196,7 @@ class DepthChangeConfig:
     max_objects: int = 32                     # more blobs -> the farthest are dropped and their cells uncovered
     refresh_after_empty_ns: int = 30_000_000_000
     binarize: str = "gate"                    # "gate" or "seed_otsu"
+    workers: int = min(2, os.cpu_count() or 1)  # threads for the per-pixel stages (same result for any number)
 
     def __post_init__(self) -> None:
         if not 0 < self.noise_gate_m:
@@ -198,6 +207,8 @@ class DepthChangeConfig:
             raise ValueError("fractions must be in (0, 1]")
         if self.refresh_after_empty_ns <= 0:
             raise ValueError("reference refresh time must be > 0 (0 is never 'disabled')")
+        if not isinstance(self.workers, int) or isinstance(self.workers, bool) or self.workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
         if self.binarize not in ("gate", "seed_otsu"):
             raise ValueError("binarize must be 'gate' or 'seed_otsu'")
         if not self.surface_step_m > 0:
@@ -246,6 +257,30 @@ class _Reference:
     cell_of_px: np.ndarray   # (H, W) int32 floor cell the pixel's ray meets, -1 if none / occluded
     expected: np.ndarray     # (ncells,) int64 pixels looking at each cell
     cell_box: np.ndarray     # (ncells, 4) int64 x0, y0, x1, y1 (exclusive) of the pixels looking at each cell
+    still_lo: np.ndarray     # (H, W) float32: a valid z in [still_lo, still_hi] is within the gate ("unchanged")
+    still_hi: np.ndarray     # (H, W) float32; still_lo > still_hi where the reference is not valid
+
+
+class _RowBands:
+    """Runs a per-pixel stage over horizontal bands of the frame, one band per worker thread (OpenCV and numpy
+    release the GIL in these calls). Every stage run this way is pixel-wise, or reads its neighbours through a
+    halo, so the result does not depend on the number of bands."""
+
+    def __init__(self, height: int, workers: int) -> None:
+        n = max(1, min(workers, height))
+        self.bands = [(height * i // n, height * (i + 1) // n) for i in range(n)]
+        self._pool = ThreadPoolExecutor(n - 1, thread_name_prefix="depth-change") if n > 1 else None
+
+    def run(self, stage) -> list:
+        """stage(r0, r1) on every band; the results in band order (top to bottom). An exception is re-raised."""
+        if self._pool is None:
+            return [stage(*self.bands[0])]
+        pending = [self._pool.submit(stage, r0, r1) for r0, r1 in self.bands[1:]]
+        try:
+            first = stage(*self.bands[0])
+        finally:
+            wait(pending)            # no band outlives the call (they write the adapter's buffers), even on error
+        return [first] + [f.result() for f in pending]
 
 
 class DepthChangeAdapter:
@@ -268,6 +303,12 @@ class DepthChangeAdapter:
         self._ref: _Reference | None = None
         self._empty_since_ns: int | None = None
         self.hiding_disc_px, self._hiding_block, self._hiding_reach = self._hiding_geometry()
+        self._bands = _RowBands(intrinsics.height, self.config.workers)
+        shape = (intrinsics.height, intrinsics.width)
+        # per-frame masks, rewritten every frame (nothing that leaves analyse() refers to them)
+        self._buf = {"z": np.empty(shape, np.float32), **{k: np.empty(shape, np.uint8)
+                                                          for k in ("valid", "unchanged", "changed", "core", "blob_px",
+                                                                    "unresolved", "floor_unresolved")}}
 
     # -- set-up -------------------------------------------------------------------------------------------------
 
@@ -337,8 +378,38 @@ class DepthChangeAdapter:
         np.minimum.at(box[:, 1], cells, ys)
         np.maximum.at(box[:, 2], cells, xs + 1)
         np.maximum.at(box[:, 3], cells, ys + 1)
+        still_lo, still_hi = self._still_bounds(z, valid)
         self._ref = _Reference(ref, np.ascontiguousarray(z), valid, looks.astype(np.uint8) * 255, cell_of_px,
-                               expected, box)
+                               expected, box, still_lo, still_hi)
+
+    def _still_bounds(self, ref_z: np.ndarray, ref_valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per pixel, the float32 depths z with |z - ref_z| < gate_z exactly (step 8's noise gate: a change of
+        at least the gate is a change) and inside the accepted range: one ``inRange`` against two arrays then
+        marks the unchanged pixels. Worked out in float64, where ref_z +- gate_z is exact, and rounded inwards to
+        float32; the range ends are rounded inwards too, so every pixel marked unchanged is also valid."""
+        r = ref_z.astype(np.float64)
+        g = self._gate_z.astype(np.float64)
+        lo = self._round_up_f32(r - g, strict=True)
+        hi = self._round_down_f32(r + g, strict=True)
+        lo = np.maximum(lo, self._round_up_f32(np.float64(self._z_min), strict=False))
+        hi = np.minimum(hi, self._round_down_f32(np.float64(self._z_max), strict=False))
+        never = ref_valid == 0
+        lo[never], hi[never] = 1.0, 0.0          # no z satisfies 1 <= z <= 0
+        return np.ascontiguousarray(lo, np.float32), np.ascontiguousarray(hi, np.float32)
+
+    @staticmethod
+    def _round_up_f32(x, strict: bool):
+        """The least float32 above x (strict) or at or above x, as float32."""
+        f = np.asarray(x, np.float64).astype(np.float32)
+        low = (f.astype(np.float64) <= x) if strict else (f.astype(np.float64) < x)
+        return np.where(low, np.nextafter(f, np.float32(np.inf)), f).astype(np.float32)
+
+    @staticmethod
+    def _round_down_f32(x, strict: bool):
+        """The greatest float32 below x (strict) or at or below x, as float32."""
+        f = np.asarray(x, np.float64).astype(np.float32)
+        high = (f.astype(np.float64) >= x) if strict else (f.astype(np.float64) > x)
+        return np.where(high, np.nextafter(f, np.float32(-np.inf)), f).astype(np.float32)
 
     @property
     def reference(self) -> np.ndarray | None:
@@ -397,14 +468,27 @@ class DepthChangeAdapter:
         |dz| (|u'|, |v'|, 1) and "a shift in one axis of at least the gate" is |dz| >= gate / max(1, |u'|, |v'|):
         one channel instead of three, the same pixels (the reference is checked against the intrinsics).
         """
-        z = cv2.extractChannel(xyz, 2)
-        valid = cv2.bitwise_and(cv2.inRange(z, self._z_min, self._z_max), self._ref.valid)  # step 8: NaN, room
-        dz = cv2.absdiff(z, self._ref.z)                                                      # step 6
-        changed = cv2.bitwise_and(cv2.compare(dz, self._gate_z, cv2.CMP_GE), valid)           # step 8: the gate
+        ref = self._ref
         if self.config.binarize == "seed_otsu":
+            z = cv2.extractChannel(xyz, 2)
+            valid = cv2.bitwise_and(cv2.inRange(z, self._z_min, self._z_max), ref.valid)   # step 8: NaN, room
+            dz = cv2.absdiff(z, ref.z)                                                       # step 6
+            changed = cv2.bitwise_and(cv2.compare(dz, self._gate_z, cv2.CMP_GE), valid)      # step 8: the gate
             changed = self._seed_otsu(dz, changed)
-        unchanged = cv2.bitwise_xor(valid, changed)
-        return {"valid": valid, "unchanged": unchanged, "changed": changed}
+            unchanged = cv2.bitwise_xor(valid, changed)
+            return {"z": z, "valid": valid, "unchanged": unchanged, "changed": changed}
+        m = self._buf
+
+        def band(r0: int, r1: int) -> None:
+            z = cv2.extractChannel(xyz[r0:r1], 2, dst=m["z"][r0:r1])
+            valid = cv2.inRange(z, self._z_min, self._z_max, dst=m["valid"][r0:r1])          # step 8: NaN, room
+            cv2.bitwise_and(valid, ref.valid[r0:r1], dst=valid)
+            # steps 6 and 8 in one pass: |z - ref| < gate (and valid) <=> still_lo <= z <= still_hi
+            unchanged = cv2.inRange(z, ref.still_lo[r0:r1], ref.still_hi[r0:r1], dst=m["unchanged"][r0:r1])
+            cv2.bitwise_xor(valid, unchanged, dst=m["changed"][r0:r1])  # unchanged is a subset of valid
+
+        self._bands.run(band)
+        return {k: m[k] for k in ("z", "valid", "unchanged", "changed")}
 
     def _seed_otsu(self, dz: np.ndarray, changed: np.ndarray) -> np.ndarray:
         """Seed 001 eq. 4 (scale gate..max to 0..255, round) then Otsu's threshold (eq. 5-8) via cv2.threshold."""
@@ -422,30 +506,53 @@ class DepthChangeAdapter:
         """
         cfg = self.config
         changed = masks["changed"]
-        invalid = cv2.bitwise_not(masks["valid"])
+        H = self.intrinsics.height
         blob_px = changed
         if cfg.bridge_px:
-            blob_px = cv2.bitwise_or(changed, cv2.bitwise_and(cv2.dilate(changed, self._kernel), invalid))
+            blob_px, halo, unchanged = self._buf["blob_px"], cfg.bridge_px, masks["unchanged"]
+
+            def bridge_band(r0: int, r1: int) -> None:
+                # changed | (near a change & invalid) == near a change & not unchanged (valid = changed + unchanged)
+                a, b = max(r0 - halo, 0), min(r1 + halo, H)
+                near = cv2.dilate(changed[a:b], self._kernel)[r0 - a:r0 - a + (r1 - r0)]
+                cv2.subtract(near, unchanged[r0:r1], dst=blob_px[r0:r1])
+
+            self._bands.run(bridge_band)
         n, labels = cv2.connectedComponents(blob_px, connectivity=8, ltype=cv2.CV_32S)
         # Flying pixels sit at the rim of a matching failure: only changed pixels with no invalid neighbour (the
-        # core) count as evidence of size and give geometry; the rim still belongs to the blob.
-        masks["core"] = cv2.bitwise_and(changed, cv2.bitwise_not(cv2.dilate(invalid, _NEIGHBOURS)))
-        self._last_masks = masks
-        core = cv2.findNonZero(masks["core"])
-        if core is None or n <= 1:
+        # core) count as evidence of size and give geometry; the rim still belongs to the blob. "No invalid
+        # 8-neighbour" is the 3 x 3 erosion of valid (outside the image counts as valid, as it did not invalidate).
+        core = masks["core"] = self._buf["core"]
+        valid, z = masks["valid"], masks["z"]
+
+        def core_band(r0: int, r1: int):
+            a, b = max(r0 - 1, 0), min(r1 + 1, H)                 # one row of halo for the 3 x 3 erosion
+            eroded = cv2.erode(valid[a:b], _NEIGHBOURS)[r0 - a:r0 - a + (r1 - r0)]
+            cv2.bitwise_and(changed[r0:r1], eroded, dst=core[r0:r1])
+            pts = cv2.findNonZero(core[r0:r1])
+            if pts is None:
+                return None
+            bx, by = pts[:, 0, 0], pts[:, 0, 1] + r0
+            return bx, by, labels[by, bx], z[by, bx]
+
+        parts = [p for p in self._bands.run(core_band) if p is not None]
+        if not parts or n <= 1:
             return labels, [], n - 1
-        xs, ys = core[:, 0, 0], core[:, 0, 1]
-        lab = labels[ys, xs]
+        # row-major, as one findNonZero over the frame would give them
+        xs, ys, lab, core_z = (np.concatenate([p[i] for p in parts]) for i in range(4))
         n_core = np.bincount(lab, minlength=n)
-        mean_z = np.bincount(lab, weights=xyz[ys, xs, 2], minlength=n) / np.maximum(n_core, 1)
+        mean_z = np.bincount(lab, weights=core_z, minlength=n) / np.maximum(n_core, 1)
         side_px = cfg.detection_capability_m * self.intrinsics.focal_px / np.maximum(mean_z, 1e-3)
         needed = np.maximum(cfg.min_blob_px, cfg.min_valid_fraction * side_px ** 2)
         big = np.flatnonzero(n_core >= needed)
         big = big[big > 0]
-        found = [(int(k), self._component_box(labels, xs[lab == k], ys[lab == k], int(k)), float(mean_z[k]))
-                 for k in big]
+        found = []
+        for k in big:
+            at = np.flatnonzero(lab == k)            # its core pixels, row-major (findNonZero's order)
+            found.append((int(k), self._component_box(labels, xs[at], ys[at], int(k)), float(mean_z[k]),
+                          (xs[at], ys[at])))
         if len(found) > cfg.max_objects:
-            found.sort(key=lambda f: self._nearest_distance(xyz, labels, f))
+            found.sort(key=lambda f: self._nearest_distance(xyz, f))
             found = found[: cfg.max_objects]
         return labels, found, (n - 1) - len(found)
 
@@ -466,71 +573,68 @@ class DepthChangeAdapter:
         rows, cols = np.flatnonzero(crop.any(axis=1)), np.flatnonzero(crop.any(axis=0))
         return (x0 + int(cols[0]), y0 + int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1))
 
-    def _blob_pixels(self, xyz, labels, masks, found):
-        """The blob's pixels inside its box, and the camera-frame points of its core pixels (changed, valid, no
-        invalid neighbour: the rim of a matching failure carries flying pixels, so it gives no geometry)."""
-        k, (x, y, w, h) = found[0], found[1]
-        inside = labels[y:y + h, x:x + w] == k
-        core = inside & (masks["core"][y:y + h, x:x + w] > 0)
-        return inside, core, xyz[y:y + h, x:x + w][core].astype(np.float64)
-
-    def _lone_pixels(self, xyz, masks, found, changed: np.ndarray, core: np.ndarray) -> np.ndarray:
-        """Core pixels on the blob's silhouette with no changed neighbour within ``surface_step_m`` in depth (as a
-        z step, like the gate): one pixel the noise pushed past the gate next to the body, sitting on the background
-        behind it. They give no footprint geometry; the caller attributes their cells to the object instead.
-        (A changed 8-neighbour of a blob pixel is in the same blob.)"""
+    def _lone_pixels(self, masks, found, changed_blob: np.ndarray, lin: np.ndarray) -> np.ndarray:
+        """Indices into the blob's core list of core pixels on its silhouette with no changed neighbour within
+        ``surface_step_m`` in depth (as a z step, like the gate): one pixel the noise pushed past the gate next to
+        the body, sitting on the background behind it. They give no footprint geometry; the caller attributes
+        their cells to the object instead. (A changed 8-neighbour of a blob pixel is in the same blob.)"""
         x, y, w, h = found[1]
-        interior = cv2.erode(changed.view(np.uint8), _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-        ys, xs = np.nonzero(core & (interior == 0))
-        lone = np.zeros(core.shape, bool)
-        if ys.size == 0:
-            return lone
+        interior = cv2.erode(changed_blob, _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        edge = cv2.findNonZero(cv2.subtract(cv2.bitwise_and(masks["core"][y:y + h, x:x + w], changed_blob),
+                                            interior))
+        if edge is None:
+            return np.zeros(0, np.intp)
         H, W = self.intrinsics.height, self.intrinsics.width
-        gy, gx = ys + y, xs + x
+        gy, gx = edge[:, 0, 1] + y, edge[:, 0, 0] + x
         yy, xx = gy[:, None] + _RING_DY, gx[:, None] + _RING_DX          # (edge pixels, 8 neighbours)
         ok = (yy >= 0) & (yy < H) & (xx >= 0) & (xx < W)
         np.clip(yy, 0, H - 1, out=yy)
         np.clip(xx, 0, W - 1, out=xx)
+        z = masks["z"]
         tol = self.config.surface_step_m / self._axis_scale[gy, gx]
         with np.errstate(invalid="ignore"):
-            near = np.abs(xyz[yy, xx, 2] - xyz[gy, gx, 2][:, None]) <= tol[:, None]
+            near = np.abs(z[yy, xx] - z[gy, gx][:, None]) <= tol[:, None]
         supported = (ok & near & (masks["changed"][yy, xx] > 0)).any(axis=1)
-        lone[ys[~supported], xs[~supported]] = True
-        return lone
+        lone_lin = gy[~supported].astype(np.int64) * W + gx[~supported]
+        return np.searchsorted(lin, lone_lin)                # every edge pixel is a core pixel: exact positions
 
-    def _nearest_distance(self, xyz, labels, found) -> float:
-        x, y, w, h = found[1]
-        _, _, pts = self._blob_pixels(xyz, labels, self._last_masks, found)
-        diff = pts - self.robot_in_camera
-        d2 = np.einsum("ij,ij->i", diff, diff)
-        return float(np.sqrt(d2.min()))
+    def _core_points(self, xyz, found) -> np.ndarray:
+        """Camera-frame points of the blob's core pixels (changed, valid, no invalid neighbour: the rim of a
+        matching failure carries flying pixels, so it gives no geometry), float64, row-major."""
+        cx, cy = found[3]
+        return xyz[cy, cx].astype(np.float64)
+
+    def _nearest_distance(self, xyz, found) -> float:
+        diff = self._core_points(xyz, found) - self.robot_in_camera
+        return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
-        k, (x, y, w, h), mean_z = found
-        inside, core, pts = self._blob_pixels(xyz, labels, masks, found)
-        changed = inside & (masks["changed"][y:y + h, x:x + w] > 0)
-        n_changed = int(np.count_nonzero(changed))
+        k, (x, y, w, h), mean_z, (cx, cy) = found
+        inside = cv2.compare(labels[y:y + h, x:x + w], k, cv2.CMP_EQ)        # uint8 255: the blob's pixels
+        changed_blob = cv2.bitwise_and(inside, masks["changed"][y:y + h, x:x + w])
+        n_changed = cv2.countNonZero(changed_blob)
+        pts = self._core_points(xyz, found)
         diff = pts - self.robot_in_camera                                   # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
-        d = np.sqrt(np.einsum("ij,ij->i", diff, diff))                      # eq. 10, over the blob's core points
-        i = int(np.argmin(d))
+        d2 = np.einsum("ij,ij->i", diff, diff)                              # eq. 10 squared, over the core points
+        i = int(np.argmin(d2))
         cell_pts = self.pose.to_cell(pts)
         nearest = cell_pts[i]
-        lone = self._lone_pixels(xyz, masks, found, changed, core)
+        lone = self._lone_pixels(masks, found, changed_blob, cy.astype(np.int64) * self.intrinsics.width + cx)
         lone_cells = 0
         geometry = cell_pts
-        if lone.any():
-            keep = ~lone[core]                                  # same order as pts (row-major over the core)
-            if keep.any():
-                geometry = cell_pts[keep]
-                lone_cells = self._point_cells(cell_pts[~keep, :2])
+        if lone.size and lone.size < len(cell_pts):
+            keep = np.ones(len(cell_pts), bool)
+            keep[lone] = False
+            geometry = cell_pts[keep]
+            lone_cells = self._point_cells(cell_pts[lone, :2])
         footprint = self._footprint(geometry[:, :2])
-        shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside]
+        shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside > 0]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
         cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells | lone_cells
         lo, hi = _column_min(geometry), _column_max(geometry)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
-        return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, int(np.count_nonzero(inside)) - n_changed, mean_z,
-                         tuple(float(v) for v in nearest), float(d[i]), floor_d,
+        return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, len(shadow) - n_changed, mean_z,
+                         tuple(float(v) for v in nearest), float(np.sqrt(d2[i])), floor_d,
                          tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
 
     def _point_cells(self, xy: np.ndarray) -> int:
@@ -559,9 +663,14 @@ class DepthChangeAdapter:
         res = max(0.01, float((_column_max(xy) - lo).max()) / 256)
         q = ((xy - lo) / res).astype(np.int32)
         raster = np.zeros((int(_column_max(q)[1]) + 1, int(_column_max(q)[0]) + 1), np.uint8)
-        raster[q[:, 1], q[:, 0]] = 255
-        contours, _ = cv2.findContours(raster, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        vertices = cv2.convexHull(np.vstack(contours).reshape(-1, 2)).reshape(-1, 2)
+        raster[q[:, 1], q[:, 0]] = 1
+        # every occupied raster cell lies between the first and the last occupied cell of its row, so the hull of
+        # those two per row is the hull of them all
+        rows = np.flatnonzero(raster.any(axis=1))
+        first = raster[rows].argmax(axis=1)
+        last = raster.shape[1] - 1 - raster[rows, ::-1].argmax(axis=1)
+        ends = np.concatenate([np.stack([first, rows], axis=1), np.stack([last, rows], axis=1)]).astype(np.int32)
+        vertices = cv2.convexHull(ends).reshape(-1, 2)
         corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res     # float64, local to lo
         view = corners.mean(axis=0) + lo - self.pose.position[:2]
         view *= self.config.hidden_depth_m / max(math.hypot(view[0], view[1]), 1e-9)
@@ -597,11 +706,19 @@ class DepthChangeAdapter:
         ``_hiding_block`` pixels. Isolated speckle (a hole narrower or shorter than that block) is discounted; a
         cell still needs one resolved pixel of its own."""
         ref = self._ref
-        unresolved_px = cv2.bitwise_not(masks["unchanged"])     # NaN, changed, out of range
-        for k, blob in zip(listed, blobs):                     # the view ends on a listed object: resolved
-            x, y, w, h = blob.bbox
-            unresolved_px[y:y + h, x:x + w][labels[y:y + h, x:x + w] == k] = 0
-        unresolved = self._per_cell(cv2.bitwise_and(ref.floor_px, unresolved_px))
+        unresolved_px, floor_unresolved = self._buf["unresolved"], self._buf["floor_unresolved"]
+        boxes = [(k, blob.bbox) for k, blob in zip(listed, blobs)]
+
+        def band(r0: int, r1: int) -> np.ndarray:
+            u = cv2.bitwise_not(masks["unchanged"][r0:r1], dst=unresolved_px[r0:r1])   # NaN, changed, out of range
+            for k, (x, y, w, h) in boxes:                   # the view ends on a listed object: resolved
+                ya, yb = max(y, r0), min(y + h, r1)
+                if ya < yb:
+                    u[ya - r0:yb - r0, x:x + w][labels[ya:yb, x:x + w] == k] = 0
+            sel = cv2.bitwise_and(ref.floor_px[r0:r1], u, dst=floor_unresolved[r0:r1])
+            return self._per_cell(sel, r0)
+
+        unresolved = sum(self._bands.run(band))
         expected = ref.expected
         frac = self.config.coverage_min_fraction
         covered = (expected > 0) & (expected - unresolved >= frac * expected)
@@ -616,11 +733,12 @@ class DepthChangeAdapter:
             mask |= blob.cells
         return mask
 
-    def _per_cell(self, px: np.ndarray) -> np.ndarray:
+    def _per_cell(self, px: np.ndarray, row0: int = 0) -> np.ndarray:
+        """Per floor cell, the set pixels of px (rows row0.. of the frame) that look at it."""
         pts = cv2.findNonZero(px)
         if pts is None:
             return np.zeros(self.grid.ncells, np.int64)
-        return np.bincount(self._ref.cell_of_px[pts[:, 0, 1], pts[:, 0, 0]], minlength=self.grid.ncells)
+        return np.bincount(self._ref.cell_of_px[pts[:, 0, 1] + row0, pts[:, 0, 0]], minlength=self.grid.ncells)
 
     def _counted_unresolved(self, unresolved_px: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Per cell (only ``cells`` are filled in): its looking pixels that could belong to a hidden object.

@@ -495,3 +495,56 @@ def test_an_object_hidden_by_nan_leaves_its_view_unresolved(cam, rng):
     assert seen_through
     for c in seen_through:
         assert not snap.coverage >> c & 1
+
+
+# -- the per-pixel stages: exact gate, any number of threads ------------------------------------------------------
+
+def test_the_gate_is_exact_at_float32_resolution(cam, rng):
+    """Step 8's gate on the float32 depth: |z - ref| >= gate is a change, < gate is not, to the last bit (the
+    one-pass bounds of ``_still_bounds`` against the exact float64 difference of the two float32 values)."""
+    ad = adapter(cam, rng)
+    ref_z, gate = ad._ref.z, ad._gate_z
+    ok = ad._ref.valid > 0
+    ys, xs = np.nonzero(ok)
+    pick = rng.choice(len(ys), 4000, replace=False)
+    ys, xs = ys[pick], xs[pick]
+    z = ref_z.copy()
+    edge = (ref_z[ys, xs].astype(np.float64) + rng.choice([-1.0, 1.0], len(ys)) * gate[ys, xs]).astype(np.float32)
+    step = rng.integers(-2, 3, len(ys))                       # up to two float32 steps either side of the gate
+    for _ in range(2):
+        edge = np.where(step > 0, np.nextafter(edge, np.float32(np.inf)), edge)
+        edge = np.where(step < 0, np.nextafter(edge, np.float32(-np.inf)), edge)
+        step = step - np.sign(step)
+    z[ys, xs] = edge
+    xyz = (z[..., None] * ad.intrinsics.rays().astype(np.float32)).astype(np.float32)
+    masks = ad._change_masks(xyz)
+    diff = np.abs(z[ys, xs].astype(np.float64) - ref_z[ys, xs].astype(np.float64))    # exact
+    in_range = (z[ys, xs] >= 0.2) & (z[ys, xs] <= ad.max_change_m)
+    assert np.array_equal(masks["changed"][ys, xs] > 0, in_range & (diff >= gate[ys, xs]))
+    assert np.array_equal(masks["unchanged"][ys, xs] > 0, in_range & (diff < gate[ys, xs]))
+    assert not np.any((masks["unchanged"] > 0) & (masks["valid"] == 0))   # unchanged is always valid
+    assert not np.any((masks["unchanged"] > 0) & (masks["changed"] > 0))
+
+
+@pytest.mark.parametrize("workers", [1, 3, 7])
+def test_the_snapshot_does_not_depend_on_the_number_of_threads(cam, rng, workers):
+    """Band-parallel stages with halos: 1, 3 and 7 bands give the two-band snapshot exactly, on frames with NaN
+    speckle, holes and objects crossing the band borders."""
+    heavy = DepthNoise(sigma_per_m2=0.002, speckle_rate=0.01, halo_rate=1.0)
+    frames = [cam.render(ROOM, [person(0.6, 1.9), person(-1.3, 2.4), trolley(1.5, 3.2)], rng, noise=heavy),
+              cam.render(ROOM, [person(0.0, 2.6), Box(0.5, 5.0, 0.10, 0.10, 0.6)], rng),
+              cam.render(ROOM, [], rng, noise=heavy)]
+    two = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=2))
+    other = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=workers))
+    assert np.array_equal(two.reference, other.reference, equal_nan=True)
+    for t, frame in enumerate(frames):
+        a, b = two.process(frame.xyz, 20_000 + t), other.process(frame.xyz, 20_000 + t)
+        assert [blob.__dict__ for blob in a.blobs] == [blob.__dict__ for blob in b.blobs]
+        assert (a.coverage, a.n_dropped_blobs, a.valid_fraction) == (b.coverage, b.n_dropped_blobs, b.valid_fraction)
+    assert any(len(two.process(f.xyz, 30_000).blobs) >= 2 for f in frames)   # the scenes did have objects
+
+
+@pytest.mark.parametrize("workers", [0, -1, True, 1.5])
+def test_workers_must_be_a_positive_integer(workers):
+    with pytest.raises(ValueError, match="workers"):
+        DepthChangeConfig(workers=workers)
