@@ -293,6 +293,8 @@ class DepthChangeAdapter:
         self.epoch, self.seq, self.frame = epoch, 0, 0
         self.robot_centre = np.asarray(robot_centre, dtype=np.float64).reshape(3)
         self.robot_in_camera = pose.to_camera(self.robot_centre)      # (x1, y1, z1) of eq. 9
+        self._robot_in_camera_f32 = self.robot_in_camera.astype(np.float32)
+        self._to_cell_f32 = np.hstack([pose.rotation, pose.position.reshape(3, 1)]).astype(np.float32)
         self.max_change_m = self.config.max_change_m or self._room_max_change()
         self._floor_cell, self._floor_z = self._floor_geometry()
         self._kernel = np.ones((2 * self.config.bridge_px + 1,) * 2, np.uint8)
@@ -600,12 +602,12 @@ class DepthChangeAdapter:
 
     def _core_points(self, xyz, found) -> np.ndarray:
         """Camera-frame points of the blob's core pixels (changed, valid, no invalid neighbour: the rim of a
-        matching failure carries flying pixels, so it gives no geometry), float64, row-major."""
+        matching failure carries flying pixels, so it gives no geometry), float32 as measured, row-major."""
         cx, cy = found[3]
-        return xyz[cy, cx].astype(np.float64)
+        return xyz[cy, cx]
 
     def _nearest_distance(self, xyz, found) -> float:
-        diff = self._core_points(xyz, found) - self.robot_in_camera
+        diff = self._core_points(xyz, found) - self._robot_in_camera_f32
         return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
@@ -614,11 +616,14 @@ class DepthChangeAdapter:
         changed_blob = cv2.bitwise_and(inside, masks["changed"][y:y + h, x:x + w])
         n_changed = cv2.countNonZero(changed_blob)
         pts = self._core_points(xyz, found)
-        diff = pts - self.robot_in_camera                                   # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
-        d2 = np.einsum("ij,ij->i", diff, diff)                              # eq. 10 squared, over the core points
-        i = int(np.argmin(d2))
-        cell_pts = self.pose.to_cell(pts)
-        nearest = cell_pts[i]
+        diff = pts - self._robot_in_camera_f32                              # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
+        i = int(np.argmin(np.einsum("ij,ij->i", diff, diff)))              # eq. 10 (squared) over the core points
+        near_cam = pts[i].astype(np.float64)                                # the nearest point, in float64
+        nearest = self.pose.to_cell(near_cam)
+        nearest_d = math.dist(near_cam, self.robot_in_camera)
+        # Footprint and extent from the cell-frame points in float32: rounding below 2 um at cell distances, well
+        # inside the footprint's margin (footprint_margin_m).
+        cell_pts = cv2.transform(pts.reshape(-1, 1, 3), self._to_cell_f32).reshape(-1, 3)
         lone = self._lone_pixels(masks, found, changed_blob, cy.astype(np.int64) * self.intrinsics.width + cx)
         lone_cells = 0
         geometry = cell_pts
@@ -626,7 +631,7 @@ class DepthChangeAdapter:
             keep = np.ones(len(cell_pts), bool)
             keep[lone] = False
             geometry = cell_pts[keep]
-            lone_cells = self._point_cells(cell_pts[lone, :2])
+            lone_cells = self._point_cells(cell_pts[lone, :2].astype(np.float64))
         footprint = self._footprint(geometry[:, :2])
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside > 0]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
@@ -634,7 +639,7 @@ class DepthChangeAdapter:
         lo, hi = _column_min(geometry), _column_max(geometry)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
         return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, len(shadow) - n_changed, mean_z,
-                         tuple(float(v) for v in nearest), float(np.sqrt(d2[i])), floor_d,
+                         tuple(float(v) for v in nearest), nearest_d, floor_d,
                          tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
 
     def _point_cells(self, xy: np.ndarray) -> int:
@@ -654,7 +659,7 @@ class DepthChangeAdapter:
         (the unseen back of the body), clipped to the floor area in float64.
 
         The hull is taken of the projection rasterised at <= 1 cm (each occupied raster cell by its four corners),
-        so it contains the exact hull. Every vertex is a measured point moved by at most one raster cell or the
+        so it contains the points' hull (up to their float32 rounding, below 2 um, inside the footprint margin). Every vertex is a measured point moved by at most one raster cell or the
         hidden depth: the footprint is bounded by the camera's range, never by a ray reaching for the horizon.
         Over ``max_footprint_points`` vertices -> the clipped polygon's minimum-area rectangle, clipped again (and,
         should that still be too many, its axis-aligned box); all three contain the polygon they replace.
