@@ -40,10 +40,13 @@ Footprints (``_footprint``): the hull of the core points' vertical projection pl
 floor rectangle exactly in float64 (``clip_to_rect``). Silhouette pixels with no changed neighbour near their own
 depth (background noise past the gate next to the body) give cells, not footprint geometry.
 
-Speed: the per-pixel stages (change masks, NaN bridging, the core, per-cell counts) run over horizontal bands on
-``workers`` threads into buffers the adapter keeps; stages that look at neighbours read a halo of rows, so the
-snapshot is the same for any number of threads (test ``test_the_snapshot_does_not_depend_on_the_number_of_threads``).
-Per blob, the work is on its core pixels' coordinates (found once for the whole frame), not on its bounding box.
+Speed: on frames of at least ``parallel_min_px`` pixels the per-pixel stages (change masks, NaN bridging, the core)
+run over horizontal bands on ``workers`` threads, into buffers the adapter keeps, and the per-cell counts of the
+coverage run on a second thread beside the per-blob descriptions; stages that look at neighbours read a halo of
+rows, so the snapshot is the same for any number of threads (test
+``test_the_snapshot_does_not_depend_on_the_number_of_threads``). Smaller frames are faster on one thread (thread
+hand-over costs more than it saves). Per blob, the work is on its core pixels' flat indices (found once for the
+whole frame), not on its bounding box.
 
 Reference refresh (seed 001 §4, lighting drift): after ``refresh_after_empty_ns`` of frames with no reported object,
 the pixels that are valid and within the noise gate are copied from the current frame into the reference. A frame
@@ -196,7 +199,8 @@ class DepthChangeConfig:
     max_objects: int = 32                     # more blobs -> the farthest are dropped and their cells uncovered
     refresh_after_empty_ns: int = 30_000_000_000
     binarize: str = "gate"                    # "gate" or "seed_otsu"
-    workers: int = min(2, os.cpu_count() or 1)  # threads for the per-pixel stages (same result for any number)
+    workers: int = min(2, os.cpu_count() or 1)  # threads for the per-pixel stages and the per-cell counts ...
+    parallel_min_px: int = 1_000_000            # ... of frames this large (smaller: one thread); same result
 
     def __post_init__(self) -> None:
         if not 0 < self.noise_gate_m:
@@ -209,6 +213,9 @@ class DepthChangeConfig:
             raise ValueError("reference refresh time must be > 0 (0 is never 'disabled')")
         if not isinstance(self.workers, int) or isinstance(self.workers, bool) or self.workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
+        if not isinstance(self.parallel_min_px, int) or isinstance(self.parallel_min_px, bool) \
+                or self.parallel_min_px < 0:
+            raise ValueError(f"parallel_min_px must be an integer >= 0, got {self.parallel_min_px!r}")
         if self.binarize not in ("gate", "seed_otsu"):
             raise ValueError("binarize must be 'gate' or 'seed_otsu'")
         if not self.surface_step_m > 0:
@@ -305,7 +312,10 @@ class DepthChangeAdapter:
         self._ref: _Reference | None = None
         self._empty_since_ns: int | None = None
         self.hiding_disc_px, self._hiding_block, self._hiding_reach = self._hiding_geometry()
-        self._bands = _RowBands(intrinsics.height, self.config.workers)
+        parallel = intrinsics.width * intrinsics.height >= self.config.parallel_min_px
+        self._bands = _RowBands(intrinsics.height, self.config.workers if parallel else 1)
+        self._helper = (ThreadPoolExecutor(1, thread_name_prefix="depth-cells")
+                        if parallel and self.config.workers > 1 else None)
         shape = (intrinsics.height, intrinsics.width)
         # per-frame masks, rewritten every frame (nothing that leaves analyse() refers to them)
         self._buf = {"z": np.empty(shape, np.float32), **{k: np.empty(shape, np.uint8)
@@ -454,10 +464,23 @@ class DepthChangeAdapter:
         self._check_frame(xyz)
         if not isinstance(t_ns, int) or isinstance(t_ns, bool) or t_ns < 0:
             raise ValueError("t_ns must be a non-negative integer (the frame's sampling time)")
+        xyz = np.ascontiguousarray(xyz)          # the per-pixel stages and the flat gathers read it row-major
         masks = self._change_masks(xyz)
         labels, found, n_dropped = self._blobs(xyz, masks)
-        blobs = [self._describe(xyz, labels, masks, f, i) for i, f in enumerate(found)]
-        coverage = self._coverage(labels, masks, [f[0] for f in found], blobs)
+        listed = [(f[0], f[1]) for f in found]
+        if self._helper is None:
+            seen = self._seen_cells(labels, masks, listed)
+            blobs = [self._describe(xyz, labels, masks, f, i) for i, f in enumerate(found)]
+        else:
+            # the per-cell counts are pixel work on the blobs' labels and boxes only: they run beside the
+            # per-blob descriptions, which need nothing from them
+            pending = self._helper.submit(self._seen_cells, labels, masks, listed)
+            try:
+                blobs = [self._describe(xyz, labels, masks, f, i) for i, f in enumerate(found)]
+            finally:
+                wait([pending])            # it writes the adapter's buffers: never left running, even on error
+            seen = pending.result()
+        coverage = self._coverage_mask(seen, blobs)
         valid_fraction = cv2.countNonZero(masks["valid"]) / masks["valid"].size
         refreshed = self._maybe_refresh(xyz, masks, t_ns, bool(blobs))
         elapsed = time.perf_counter_ns() - start
@@ -551,8 +574,9 @@ class DepthChangeAdapter:
         found = []
         for k in big:
             at = np.flatnonzero(lab == k)            # its core pixels, row-major (findNonZero's order)
-            found.append((int(k), self._component_box(labels, xs[at], ys[at], int(k)), float(mean_z[k]),
-                          (xs[at], ys[at])))
+            bx, by = xs[at], ys[at]
+            found.append((int(k), self._component_box(labels, bx, by, int(k)), float(mean_z[k]),
+                          by.astype(np.int64) * self.intrinsics.width + bx))    # flat pixel indices, ascending
         if len(found) > cfg.max_objects:
             found.sort(key=lambda f: self._nearest_distance(xyz, f))
             found = found[: cfg.max_objects]
@@ -588,30 +612,28 @@ class DepthChangeAdapter:
             return np.zeros(0, np.intp)
         H, W = self.intrinsics.height, self.intrinsics.width
         gy, gx = edge[:, 0, 1] + y, edge[:, 0, 0] + x
-        yy, xx = gy[:, None] + _RING_DY, gx[:, None] + _RING_DX          # (edge pixels, 8 neighbours)
-        ok = (yy >= 0) & (yy < H) & (xx >= 0) & (xx < W)
-        np.clip(yy, 0, H - 1, out=yy)
-        np.clip(xx, 0, W - 1, out=xx)
-        z = masks["z"]
-        tol = self.config.surface_step_m / self._axis_scale[gy, gx]
+        ok = ((gy[:, None] + _RING_DY >= 0) & (gy[:, None] + _RING_DY < H)            # (edge pixels, 8 neighbours)
+              & (gx[:, None] + _RING_DX >= 0) & (gx[:, None] + _RING_DX < W))
+        at = gy.astype(np.int64) * W + gx
+        ring = at[:, None] + (_RING_DY * W + _RING_DX)     # flat neighbour indices; off-image ones masked by ok
+        z = masks["z"].reshape(-1)
+        tol = self.config.surface_step_m / np.take(self._axis_scale.reshape(-1), at)
         with np.errstate(invalid="ignore"):
-            near = np.abs(z[yy, xx] - z[gy, gx][:, None]) <= tol[:, None]
-        supported = (ok & near & (masks["changed"][yy, xx] > 0)).any(axis=1)
-        lone_lin = gy[~supported].astype(np.int64) * W + gx[~supported]
-        return np.searchsorted(lin, lone_lin)                # every edge pixel is a core pixel: exact positions
+            near = np.abs(np.take(z, ring, mode="clip") - np.take(z, at)[:, None]) <= tol[:, None]
+        supported = (ok & near & (np.take(masks["changed"].reshape(-1), ring, mode="clip") > 0)).any(axis=1)
+        return np.searchsorted(lin, at[~supported])         # every edge pixel is a core pixel: exact positions
 
     def _core_points(self, xyz, found) -> np.ndarray:
         """Camera-frame points of the blob's core pixels (changed, valid, no invalid neighbour: the rim of a
         matching failure carries flying pixels, so it gives no geometry), float32 as measured, row-major."""
-        cx, cy = found[3]
-        return xyz[cy, cx]
+        return np.take(xyz.reshape(-1, 3), found[3], axis=0)
 
     def _nearest_distance(self, xyz, found) -> float:
         diff = self._core_points(xyz, found) - self._robot_in_camera_f32
         return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
 
     def _describe(self, xyz, labels, masks, found, index: int) -> DepthBlob:
-        k, (x, y, w, h), mean_z, (cx, cy) = found
+        k, (x, y, w, h), mean_z, lin = found
         inside = cv2.compare(labels[y:y + h, x:x + w], k, cv2.CMP_EQ)        # uint8 255: the blob's pixels
         changed_blob = cv2.bitwise_and(inside, masks["changed"][y:y + h, x:x + w])
         n_changed = cv2.countNonZero(changed_blob)
@@ -623,20 +645,23 @@ class DepthChangeAdapter:
         nearest_d = math.dist(near_cam, self.robot_in_camera)
         # Footprint and extent from the cell-frame points in float32: rounding below 2 um at cell distances, well
         # inside the footprint's margin (footprint_margin_m).
-        cell_pts = cv2.transform(pts.reshape(-1, 1, 3), self._to_cell_f32).reshape(-1, 3)
-        lone = self._lone_pixels(masks, found, changed_blob, cy.astype(np.int64) * self.intrinsics.width + cx)
+        flat = pts.reshape(-1, 1, 3)
+        cell_xy = cv2.transform(flat, self._to_cell_f32[:2]).reshape(-1, 2)     # contiguous (N, 2)
+        cell_z = cv2.transform(flat, self._to_cell_f32[2:]).reshape(-1)
+        lone = self._lone_pixels(masks, found, changed_blob, lin)
         lone_cells = 0
-        geometry = cell_pts
-        if lone.size and lone.size < len(cell_pts):
-            keep = np.ones(len(cell_pts), bool)
+        if lone.size and lone.size < len(cell_xy):
+            keep = np.ones(len(cell_xy), bool)
             keep[lone] = False
-            geometry = cell_pts[keep]
-            lone_cells = self._point_cells(cell_pts[lone, :2].astype(np.float64))
-        footprint = self._footprint(geometry[:, :2])
+            lone_cells = self._point_cells(cell_xy[lone].astype(np.float64))
+            cell_xy, cell_z = cell_xy[keep], cell_z[keep]
+        (lo_x, lo_y), (hi_x, hi_y) = (cv2.reduce(cell_xy, 0, op).reshape(2) for op in (cv2.REDUCE_MIN, cv2.REDUCE_MAX))
+        lo_z, hi_z, _, _ = cv2.minMaxLoc(cell_z)
+        footprint = self._footprint(cell_xy, np.array([lo_x, lo_y]), np.array([hi_x, hi_y]))
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside > 0]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
         cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells | lone_cells
-        lo, hi = _column_min(geometry), _column_max(geometry)
+        lo, hi = (lo_x, lo_y, lo_z), (hi_x, hi_y, hi_z)
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
         return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, len(shadow) - n_changed, mean_z,
                          tuple(float(v) for v in nearest), nearest_d, floor_d,
@@ -654,7 +679,7 @@ class DepthChangeAdapter:
                     mask |= g.span_mask(row, c0, c1)
         return mask
 
-    def _footprint(self, xy: np.ndarray) -> list[tuple[float, float]]:
+    def _footprint(self, xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
         """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
         (the unseen back of the body), clipped to the floor area in float64.
 
@@ -664,17 +689,19 @@ class DepthChangeAdapter:
         Over ``max_footprint_points`` vertices -> the clipped polygon's minimum-area rectangle, clipped again (and,
         should that still be too many, its axis-aligned box); all three contain the polygon they replace.
         """
-        lo = _column_min(xy)
-        res = max(0.01, float((_column_max(xy) - lo).max()) / 256)
+        lo, hi = lo.astype(xy.dtype), hi.astype(xy.dtype)       # xy's (N, 2) box, in xy's float type
+        res = max(0.01, float((hi - lo).max()) / 256)
         q = ((xy - lo) / res).astype(np.int32)
-        raster = np.zeros((int(_column_max(q)[1]) + 1, int(_column_max(q)[0]) + 1), np.uint8)
-        raster[q[:, 1], q[:, 0]] = 1
+        n_cols, n_rows = (((hi - lo) / res).astype(np.int32) + 1).tolist()   # the same rounding as q's largest
+        raster = np.zeros((n_rows, n_cols), np.uint8)
+        raster.reshape(-1)[q[:, 1] * n_cols + q[:, 0]] = 1
         # every occupied raster cell lies between the first and the last occupied cell of its row, so the hull of
         # those two per row is the hull of them all
-        rows = np.flatnonzero(raster.any(axis=1))
-        first = raster[rows].argmax(axis=1)
-        last = raster.shape[1] - 1 - raster[rows, ::-1].argmax(axis=1)
-        ends = np.concatenate([np.stack([first, rows], axis=1), np.stack([last, rows], axis=1)]).astype(np.int32)
+        rows = np.flatnonzero(raster.any(axis=1)).astype(np.int32)
+        ends = np.empty((2 * len(rows), 2), np.int32)
+        ends[:len(rows), 0] = raster.argmax(axis=1)[rows]
+        ends[len(rows):, 0] = n_cols - 1 - raster[:, ::-1].argmax(axis=1)[rows]
+        ends[:len(rows), 1] = ends[len(rows):, 1] = rows
         vertices = cv2.convexHull(ends).reshape(-1, 2)
         corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res     # float64, local to lo
         view = corners.mean(axis=0) + lo - self.pose.position[:2]
@@ -703,8 +730,9 @@ class DepthChangeAdapter:
         bits[cells] = 1
         return int.from_bytes(np.packbits(bits, bitorder="little").tobytes(), "little")
 
-    def _coverage(self, labels, masks, listed: Sequence[int], blobs: Sequence[DepthBlob]) -> int:
-        """Cells whose looking pixels are resolved (floor seen unchanged, or view ending on a listed object).
+    def _seen_cells(self, labels, masks, listed: Sequence[tuple[int, tuple[int, int, int, int]]]) -> np.ndarray:
+        """Per floor cell: are its looking pixels resolved (floor seen unchanged, or view ending on a listed
+        object)? ``listed``: the listed blobs' (label, bbox). The blobs' own cells are added by ``_coverage_mask``.
 
         With ``speckle_rule``, an unresolved pixel counts against its cell only where it could be part of the image
         of an object the blob rule guarantees: inside, or within reach of, a fully unresolved block of
@@ -712,18 +740,10 @@ class DepthChangeAdapter:
         cell still needs one resolved pixel of its own."""
         ref = self._ref
         unresolved_px, floor_unresolved = self._buf["unresolved"], self._buf["floor_unresolved"]
-        boxes = [(k, blob.bbox) for k, blob in zip(listed, blobs)]
-
-        def band(r0: int, r1: int) -> np.ndarray:
-            u = cv2.bitwise_not(masks["unchanged"][r0:r1], dst=unresolved_px[r0:r1])   # NaN, changed, out of range
-            for k, (x, y, w, h) in boxes:                   # the view ends on a listed object: resolved
-                ya, yb = max(y, r0), min(y + h, r1)
-                if ya < yb:
-                    u[ya - r0:yb - r0, x:x + w][labels[ya:yb, x:x + w] == k] = 0
-            sel = cv2.bitwise_and(ref.floor_px[r0:r1], u, dst=floor_unresolved[r0:r1])
-            return self._per_cell(sel, r0)
-
-        unresolved = sum(self._bands.run(band))
+        u = cv2.bitwise_not(masks["unchanged"], dst=unresolved_px)     # NaN, changed, out of range
+        for k, (x, y, w, h) in listed:                                 # the view ends on a listed object: resolved
+            u[y:y + h, x:x + w][labels[y:y + h, x:x + w] == k] = 0
+        unresolved = self._per_cell(cv2.bitwise_and(ref.floor_px, u, dst=floor_unresolved))
         expected = ref.expected
         frac = self.config.coverage_min_fraction
         covered = (expected > 0) & (expected - unresolved >= frac * expected)
@@ -733,7 +753,12 @@ class DepthChangeAdapter:
             if retry.size:
                 counted = self._counted_unresolved(unresolved_px, retry)
                 covered[retry] = expected[retry] - counted[retry] >= frac * expected[retry]
-        mask = int.from_bytes(np.packbits(covered.astype(np.uint8), bitorder="little").tobytes(), "little")
+        return covered
+
+    @staticmethod
+    def _coverage_mask(seen: np.ndarray, blobs: Sequence[DepthBlob]) -> int:
+        """The snapshot's coverage: the seen cells and every listed object's cells (the view ends on them)."""
+        mask = int.from_bytes(np.packbits(seen.astype(np.uint8), bitorder="little").tobytes(), "little")
         for blob in blobs:
             mask |= blob.cells
         return mask

@@ -534,8 +534,8 @@ def test_the_snapshot_does_not_depend_on_the_number_of_threads(cam, rng, workers
     frames = [cam.render(ROOM, [person(0.6, 1.9), person(-1.3, 2.4), trolley(1.5, 3.2)], rng, noise=heavy),
               cam.render(ROOM, [person(0.0, 2.6), Box(0.5, 5.0, 0.10, 0.10, 0.6)], rng),
               cam.render(ROOM, [], rng, noise=heavy)]
-    two = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=2))
-    other = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=workers))
+    two = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=2, parallel_min_px=0))
+    other = adapter(cam, np.random.default_rng(5), DepthChangeConfig(workers=workers, parallel_min_px=0))
     assert np.array_equal(two.reference, other.reference, equal_nan=True)
     for t, frame in enumerate(frames):
         a, b = two.process(frame.xyz, 20_000 + t), other.process(frame.xyz, 20_000 + t)
@@ -547,4 +547,10 @@ def test_the_snapshot_does_not_depend_on_the_number_of_threads(cam, rng, workers
 @pytest.mark.parametrize("workers", [0, -1, True, 1.5])
 def test_workers_must_be_a_positive_integer(workers):
     with pytest.raises(ValueError, match="workers"):
-        DepthChangeConfig(workers=workers)
+        DepthChangeConfig(workers=workers, parallel_min_px=0)
+
+
+@pytest.mark.parametrize("value", [-1, True, 2.5])
+def test_parallel_min_px_must_be_a_non_negative_integer(value):
+    with pytest.raises(ValueError, match="parallel_min_px"):
+        DepthChangeConfig(parallel_min_px=value)
