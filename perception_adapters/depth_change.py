@@ -77,6 +77,7 @@ NOISE_GATE_M = 0.3   # seed 001 §3.2: "An experimentally minimum change value f
 MIN_RANGE_M = 0.2    # seed 001 §3.1: the ZED measures depth from 0.2 m
 _PIXEL_CORNERS = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
 _NEIGHBOURS = np.ones((3, 3), np.uint8)
+_SUM3 = np.ones((1, 3), np.float32)      # cv2.transform matrix: the sum of a point's three channels
 _RING_DY = np.array([[-1, -1, -1, 0, 0, 1, 1, 1]])
 _RING_DX = np.array([[-1, 0, 1, -1, 1, -1, 0, 1]])
 
@@ -142,24 +143,22 @@ def _merge_boxes(boxes: np.ndarray) -> list[tuple[int, int, int, int]]:
     return [tuple(b) for b in out if b[2] > b[0] and b[3] > b[1]]
 
 
-def _dedupe(poly: np.ndarray) -> np.ndarray:
-    """Drop repeated consecutive vertices (the polygon is closed: the last one is compared with the first)."""
-    poly = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
-    if len(poly) < 2:
-        return poly
-    keep = np.any(poly != np.roll(poly, 1, axis=0), axis=1)
-    return poly[keep] if keep.any() else poly[:1]
+def _dedupe(poly) -> np.ndarray:
+    """Drop repeated consecutive vertices (the polygon is closed: the last one is compared with the first).
+    Plain Python: polygons here have tens of vertices, where numpy's per-call cost dominates."""
+    pts = [tuple(p) for p in np.asarray(poly, dtype=np.float64).reshape(-1, 2).tolist()]
+    kept = [p for i, p in enumerate(pts) if p != pts[i - 1]] if len(pts) >= 2 else pts
+    return np.array(kept or pts[:1], dtype=np.float64).reshape(-1, 2)
 
 
 def clip_to_rect(poly, xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
     """A convex polygon (N, 2) intersected with the rectangle [xmin, xmax] x [ymin, ymax], in float64
     (Sutherland-Hodgman). A vertex created on a clipping line gets that line's coordinate exactly, and the result
     is clamped into the rectangle, so every point is inside it. Empty (0, 2) when they do not meet."""
-    arr = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
-    if len(arr) and arr[:, 0].min() >= xmin and arr[:, 0].max() <= xmax and arr[:, 1].min() >= ymin \
-            and arr[:, 1].max() <= ymax:
-        return _dedupe(arr)                                   # wholly inside: nothing to clip
-    pts = [(float(px), float(py)) for px, py in np.asarray(poly, dtype=np.float64).reshape(-1, 2)]
+    pts = [(px, py) for px, py in np.asarray(poly, dtype=np.float64).reshape(-1, 2).tolist()]
+    if pts and min(p[0] for p in pts) >= xmin and max(p[0] for p in pts) <= xmax \
+            and min(p[1] for p in pts) >= ymin and max(p[1] for p in pts) <= ymax:
+        return _dedupe(pts)                                   # wholly inside: nothing to clip
     for axis, bound, upper in ((0, xmin, False), (0, xmax, True), (1, ymin, False), (1, ymax, True)):
         if not pts:
             break
@@ -301,6 +300,7 @@ class DepthChangeAdapter:
         self.robot_centre = np.asarray(robot_centre, dtype=np.float64).reshape(3)
         self.robot_in_camera = pose.to_camera(self.robot_centre)      # (x1, y1, z1) of eq. 9
         self._robot_in_camera_f32 = self.robot_in_camera.astype(np.float32)
+        self._robot_scalar = (*self._robot_in_camera_f32.tolist(), 0.0)     # as an OpenCV per-channel scalar
         self._to_cell_f32 = np.hstack([pose.rotation, pose.position.reshape(3, 1)]).astype(np.float32)
         self.max_change_m = self.config.max_change_m or self._room_max_change()
         self._floor_cell, self._floor_z = self._floor_geometry()
@@ -612,15 +612,16 @@ class DepthChangeAdapter:
             return np.zeros(0, np.intp)
         H, W = self.intrinsics.height, self.intrinsics.width
         gy, gx = edge[:, 0, 1] + y, edge[:, 0, 0] + x
-        ok = ((gy[:, None] + _RING_DY >= 0) & (gy[:, None] + _RING_DY < H)            # (edge pixels, 8 neighbours)
-              & (gx[:, None] + _RING_DX >= 0) & (gx[:, None] + _RING_DX < W))
         at = gy.astype(np.int64) * W + gx
-        ring = at[:, None] + (_RING_DY * W + _RING_DX)     # flat neighbour indices; off-image ones masked by ok
+        ring = _RING_DY.T * W + _RING_DX.T + at             # (8 neighbours, edge pixels): flat neighbour indices
         z = masks["z"].reshape(-1)
         tol = self.config.surface_step_m / np.take(self._axis_scale.reshape(-1), at)
         with np.errstate(invalid="ignore"):
-            near = np.abs(np.take(z, ring, mode="clip") - np.take(z, at)[:, None]) <= tol[:, None]
-        supported = (ok & near & (np.take(masks["changed"].reshape(-1), ring, mode="clip") > 0)).any(axis=1)
+            near = np.abs(np.take(z, ring, mode="clip") - np.take(z, at)) <= tol
+        near &= np.take(masks["changed"].reshape(-1), ring, mode="clip") > 0
+        if x == 0 or y == 0 or x + w == W or y + h == H:    # the box touches the border: drop off-image neighbours
+            near &= ((gy + _RING_DY.T >= 0) & (gy + _RING_DY.T < H) & (gx + _RING_DX.T >= 0) & (gx + _RING_DX.T < W))
+        supported = near.any(axis=0)
         return np.searchsorted(lin, at[~supported])         # every edge pixel is a core pixel: exact positions
 
     def _core_points(self, xyz, found) -> np.ndarray:
@@ -637,27 +638,26 @@ class DepthChangeAdapter:
         inside = cv2.compare(labels[y:y + h, x:x + w], k, cv2.CMP_EQ)        # uint8 255: the blob's pixels
         changed_blob = cv2.bitwise_and(inside, masks["changed"][y:y + h, x:x + w])
         n_changed = cv2.countNonZero(changed_blob)
-        pts = self._core_points(xyz, found)
-        diff = pts - self._robot_in_camera_f32                              # eq. 9: (x0 - x1, y0 - y1, z0 - z1)
-        i = int(np.argmin(np.einsum("ij,ij->i", diff, diff)))              # eq. 10 (squared) over the core points
-        near_cam = pts[i].astype(np.float64)                                # the nearest point, in float64
+        pts = self._core_points(xyz, found).reshape(-1, 1, 3)
+        # eq. 9-10 over the core points: (x0 - x1, y0 - y1, z0 - z1), squared and summed, the least (in C: numpy
+        # is slow on rows of three)
+        diff = cv2.subtract(pts, self._robot_scalar)
+        _, _, (_, i), _ = cv2.minMaxLoc(cv2.transform(cv2.multiply(diff, diff), _SUM3).reshape(-1, 1))
+        near_cam = pts[i, 0].astype(np.float64)                             # the nearest point, in float64
         nearest = self.pose.to_cell(near_cam)
         nearest_d = math.dist(near_cam, self.robot_in_camera)
         # Footprint and extent from the cell-frame points in float32: rounding below 2 um at cell distances, well
         # inside the footprint's margin (footprint_margin_m).
-        flat = pts.reshape(-1, 1, 3)
-        cell_xy = cv2.transform(flat, self._to_cell_f32[:2]).reshape(-1, 2)     # contiguous (N, 2)
-        cell_z = cv2.transform(flat, self._to_cell_f32[2:]).reshape(-1)
+        cx, cy, cz = (c.reshape(-1) for c in cv2.split(cv2.transform(pts, self._to_cell_f32)))
         lone = self._lone_pixels(masks, found, changed_blob, lin)
         lone_cells = 0
-        if lone.size and lone.size < len(cell_xy):
-            keep = np.ones(len(cell_xy), bool)
+        if lone.size and lone.size < len(cx):
+            keep = np.ones(len(cx), bool)
             keep[lone] = False
-            lone_cells = self._point_cells(cell_xy[lone].astype(np.float64))
-            cell_xy, cell_z = cell_xy[keep], cell_z[keep]
-        (lo_x, lo_y), (hi_x, hi_y) = (cv2.reduce(cell_xy, 0, op).reshape(2) for op in (cv2.REDUCE_MIN, cv2.REDUCE_MAX))
-        lo_z, hi_z, _, _ = cv2.minMaxLoc(cell_z)
-        footprint = self._footprint(cell_xy, np.array([lo_x, lo_y]), np.array([hi_x, hi_y]))
+            lone_cells = self._point_cells(np.stack([cx[lone], cy[lone]], axis=1).astype(np.float64))
+            cx, cy, cz = cx[keep], cy[keep], cz[keep]
+        (lo_x, hi_x), (lo_y, hi_y), (lo_z, hi_z) = (cv2.minMaxLoc(c)[:2] for c in (cx, cy, cz))
+        footprint = self._footprint(cx, cy, (lo_x, lo_y), (hi_x, hi_y))
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside > 0]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
         cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells | lone_cells
@@ -679,22 +679,27 @@ class DepthChangeAdapter:
                     mask |= g.span_mask(row, c0, c1)
         return mask
 
-    def _footprint(self, xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+    def _footprint(self, px: np.ndarray, py: np.ndarray, lo, hi) -> list[tuple[float, float]]:
         """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
         (the unseen back of the body), clipped to the floor area in float64.
 
         The hull is taken of the projection rasterised at <= 1 cm (each occupied raster cell by its four corners),
-        so it contains the points' hull (up to their float32 rounding, below 2 um, inside the footprint margin). Every vertex is a measured point moved by at most one raster cell or the
-        hidden depth: the footprint is bounded by the camera's range, never by a ray reaching for the horizon.
+        so it contains the points' hull (up to their float32 rounding, below 2 um, inside the footprint margin).
+        ``px``, ``py``: the points' float32 coordinates; ``lo``, ``hi``: their least and greatest (x, y). Every vertex
+        is a measured point moved by at most one raster cell or the hidden depth: the footprint is bounded by the camera's range, never by a ray reaching for the horizon.
         Over ``max_footprint_points`` vertices -> the clipped polygon's minimum-area rectangle, clipped again (and,
         should that still be too many, its axis-aligned box); all three contain the polygon they replace.
         """
-        lo, hi = lo.astype(xy.dtype), hi.astype(xy.dtype)       # xy's (N, 2) box, in xy's float type
+        lo = np.array(lo, px.dtype)
+        hi = np.array(hi, px.dtype)
         res = max(0.01, float((hi - lo).max()) / 256)
-        q = ((xy - lo) / res).astype(np.int32)
-        n_cols, n_rows = (((hi - lo) / res).astype(np.int32) + 1).tolist()   # the same rounding as q's largest
+        step = px.dtype.type(res)
+        # raster cell of each point; the raster's size from the largest point by the same float operations
+        qx = ((px - lo[0]) / step).astype(np.int32)
+        qy = ((py - lo[1]) / step).astype(np.int32)
+        n_cols, n_rows = (((hi - lo) / step).astype(np.int32) + 1).tolist()
         raster = np.zeros((n_rows, n_cols), np.uint8)
-        raster.reshape(-1)[q[:, 1] * n_cols + q[:, 0]] = 1
+        raster.reshape(-1)[qy * n_cols + qx] = 1
         # every occupied raster cell lies between the first and the last occupied cell of its row, so the hull of
         # those two per row is the hull of them all
         rows = np.flatnonzero(raster.any(axis=1)).astype(np.int32)
@@ -704,7 +709,8 @@ class DepthChangeAdapter:
         ends[:len(rows), 1] = ends[len(rows):, 1] = rows
         vertices = cv2.convexHull(ends).reshape(-1, 2)
         corners = (vertices[:, None, :] + _PIXEL_CORNERS[None]).reshape(-1, 2) * res     # float64, local to lo
-        view = corners.mean(axis=0) + lo - self.pose.position[:2]
+        # the corners' mean is the mean cell centre (each cell's four corners average to its centre)
+        view = (np.array([vertices[:, 0].mean(), vertices[:, 1].mean()]) + 0.5) * res + lo - self.pose.position[:2]
         view *= self.config.hidden_depth_m / max(math.hypot(view[0], view[1]), 1e-9)
         local = np.vstack([corners, corners + view])
         # hull indices from float32 local coordinates (metres from lo: rounding ~1e-7 m), vertices in float64
