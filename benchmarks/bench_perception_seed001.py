@@ -85,11 +85,16 @@ def build(width: int, height: int, rng):
 
 
 def bench_depth(width, height, cam, ad, frames, runs, reference_runs) -> dict:
-    per_scene = []
-    for depth, _ in frames:
-        per_scene.append(median_ms(lambda: ad.process(depth.xyz, 0), runs))
-    fast = statistics.median(m for m, _ in per_scene)
-    worst = max(w for _, w in per_scene)
+    """Median per scene, then the median over scenes. The scenes take turns (run 1 of every scene, then run 2, ...)
+    so that a slow spell of a shared machine falls on all of them alike rather than on one scene's block."""
+    times = [[] for _ in frames]
+    for _ in range(runs):
+        for k, (depth, _) in enumerate(frames):
+            t = time.perf_counter_ns()
+            ad.process(depth.xyz, 0)
+            times[k].append((time.perf_counter_ns() - t) / 1e6)
+    fast = statistics.median(statistics.median(t) for t in times)
+    worst = max(max(t) for t in times)
     ref = None
     if reference_runs:
         depth = frames[0][0]

@@ -548,7 +548,8 @@ class DepthChangeAdapter:
         # core) count as evidence of size and give geometry; the rim still belongs to the blob. "No invalid
         # 8-neighbour" is the 3 x 3 erosion of valid (outside the image counts as valid, as it did not invalidate).
         core = masks["core"] = self._buf["core"]
-        valid, z = masks["valid"], masks["z"]
+        valid, W = masks["valid"], self.intrinsics.width
+        flat_labels, flat_z = labels.reshape(-1), masks["z"].reshape(-1)
 
         def core_band(r0: int, r1: int):
             a, b = max(r0 - 1, 0), min(r1 + 1, H)                 # one row of halo for the 3 x 3 erosion
@@ -557,14 +558,14 @@ class DepthChangeAdapter:
             pts = cv2.findNonZero(core[r0:r1])
             if pts is None:
                 return None
-            bx, by = pts[:, 0, 0], pts[:, 0, 1] + r0
-            return bx, by, labels[by, bx], z[by, bx]
+            at = (pts[:, 0, 1] + r0).astype(np.int64) * W + pts[:, 0, 0]      # flat pixel indices, ascending
+            return at, np.take(flat_labels, at), np.take(flat_z, at)
 
         parts = [p for p in self._bands.run(core_band) if p is not None]
         if not parts or n <= 1:
             return labels, [], n - 1
         # row-major, as one findNonZero over the frame would give them
-        xs, ys, lab, core_z = (np.concatenate([p[i] for p in parts]) for i in range(4))
+        lin, lab, core_z = (np.concatenate([p[i] for p in parts]) for i in range(3))
         n_core = np.bincount(lab, minlength=n)
         mean_z = np.bincount(lab, weights=core_z, minlength=n) / np.maximum(n_core, 1)
         side_px = cfg.detection_capability_m * self.intrinsics.focal_px / np.maximum(mean_z, 1e-3)
@@ -573,20 +574,20 @@ class DepthChangeAdapter:
         big = big[big > 0]
         found = []
         for k in big:
-            at = np.flatnonzero(lab == k)            # its core pixels, row-major (findNonZero's order)
-            bx, by = xs[at], ys[at]
-            found.append((int(k), self._component_box(labels, bx, by, int(k)), float(mean_z[k]),
-                          by.astype(np.int64) * self.intrinsics.width + bx))    # flat pixel indices, ascending
+            at = lin[lab == k]                        # its core pixels' flat indices, ascending (row-major)
+            found.append((int(k), self._component_box(labels, at, int(k)), float(mean_z[k]), at))
         if len(found) > cfg.max_objects:
             found.sort(key=lambda f: self._nearest_distance(xyz, f))
             found = found[: cfg.max_objects]
         return labels, found, (n - 1) - len(found)
 
-    def _component_box(self, labels, xs, ys, k: int) -> tuple[int, int, int, int]:
-        """Exact box (x, y, w, h) of component k: its core points' box, grown until the component no longer
-        reaches the box's border (rim and bridged NaN pixels lie outside the core)."""
+    def _component_box(self, labels, core_at: np.ndarray, k: int) -> tuple[int, int, int, int]:
+        """Exact box (x, y, w, h) of component k: its core points' box (``core_at``: their ascending flat indices),
+        grown until the component no longer reaches the box's border (rim and bridged NaN pixels lie outside the
+        core)."""
         H, W = self.intrinsics.height, self.intrinsics.width
-        cx0, cx1, cy0, cy1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
+        xs = core_at % W
+        cx0, cx1, cy0, cy1 = int(xs.min()), int(xs.max()), int(core_at[0] // W), int(core_at[-1] // W)
         grow = self.config.bridge_px + 1
         while True:
             x0, x1 = max(cx0 - grow, 0), min(cx1 + grow, W - 1)
@@ -774,7 +775,8 @@ class DepthChangeAdapter:
         pts = cv2.findNonZero(px)
         if pts is None:
             return np.zeros(self.grid.ncells, np.int64)
-        return np.bincount(self._ref.cell_of_px[pts[:, 0, 1] + row0, pts[:, 0, 0]], minlength=self.grid.ncells)
+        at = (pts[:, 0, 1] + row0).astype(np.int64) * self.intrinsics.width + pts[:, 0, 0]
+        return np.bincount(np.take(self._ref.cell_of_px.reshape(-1), at), minlength=self.grid.ncells)
 
     def _counted_unresolved(self, unresolved_px: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Per cell (only ``cells`` are filled in): its looking pixels that could belong to a hidden object.
