@@ -1,0 +1,49 @@
+"""Unobserved watched cells (V1) at the edge of the floor grid, and "observed empty" for re-zeroing a count (F2).
+
+The floor's first grid cell (index 0, the corner at the floor's minimum x and y) is bit 0 of every bitset: a slip
+that reported it unobserved while every cell is observed, or missed it while it is not, would pass any test whose
+scene stays in the middle of the floor.
+"""
+from __future__ import annotations
+
+import pytest
+
+from kernel import Reason, Severity
+from kernel import wire
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, layer_pairs_of, started, zones_cell
+
+# Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
+# x -10 .. -9.75, y -10 .. -9.75 of the 20 m x 20 m floor (0.25 m grid). The cell's nearest point (-9.75, -9.75) is
+# hypot(0.25, 0.45) = 0.515 m from the body's corner: outside the stop layer (body + 0.3 m behind and aside, 0.215 m
+# away), inside the warning layer (body + 0.6 m). An unknown object there (stop margin 0.8 m, warning 1.8 m) meets
+# every layer pair except object x object and stop x object (tests/kernel/seed_cells.py gives the sizes).
+CORNER_AGV = (-9.0, -9.0, 0.0, 0.0)
+CORNER_PAIRS = {("object", "stop"), ("object", "warning"), ("stop", "stop"), ("stop", "warning"),
+                ("warning", "object"), ("warning", "stop"), ("warning", "warning")}
+
+
+@pytest.mark.parametrize("corner_observed", [True, False])
+def test_the_floors_first_cell_is_unobserved_exactly_when_no_source_observes_it(corner_observed):
+    """V1: with the camera observing the whole floor nothing is unobserved (SAFE); without the corner cell, that
+    cell, and only that cell, is an unknown object: it meets the layer pairs worked out above (STOP)."""
+    cfg = blockade_cell()
+    cell = started(cfg, agv=CORNER_AGV)
+    assert cfg.grid.cell_index(-9.9, -9.9) == 0
+    cell.coverage["cam1"] = cfg.grid.full_mask if corner_observed else cfg.grid.full_mask & ~1
+    d = cell.step()
+    if corner_observed:
+        assert d.state == Severity.SAFE and d.reason_names() == {"CLEAR"}, d.reasons
+    else:
+        assert d.state == Severity.STOP and d.reason_names() == {"UNOBSERVED"}, d.reasons
+        assert layer_pairs_of(d, "UNOBSERVED") == CORNER_PAIRS
+
+
+def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():
+    """F2 / WIRE_FORMAT: re-zeroing is accepted while the cell is observed empty; a camera that sees the whole
+    floor and no object is exactly that, so an unobserved patch must not be invented there."""
+    cell = started(zones_cell(gate=True))
+    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now, 0, rezero=True), "hmac",
+                       bytes.fromhex(GATE_KEY_HEX))
+    verdict = cell.arb.submit(rezero, cell.now)
+    assert verdict.accepted and verdict.reason == Reason.ACCEPTED, verdict
+    assert "re-zeroed" in verdict.detail
