@@ -354,6 +354,11 @@ class _Parser:
         kind = self.get(a, "kind", "approach", str, check=lambda v: v in ("horizontal", "normal"),
                         rule="must be 'horizontal' or 'normal'")
         out = {"kind": kind}
+        foreign = sorted(set(a) & ({"resolution_mm"} if kind == "horizontal" else
+                                   {"height_mm", "K_mm_s", "S_R_mm", "S_T_mm", "S_W_mm"}))
+        if foreign:  # E2: a key the declared approach never reads is refused, not ignored
+            raise ConfigError(f"approach.{foreign[0]}", f"only a {'normal' if kind == 'horizontal' else 'horizontal'} "
+                              "approach has this key")
         if kind == "horizontal":
             out["height_mm"] = self.get(a, "height_mm", "approach", float, 0.0, lambda v: 0 <= v <= 1000,
                                         "must be 0..1000 mm")
@@ -416,9 +421,15 @@ class _Parser:
                 mask = self.shape(m, "mask")
             if "machine" in d:
                 raise ConfigError("machine", "only the blockade profile has a [machine]")
+            if "watched" in d:
+                raise ConfigError("watched", "only the blockade profile has [[watched]] areas")
         else:
             if "zones" in d:
                 raise ConfigError("zones", "the blockade profile's layers come from [machine], not [[zones]]")
+            if "mask" in d:
+                raise ConfigError("mask", "only the zones profile has a [mask]")
+            if not isinstance(d.get("watched", []), list):
+                raise ConfigError("watched", "must be a list of [[watched]] areas")
             machine = self.machine(d.get("machine"), sources)
             watched = tuple(self.shape(self.table(w, f"watched[{i}]", {"circle", "polygon"}), f"watched[{i}]")
                             for i, w in enumerate(d.get("watched", [])))
