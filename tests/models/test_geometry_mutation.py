@@ -212,23 +212,27 @@ def test_point_to_triangle_distance(x, y, expected):
     assert tri.contains_point(x, y) is (expected == 0.0)
 
 
-def test_a_gap_along_a_slanted_axis_is_measured():
+@pytest.mark.parametrize("dx, dy", [(0, 0), (10, -7), (-3.5, 12)])
+def test_a_gap_along_a_slanted_axis_is_measured(dx, dy):
     """The triangle (0,0), (2,0), (0,2) and shapes beyond its hypotenuse x + y = 2 are apart along the normal (1, 1)
     only (their x and y projections overlap): the point (1.5, 1.5) is sqrt(2)/2 away, and a parallel segment
-    through it as well."""
-    tri = Shape.hull([(0, 0), (2, 0), (0, 2)])
-    assert distance(tri, Shape.circle(1.5, 1.5, 0)) == pytest.approx(math.sqrt(0.5), abs=1e-12)
-    assert distance(Shape.circle(1.5, 1.5, 0), tri) == pytest.approx(math.sqrt(0.5), abs=1e-12)
-    seg = Shape.capsule(2.5, 0.5, 0.5, 2.5, 0)
+    through it as well; the same wherever the pair is moved to."""
+    def moved(points):
+        return [(x + dx, y + dy) for x, y in points]
+    tri = Shape.hull(moved([(0, 0), (2, 0), (0, 2)]))
+    pt = Shape.hull(moved([(1.5, 1.5)]))
+    assert distance(tri, pt) == pytest.approx(math.sqrt(0.5), abs=1e-12)
+    assert distance(pt, tri) == pytest.approx(math.sqrt(0.5), abs=1e-12)
+    seg = Shape.hull(moved([(2.5, 0.5), (0.5, 2.5)]))
     assert distance(tri, seg) == pytest.approx(math.sqrt(0.5), abs=1e-12)
     assert distance(seg, tri) == pytest.approx(math.sqrt(0.5), abs=1e-12)
     # A second triangle facing the first across that gap: again only the slanted axis separates them.
-    other = Shape.hull([(1.5, 1.5), (3, 1), (1, 3)])
+    other = Shape.hull(moved([(1.5, 1.5), (3, 1), (1, 3)]))
     assert distance(tri, other) == pytest.approx(math.sqrt(0.5), abs=1e-12)
     assert distance(other, tri) == pytest.approx(math.sqrt(0.5), abs=1e-12)
     assert not overlaps(tri, other)
     # Moved onto the hypotenuse they touch.
-    assert overlaps(tri, Shape.hull([(1, 1), (3, 1), (1, 3)]))
+    assert overlaps(tri, Shape.hull(moved([(1, 1), (3, 1), (1, 3)])))
 
 
 @pytest.mark.parametrize("a, b, expected", [
@@ -242,6 +246,15 @@ def test_a_gap_along_a_slanted_axis_is_measured():
     (Shape.capsule(0, 0, 4, 0, 0), Shape.capsule(1, 3, 3, 3, 0), 3.0),         # parallel segments
     (Shape.capsule(0, 0, 4, 0, 0), Shape.capsule(7, 4, 9, 9, 0), 5.0),         # end point to end point
     (Shape.capsule(0, 0, 4, 0, 0), Shape.capsule(2, 1, 2, 5, 0), 1.0),         # a T that stops short
+    (Shape.capsule(0, 0, 4, 0, 0), Shape.capsule(2, -5, 2, -1, 0), 1.0),       # ... from below (its end point)
+    (Shape.capsule(0, 0, 0, 4, 0), Shape.capsule(1, 2, 5, 2, 0), 1.0),         # ... from the side
+    (Shape.capsule(0, 0, 0, 4, 0), Shape.capsule(-5, 2, -1, 2, 0), 1.0),
+    # A short segment leaning over a long one without reaching it: 0.05 from its lower end, whichever end that is
+    # (the long segment's line crosses neither; its end points lie on both sides of the short one's line).
+    (Shape.capsule(0, 0, 10, 0, 0), Shape.capsule(5, 1, 6, 0.05, 0), 0.05),
+    (Shape.capsule(0, 0, 10, 0, 0), Shape.capsule(5, 0.05, 6, 1, 0), 0.05),
+    (Shape.capsule(0, 0, 10, 0, 0), Shape.capsule(5, -1, 6, -0.05, 0), 0.05),
+    (Shape.capsule(0, 0, 10, 0, 0), Shape.capsule(5, -0.05, 6, -1, 0), 0.05),
     (Shape.capsule(-1, -1, 1, 1, 0), Shape.capsule(-1, 1, 1, -1, 0), 0.0),     # an X
     (Shape.capsule(-1, 1, 1, -1, 0), Shape.capsule(1, 1, -1, -1, 0), 0.0),     # the X drawn the other way
     (Shape.rectangle(-10, -10, 10, 10), Shape.rectangle(-1, -1, 1, 1), 0.0),   # one inside the other
@@ -336,3 +349,25 @@ def test_points_collinear_up_to_rounding_give_a_segment_core(points):
     s = Shape.hull(points)
     assert s.core == (min(points), max(points))
     assert all(s.contains_point(x, y) for x, y in points)
+
+
+def test_contains_refuses_a_point_just_beyond_an_edge_far_from_the_origin():
+    """Soundness up to CONTAIN_TOL far from the origin: a point 2.03e-12 m outside a triangle's edge (exact rational
+    arithmetic says so), where the rounded cross product with that edge is 0, is not contained: being on an edge
+    line in floating point is not proof of being inside."""
+    from fractions import Fraction
+
+    from models.geometry import CONTAIN_TOL
+    tri = Shape.hull([(-14084.337733278575, -1093.3750559332111), (94013.98624349033, 71134.47710204258),
+                      (8390.73898072778, 19312.448886849466)])
+    p = (48911.23507161333, 43836.796641045396)
+    x, y = Fraction(p[0]), Fraction(p[1])
+
+    def inside_by(a, b):   # exact signed distance of p inside the edge line a -> b (the core is counter-clockwise)
+        ex, ey = Fraction(b[0]) - Fraction(a[0]), Fraction(b[1]) - Fraction(a[1])
+        cross = ex * (y - Fraction(a[1])) - ey * (x - Fraction(a[0]))
+        return float(cross) / math.hypot(b[0] - a[0], b[1] - a[1])
+
+    core = tri.core
+    assert min(inside_by(core[i], core[(i + 1) % 3]) for i in range(3)) < -2 * CONTAIN_TOL
+    assert not contains(tri, Shape.circle(p[0], p[1], 0.0))
