@@ -124,6 +124,9 @@ def test_centroid_of_points_segments_and_polygons():
     # The same shape far from the origin: the centroid moves with it (the sums are taken relative to a vertex).
     far = Shape.hull([(1000 + x, -500 + y) for x, y in quad.core])
     assert far.centroid() == pytest.approx((1000 + 16 / 9, -500 + 14 / 9), abs=1e-9)
+    # The quadrilateral (0,0), (4,1), (3,4), (0,2) as a fan of two triangles from (0,0): area 13/2 at (7/3, 5/3) and
+    # area 3 at (1, 2), so the centroid is (109/57, 101/57).
+    assert Shape.hull([(0, 2), (3, 4), (4, 1), (0, 0)]).centroid() == pytest.approx((109 / 57, 101 / 57), abs=1e-12)
     # A triangle: the area centroid is the vertex mean.
     assert Shape.hull([(0, 0), (6, 0), (0, 3)]).centroid() == pytest.approx((2.0, 1.0), abs=1e-12)
 
@@ -260,6 +263,10 @@ def test_a_gap_along_a_slanted_axis_is_measured(dx, dy):
     (Shape.rectangle(-10, -10, 10, 10), Shape.rectangle(-1, -1, 1, 1), 0.0),   # one inside the other
     (Shape.rectangle(-1, -1, 1, 1), Shape.rectangle(-10, -10, 10, 10), 0.0),
     (Shape.rectangle(-10, -10, 10, 10), Shape.circle(3, 4, 0), 0.0),           # a point inside a polygon
+    (Shape.rectangle(0, 10, 10, 20), Shape.rectangle(4, 14, 6, 16), 0.0),       # nested, away from the origin
+    (Shape.rectangle(10, -20, 20, -10), Shape.rectangle(14, -16, 16, -14), 0.0),
+    (Shape.hull([(10, 10), (20, 10), (15, 20)]), Shape.circle(15, 13, 0), 0.0),
+    (Shape.hull([(-20, 10), (-10, 10), (-15, 20)]), Shape.circle(-15, 13, 0), 0.0),
     (Shape.rectangle(-1, -1, 1, 1), Shape.capsule(-5, 0, 5, 0, 0), 0.0),       # a segment through a polygon
     (Shape.rectangle(0, 0, 1, 1), Shape.rectangle(1, 0, 2, 1), 0.0),           # a shared edge
     (Shape.rectangle(0, 0, 1, 1), Shape.rectangle(1, 1, 2, 2), 0.0),           # a shared corner
@@ -371,3 +378,18 @@ def test_contains_refuses_a_point_just_beyond_an_edge_far_from_the_origin():
     core = tri.core
     assert min(inside_by(core[i], core[(i + 1) % 3]) for i in range(3)) < -2 * CONTAIN_TOL
     assert not contains(tri, Shape.circle(p[0], p[1], 0.0))
+
+
+def test_contains_accepts_rounding_slack_of_exactly_contain_tol():
+    """contains() forgives up to CONTAIN_TOL (1e-12 m) of rounding, inclusive, and no more: a disc 1e-12 m off
+    centre in an equal disc, or 1e-12 m beyond the internal tangency, or 1e-12 m wider than the square's inscribed
+    disc, is contained; 2e-12 or 3e-12 m is not."""
+    from models.geometry import CONTAIN_TOL
+    assert CONTAIN_TOL == 1e-12
+    assert contains(Shape.circle(0, 0, 1), Shape.circle(1e-12, 0, 1))
+    assert not contains(Shape.circle(0, 0, 1), Shape.circle(2e-12, 0, 1))
+    assert contains(Shape.circle(0, 0, 2), Shape.circle(1 + 1e-12, 0, 1))
+    assert not contains(Shape.circle(0, 0, 2), Shape.circle(1 + 3e-12, 0, 1))
+    square = Shape.rectangle(-1, -1, 1, 1)
+    assert contains(square, Shape.circle(0, 0, 1 + 1e-12))
+    assert not contains(square, Shape.circle(0, 0, 1 + 3e-12))
