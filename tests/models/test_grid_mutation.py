@@ -116,7 +116,7 @@ def test_cell_center_worked_values():
     assert OFF.cell_center(23) == (1.75, 3.75)
 
 
-# -- row spans and rectangles -------------------------------------------------------------------------------------------
+# -- row spans and rectangles ----------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("row, col0, col1, cells", [
     (1, 1, 2, [5, 6]),
@@ -217,7 +217,7 @@ def test_mask_of_a_shape_above_or_beside_the_grid_is_empty():
         assert g.mask_of(shape) == 0
 
 
-# -- cells_of and the wire form ------------------------------------------------------------------------------------------
+# -- cells_of and the wire form --------------------------------------------------------------------------------------
 
 def test_cells_of_lists_set_bits_ascending():
     """cells_of yields the indices of the set bits, lowest first, and nothing for an empty mask."""
