@@ -906,3 +906,15 @@ def test_start_up_reset_hold_and_clear_each_give_their_reasons_and_only_those():
     arb.submit(cam.claim(t * MS), t * MS)
     d = arb.decide(t * MS)
     assert d.state == Severity.SAFE and names(d) == {"CLEAR"}, d.reasons
+
+
+def test_reasons_are_listed_most_severe_first():
+    """D1 and the audit log: a decision lists its reasons most severe first, then by stable name, whatever order
+    the rules raised them in (`ReasonCode.sort_key`)."""
+    from kernel.severity import Reason, ReasonCode, Severity
+    reasons = list(Reason)[:3]
+    raised = [ReasonCode(Severity.WARN, reasons[0], "a"), ReasonCode(Severity.INTERLOCK, reasons[1], "b"),
+              ReasonCode(Severity.STOP, reasons[2], "c"), ReasonCode(Severity.STOP, reasons[2], "a")]
+    ordered = sorted(raised, key=ReasonCode.sort_key)
+    assert [r.severity for r in ordered] == [Severity.INTERLOCK, Severity.STOP, Severity.STOP, Severity.WARN]
+    assert [r.subject for r in ordered[1:3]] == ["a", "c"]          # equal severity and reason: by subject
