@@ -10,6 +10,9 @@ import pytest
 
 from kernel import Reason, Severity
 from kernel import wire
+from kernel.abstract import overlaps
+from models.geometry import EPS, Shape
+from models.geometry import overlaps as exact_overlaps
 from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, layer_pairs_of, started, zones_cell
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
@@ -47,3 +50,19 @@ def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():
     verdict = cell.arb.submit(rezero, cell.now)
     assert verdict.accepted and verdict.reason == Reason.ACCEPTED, verdict
     assert "re-zeroed" in verdict.detail
+
+
+# --- contact: the kernel's bounding-box shortcut in front of models.geometry.overlaps ------------------------------
+
+@pytest.mark.parametrize("side", ["right", "left", "above", "below"])
+@pytest.mark.parametrize("gap,meet", [(0.0, True), (EPS, True), (2 * EPS, False)])
+def test_shapes_at_most_eps_apart_meet_on_every_side(side, gap, meet):
+    """models.geometry: a gap of at most EPS (1e-9 m) reads as contact, never as apart (over-approximate). The
+    kernel's faster overlaps() must agree on every side, at the boundary itself: the gaps here are exact floats
+    (one edge on 0, the other on +-gap)."""
+    a = {"right": Shape.rectangle(-1.0, -1.0, 0.0, 1.0), "left": Shape.rectangle(0.0, -1.0, 1.0, 1.0),
+         "above": Shape.rectangle(-1.0, -1.0, 1.0, 0.0), "below": Shape.rectangle(-1.0, 0.0, 1.0, 1.0)}[side]
+    b = {"right": Shape.rectangle(gap, -0.5, 1.0, 0.5), "left": Shape.rectangle(-1.0, -0.5, -gap, 0.5),
+         "above": Shape.rectangle(-0.5, gap, 0.5, 1.0), "below": Shape.rectangle(-0.5, -1.0, 0.5, -gap)}[side]
+    assert exact_overlaps(a, b) is meet                     # the reference
+    assert overlaps(a, b) is meet and overlaps(b, a) is meet
