@@ -18,54 +18,13 @@ from kernel import CellConfig, ConfigError, Severity
 from kernel.severity import Reason
 from kernel.config import describe
 from tests.kernel.cells import KEY, design7_text
+from tests.kernel.test_config import BLOCKADE as BLOCKADE_TEXT
 
 DROP = object()      # an edit that deletes the entry
 APPEND = object()    # an edit path ending in APPEND appends to the list
 
 ZONES = tomllib.loads(design7_text())          # ΣT = 670 ms, S = 2962 mm, danger 3.2 m, warning 4.5 m
-BLOCKADE = tomllib.loads(f"""
-schema_version = 1
-name = "agv-aisle"
-profile = "blockade"
-
-[timing]
-ttl_ms = 200
-loss_timeout_ms = 1000
-hold_ms = 1000
-max_cycle_ms = 50
-skew_ms = 10
-stopping_time_ms = 300
-
-[speeds]
-safe = 1.0
-warn = 0.5
-
-[cell]
-floor = [0.0, 0.0, 20.0, 10.0]
-grid_resolution_m = 0.25
-
-[approach]
-kind = "horizontal"
-
-[machine]
-source = "agv"
-length_m = 1.2
-width_m = 0.8
-max_speed_mps = 1.0
-reaction_time_ms = 100
-deceleration_mps2 = 1.0
-
-[[sources]]
-id = "cam1"
-role = "depth"
-integrity = "crc32"
-
-[[sources]]
-id = "agv"
-role = "machine"
-integrity = "hmac"
-key_hex = "{KEY}"
-""")
+BLOCKADE = tomllib.loads(BLOCKADE_TEXT)     # the blockade cell of tests/kernel/test_config.py
 GATE = {"id": "gate1", "role": "gate", "integrity": "hmac", "key_hex": KEY}
 EXC = {"tag": "T-1", "zones": ["warning"], "envelope_radius_m": 1.0, "max_duration_ms": 5000}
 INNER = {"name": "inner", "kind": "interlock", "circle": [0.0, 0.0, 1.0]}
