@@ -60,7 +60,7 @@ import os
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 import cv2
@@ -80,15 +80,6 @@ _NEIGHBOURS = np.ones((3, 3), np.uint8)
 _SUM3 = np.ones((1, 3), np.float32)      # cv2.transform matrix: the sum of a point's three channels
 _RING_DY = np.array([[-1, -1, -1, 0, 0, 1, 1, 1]])
 _RING_DX = np.array([[-1, 0, 1, -1, 1, -1, 0, 1]])
-
-
-def _column_min(a: np.ndarray) -> np.ndarray:
-    """Per-column minimum of an (N, k) array (column by column: ~10x faster than ``min(axis=0)`` for small k)."""
-    return np.array([a[:, i].min() for i in range(a.shape[1])])
-
-
-def _column_max(a: np.ndarray) -> np.ndarray:
-    return np.array([a[:, i].max() for i in range(a.shape[1])])
 
 
 @functools.lru_cache(maxsize=32)
