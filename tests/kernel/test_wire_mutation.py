@@ -5,6 +5,11 @@ count, an adapter's bounded ``meta`` into nothing. Each test checks the built cl
 """
 from __future__ import annotations
 
+import hashlib
+import hmac
+import re
+import zlib
+
 import pytest
 
 from kernel import Arbiter, Reason
@@ -65,3 +70,67 @@ def test_a_builder_without_meta_sends_no_meta_field(kind, build, cell):
     assert "meta" not in claim
     accepted = check_claim(claim, 0, cell(), None)
     assert isinstance(accepted, Claim) and accepted.processing_ns is None, accepted
+
+
+# --- the bytes an integrity value covers (WIRE_FORMAT "Integrity"), written out by hand from the documented rule ---
+# sorted keys, no spaces, non-ASCII escaped, the claim without its crc32 / hmac field. Adapters in other languages
+# must produce exactly these bytes, so they are pinned as a literal, not recomputed.
+DOC_CLAIM_BYTES = (b'{"body":{"count":2,"rezero":false},"epoch":0,"kind":"people_count",'
+                   b'"meta":{"adapter":"porte-\\u00e9","frame":3},"schema":"safeconfirm.claim","seq":7,'
+                   b'"source":"gate","t_ns":1500,"version":1}')
+
+
+def doc_claim() -> dict:
+    return wire.people_count_claim("gate", 0, 7, 1500, 2, meta={"frame": 3, "adapter": "porte-\u00e9"})
+
+
+def test_the_canonical_bytes_are_the_documented_json():
+    """Keys sorted at every level, separators without spaces, ASCII only; an integrity field already present
+    is not part of them."""
+    claim = doc_claim()
+    assert wire.canonical_bytes(claim) == DOC_CLAIM_BYTES
+    assert wire.canonical_bytes(dict(claim, crc32="0badf00d", hmac="00")) == DOC_CLAIM_BYTES
+
+
+def test_crc32_and_hmac_seals_cover_the_canonical_bytes():
+    """crc32: zlib.crc32 of the bytes as 8 lowercase hex digits; hmac: HMAC-SHA256 with the source's key as 64
+    lowercase hex digits. A claim sealed twice carries only the integrity field of its last mode."""
+    claim = doc_claim()
+    crc = format(zlib.crc32(DOC_CLAIM_BYTES), "08x")
+    mac = hmac.new(GATE_KEY, DOC_CLAIM_BYTES, hashlib.sha256).hexdigest()
+    assert wire.crc32_of(claim) == crc and re.fullmatch(r"[0-9a-f]{8}", crc)
+    assert wire.hmac_of(claim, GATE_KEY) == mac
+    sealed = wire.seal(claim, "crc32")
+    assert sealed == dict(claim, crc32=crc)
+    resealed = wire.seal(sealed, "hmac", GATE_KEY)
+    assert resealed == dict(claim, hmac=mac)
+    assert wire.seal(resealed, "none") == claim
+    assert "crc32" not in claim and "hmac" not in claim        # sealing returns a copy
+
+
+def test_a_claim_sealed_by_the_builders_is_accepted_and_a_changed_one_is_not():
+    """The kernel recomputes the same bytes: the sealed claim passes, the same claim with one field changed does
+    not (crc32 and hmac each)."""
+    cfg = zones_cell(gate=True)
+    sealed = wire.seal(doc_claim(), "hmac", GATE_KEY)
+    assert isinstance(check_claim(sealed, 1500, cfg, None), Claim)
+    forged = dict(sealed, body={"count": 0, "rezero": False})
+    assert check_claim(forged, 1500, cfg, None).reason == Reason.HMAC_MISMATCH
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_a_claim_with_a_non_finite_number_cannot_be_sealed(value):
+    """WIRE_FORMAT: numbers must be finite; NaN and Infinity have no canonical JSON, so there is nothing to seal."""
+    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, value, 0.0)
+    with pytest.raises(ValueError):
+        wire.canonical_bytes(claim)
+    with pytest.raises(ValueError):
+        wire.seal(claim, "crc32")
+
+
+def test_sealing_refuses_an_unknown_mode_and_an_hmac_without_a_key_naming_what_is_wrong():
+    with pytest.raises(ValueError, match="'sha1'"):
+        wire.seal(doc_claim(), "sha1")
+    for key in (None, b""):
+        with pytest.raises(ValueError, match="hmac integrity needs a key"):
+            wire.seal(doc_claim(), "hmac", key)
