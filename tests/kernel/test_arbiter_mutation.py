@@ -6,11 +6,16 @@ unbounded value back (a source id is at most 64 characters, a sequence number is
 """
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from kernel import Arbiter, Reason
 from kernel import wire
-from tests.kernel.cells import design7
+from tests.kernel.cells import MS, design7, design7_text
+from tests.kernel.seed_cells import GATE_KEY_HEX, zones_cell
+
+GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
 
 def cam1_claim(seq=5, source="cam1", **changes) -> dict:
@@ -56,3 +61,42 @@ def test_something_that_is_not_a_claim_names_no_source_and_no_seq(raw):
     v = Arbiter(design7()).submit(raw, 0)
     assert not v.accepted and v.reason == Reason.NOT_A_CLAIM, v
     assert v.source == "" and v.seq is None, v
+
+
+def test_an_arbiter_needs_a_cell_configuration_and_says_so():
+    """The embedding API refuses anything but a CellConfig (e.g. the TOML text itself), naming what it needs."""
+    with pytest.raises(TypeError, match="CellConfig"):
+        Arbiter(design7_text())
+
+
+def test_only_a_higher_epoch_is_logged_as_re_basing_the_sequence():
+    """C3: an adapter restart (a higher epoch) re-bases the sequence and the verdict says so, naming the epoch; a
+    first claim and the claims of an unchanged epoch are accepted with nothing to log. Each verdict names the
+    source and seq it accepted."""
+    arb = Arbiter(design7())
+    verdicts = [arb.submit(wire.seal(wire.objects_claim("cam1", epoch, seq, t, "0", []), "crc32"), t)
+                for epoch, seq, t in [(0, 5, 0), (0, 6, 10 * MS), (2, 1, 20 * MS), (2, 2, 30 * MS)]]
+    assert all(v.accepted for v in verdicts), verdicts
+    assert [(v.source, v.seq, v.gap) for v in verdicts] == [("cam1", 5, 0), ("cam1", 6, 0), ("cam1", 1, 0),
+                                                           ("cam1", 2, 0)]
+    assert [v.detail for v in verdicts[:2]] == ["", ""]
+    assert re.search(r"(?<!\d)epoch 2(?!\d)", verdicts[2].detail) and "re-bases" in verdicts[2].detail, verdicts[2]
+    assert verdicts[3].detail == ""
+
+
+def test_a_refused_rezero_is_a_complete_rejection_that_changes_nothing():
+    """F2: re-zeroing needs the cell observed empty. Refused, the verdict is a rejection of that gate's claim
+    (REZERO_REFUSED, saying why), and like any rejection it has the effect of a lost claim (C1): its seq is not
+    consumed, so the gate's next claim with that seq is accepted."""
+    cfg = zones_cell(gate=True)
+    arb = Arbiter(cfg)
+
+    def count(seq, rezero):
+        return wire.seal(wire.people_count_claim("gate", 0, seq, 0, 0, rezero=rezero), "hmac", GATE_KEY)
+
+    refused = arb.submit(count(5, True), 0)                      # nothing observed yet
+    assert refused.to_json() == {"accepted": False, "reason": "REZERO_REFUSED", "detail": refused.detail,
+                                 "source": "gate", "seq": 5, "gap": 0}
+    assert "observed empty" in refused.detail, refused.detail
+    again = arb.submit(count(5, False), 0)
+    assert again.accepted and again.seq == 5 and again.gap == 0, again
