@@ -100,3 +100,28 @@ def test_a_refused_rezero_is_a_complete_rejection_that_changes_nothing():
     assert "observed empty" in refused.detail, refused.detail
     again = arb.submit(count(5, False), 0)
     assert again.accepted and again.seq == 5 and again.gap == 0, again
+
+
+@pytest.mark.parametrize("now,type_name", [(1.5e9, "float"), ("soon", "str"), (None, "NoneType")])
+def test_a_decide_with_a_non_integer_now_says_what_it_was_given(now, type_name):
+    """E2 / M1: the interlock decision's internal error names the requirement (integer nanoseconds) and the type
+    the host passed instead."""
+    arb = Arbiter(design7())
+    d = arb.decide(now)
+    (reason,) = d.reasons
+    assert reason.reason == Reason.INTERNAL_ERROR and reason.subject == "TypeError", reason
+    assert "integer" in reason.detail and re.search(rf"(?<!\w){type_name}(?!\w)", reason.detail), reason.detail
+
+
+def test_a_claim_submitted_with_a_bad_or_backward_now_is_refused_naming_the_clock_values():
+    """M1: submit with a now that is not an integer, or before the largest now seen, is refused as
+    CLOCK_BACKWARDS; the verdict gives the now it was handed and the largest one seen."""
+    arb = Arbiter(design7())
+    claim = cam1_claim(seq=1)
+    assert arb.submit(claim, 20 * MS).accepted
+    back = arb.submit(cam1_claim(seq=2), 10 * MS)
+    assert (back.accepted, back.reason) == (False, Reason.CLOCK_BACKWARDS), back
+    assert str(10 * MS) in back.detail and str(20 * MS) in back.detail, back.detail
+    odd = arb.submit(cam1_claim(seq=2), 2.5e7)
+    assert (odd.accepted, odd.reason) == (False, Reason.CLOCK_BACKWARDS), odd
+    assert "25000000.0" in odd.detail, odd.detail
