@@ -5,15 +5,16 @@ Both ends of every range are pinned: the last accepted value and the first refus
 """
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
 
-from kernel import Arbiter, Reason
+from kernel import Arbiter, CellConfig, Reason
 from kernel import wire
 from kernel.claims import Claim
 from kernel.validate import MAX_SEQ, check_claim
-from tests.kernel.cells import design7
+from tests.kernel.cells import design7, design7_text
 
 HOUR_NS = 3_600 * 10**9
 
@@ -61,3 +62,85 @@ def test_meta_out_of_its_bounds_is_refused_naming_the_field(meta, reason, path):
     v = Arbiter(design7()).submit(with_meta(meta), 0)
     assert not v.accepted and v.reason == reason, v
     assert names_field(v.detail, path), v.detail
+
+
+# --- timing refusals (C3) say by how much, and against which bound -------------------------------------------------
+
+def numbers_in(text: str) -> set[int]:
+    return {int(n) for n in re.findall(r"(?<![\w.])-?\d+(?![\w.])", text)}
+
+
+def test_a_future_timestamp_is_refused_saying_how_far_ahead_and_the_skew_bound():
+    cfg = design7()
+    skew, now = cfg.timing.skew_ns, 5 * 10**9
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, now + skew + 7, "0", []), "crc32")
+    v = Arbiter(cfg).submit(claim, now)
+    assert (v.accepted, v.reason) == (False, Reason.FUTURE_TIMESTAMP), v
+    assert {skew + 7, skew} <= numbers_in(v.detail), v.detail
+
+
+def test_a_delayed_claim_is_refused_saying_its_age_and_the_ttl():
+    cfg = design7()
+    ttl, now = cfg.timing.ttl_ns, 5 * 10**9
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, now - ttl - 7, "0", []), "crc32")
+    v = Arbiter(cfg).submit(claim, now)
+    assert (v.accepted, v.reason) == (False, Reason.DELAYED), v
+    assert {ttl + 7, ttl} <= numbers_in(v.detail), v.detail
+
+
+# --- sequence refusals (C3) name the numbers that conflict -----------------------------------------------------------
+
+@pytest.mark.parametrize("epoch,seq,t_ns,reason,named", [
+    (2, 50, 3_000, Reason.EPOCH_BACKWARDS, {2, 3}),            # epoch 2 after epoch 3
+    (3, 41, 3_000, Reason.SEQ_REPEATED, {41}),
+    (3, 40, 3_000, Reason.SEQ_OUT_OF_ORDER, {40, 41}),
+    (3, 42, 1_000, Reason.TIME_BACKWARDS, {42, 1_000, 41, 2_000}),   # sampled before the claim already taken
+])
+def test_a_sequence_refusal_names_the_conflicting_numbers(epoch, seq, t_ns, reason, named):
+    """After epoch 3, seq 41, sampled at 2000 ns, each violation of the (epoch, seq, t_ns) order is refused
+    with its reason code, and its detail gives the values that conflict."""
+    arb = Arbiter(design7())
+
+    def claim(e, s, t):
+        return wire.seal(wire.objects_claim("cam1", e, s, t, "0", []), "crc32")
+
+    assert arb.submit(claim(3, 41, 2_000), 3_000).accepted
+    v = arb.submit(claim(epoch, seq, t_ns), 3_000)
+    assert (v.accepted, v.reason) == (False, reason), v
+    assert named <= numbers_in(v.detail), v.detail
+
+
+# --- numbers that are not finite, and the envelope's integers, are refused naming the field -----------------------
+
+def unauthenticated_tags_cell():
+    """DESIGN §7's cell with an RTLS reader configured without integrity: only there can a NaN reach the field
+    checks (a sealed claim holding NaN has no canonical JSON and is refused before)."""
+    return CellConfig.from_toml(design7_text() + '\n[[sources]]\nid = "tag1"\nrole = "rtls"\nintegrity = "none"\n')
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("field,path", [("dispersion", "body.tags[0].dispersion"),
+                                        ("x", "body.tags[0].position[0]")])
+def test_a_number_that_is_not_finite_is_out_of_bounds_naming_the_field(value, field, path):
+    entry = {"tag": "T-17", "position": [1.0, 2.0], "dispersion": 0.15}
+    if field == "x":
+        entry["position"][0] = value
+    else:
+        entry["dispersion"] = value
+    raw = wire.envelope("tags", "tag1", 0, 1, 0, {"tags": [entry]})
+    v = Arbiter(unauthenticated_tags_cell()).submit(raw, 0)
+    assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
+    assert names_field(v.detail, path) and "finite" in v.detail, v.detail
+
+
+@pytest.mark.parametrize("field,value,reason", [
+    ("seq", "7", Reason.SCHEMA), ("seq", -1, Reason.BOUNDS),
+    ("epoch", 1.0, Reason.SCHEMA), ("epoch", 2**31, Reason.BOUNDS),
+    ("t_ns", None, Reason.SCHEMA), ("t_ns", 2**63, Reason.BOUNDS),
+])
+def test_an_envelope_integer_is_refused_naming_the_field(field, value, reason):
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    claim[field] = value
+    v = Arbiter(design7()).submit(wire.seal(claim, "crc32"), 0)
+    assert (v.accepted, v.reason) == (False, reason), v
+    assert names_field(v.detail, field), v.detail
