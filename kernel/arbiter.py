@@ -43,7 +43,7 @@ class Decision:
     speed: float
     energy: bool
     reasons: tuple[ReasonCode, ...]
-    counter: int
+    counter: int           # decisions this arbiter has made, this one included: 1 for the first
     now: int
     valid_until: int
     demand: Severity

@@ -49,7 +49,7 @@ def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():
                        bytes.fromhex(GATE_KEY_HEX))
     verdict = cell.arb.submit(rezero, cell.now)
     assert verdict.accepted and verdict.reason == Reason.ACCEPTED, verdict
-    assert "re-zeroed" in verdict.detail
+    assert verdict.detail == "people count re-zeroed while the cell was observed empty", verdict.detail
 
 
 # --- contact: the kernel's bounding-box shortcut in front of models.geometry.overlaps ------------------------------

@@ -65,7 +65,7 @@ def test_something_that_is_not_a_claim_names_no_source_and_no_seq(raw):
 
 def test_an_arbiter_needs_a_cell_configuration_and_says_so():
     """The embedding API refuses anything but a CellConfig (e.g. the TOML text itself), naming what it needs."""
-    with pytest.raises(TypeError, match="CellConfig"):
+    with pytest.raises(TypeError, match=r"^Arbiter needs a CellConfig \(use CellConfig\.from_toml or from_dict\)$"):
         Arbiter(design7_text())
 
 
@@ -97,7 +97,7 @@ def test_a_refused_rezero_is_a_complete_rejection_that_changes_nothing():
     refused = arb.submit(count(5, True), 0)                      # nothing observed yet
     assert refused.to_json() == {"accepted": False, "reason": "REZERO_REFUSED", "detail": refused.detail,
                                  "source": "gate", "seq": 5, "gap": 0}
-    assert "observed empty" in refused.detail, refused.detail
+    assert refused.detail == "re-zeroing needs the cell observed empty", refused.detail
     again = arb.submit(count(5, False), 0)
     assert again.accepted and again.seq == 5 and again.gap == 0, again
 
@@ -125,3 +125,16 @@ def test_a_claim_submitted_with_a_bad_or_backward_now_is_refused_naming_the_cloc
     odd = arb.submit(cam1_claim(seq=2), 2.5e7)
     assert (odd.accepted, odd.reason) == (False, Reason.CLOCK_BACKWARDS), odd
     assert "25000000.0" in odd.detail, odd.detail
+
+
+def test_decisions_are_numbered_from_one_and_an_internal_error_takes_its_number():
+    """A decision's counter is how many decisions the arbiter has made, this one included: 1 for the first. A host
+    or an auditor reading the log sees a restarted arbiter (back to 1) and a missing decision (a gap), and a
+    decision that ended in an internal error (E2) is numbered like any other."""
+    arb = Arbiter(design7())
+    first = arb.decide(0)
+    failed = arb.decide("not a time")                       # E2: INTERLOCK with INTERNAL_ERROR, still decision 2
+    third = arb.decide(MS)
+    assert [d.counter for d in (first, failed, third)] == [1, 2, 3]
+    assert failed.reasons[0].reason == Reason.INTERNAL_ERROR, failed
+    assert Arbiter(design7()).decide(0).counter == 1
