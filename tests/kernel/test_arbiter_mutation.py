@@ -10,10 +10,10 @@ import re
 
 import pytest
 
-from kernel import Arbiter, Reason
+from kernel import Arbiter, Reason, Severity
 from kernel import wire
 from tests.kernel.cells import MS, design7, design7_text
-from tests.kernel.seed_cells import GATE_KEY_HEX, zones_cell
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, disc, started, zones_cell
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
@@ -138,3 +138,25 @@ def test_decisions_are_numbered_from_one_and_an_internal_error_takes_its_number(
     assert [d.counter for d in (first, failed, third)] == [1, 2, 3]
     assert failed.reasons[0].reason == Reason.INTERNAL_ERROR, failed
     assert Arbiter(design7()).decide(0).counter == 1
+
+
+def test_the_ramp_after_a_slow_down_ends_exactly_at_the_ramp_time():
+    """DESIGN §3: after a lowering of the permitted speed the machine has the ramp time (500 ms here) to slow
+    down. The old speed is still allowed 1 ns before the ramp time has passed and is OVERSPEED (STOP) at it."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell.objects["cam1"] = [disc("dummy", -2.85, 0.0, 0.1)]     # behind: warning x warning whatever the speed
+    slowed = cell.step()
+    assert slowed.state == Severity.WARN, slowed.reasons          # permitted 0.5 m/s from this decision on
+    ramp_ns = cell.cfg.timing.ramp_ns
+
+    def decide_at(t_ns):
+        cell.now = t_ns
+        cell.send_all()
+        return cell.arb.decide(t_ns)
+
+    for t in range(slowed.now + 50 * MS, slowed.now + ramp_ns - 1, 50 * MS):   # within max_cycle of each other
+        decide_at(t)
+    last_moment = decide_at(slowed.now + ramp_ns - 1)
+    assert last_moment.state == Severity.WARN, last_moment.reasons
+    ramp_over = decide_at(slowed.now + ramp_ns)
+    assert ramp_over.state == Severity.STOP and "OVERSPEED" in ramp_over.reason_names(), ramp_over.reasons
