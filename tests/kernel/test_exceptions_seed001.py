@@ -196,6 +196,26 @@ def test_tagged_person_reasons_name_the_cancelled_exception(how):
     assert "EXCEPTION_CANCELLED_HUMAN" in decision.reason_names(), decision.reasons
 
 
+def test_a_tag_matched_to_a_human_stays_without_exception_until_it_has_left_for_the_hold_time():
+    """H1 / DESIGN §3: a tag matched to a human loses its exception, and does not get it back because the next
+    readings show a plain trolley in the same place (the person may still be there, unseen as such): only after the
+    tag has been outside all zones for the hold time (1 s) does the exception hold again."""
+    cell = started(alg1_cell())
+    cell.objects["cam1"] = [disc("trolley", ROUTE_X, 0.0, 0.25, human_evidence=True)]
+    cell.tags = [(TROLLEY_TAG, ROUTE_X, 0.0, 0.15)]
+    matched_to_human = cell.step()
+    assert "EXCEPTION_CANCELLED_HUMAN" in matched_to_human.reason_names(), matched_to_human.reasons
+    show_trolley(cell, ROUTE_X, 0.0)                 # the same tag on a trolley without human evidence
+    still_inside = cell.run(1500)
+    assert all(d.state == Severity.WARN and "EXCEPTION_GRANTED" not in d.reason_names() for d in still_inside), \
+        [d.reasons for d in still_inside]
+    show_trolley(cell, 5.5, 0.0)                     # outside every zone for the hold time
+    cell.run(1100)
+    show_trolley(cell, ROUTE_X, 0.0)
+    back = cell.step()
+    assert back.state == Severity.SAFE and "EXCEPTION_GRANTED" in back.reason_names(), back.reasons
+
+
 def test_exempt_trolley_in_warning_keeps_exception_with_a_person_farther_out():
     """Seed 001: trolley with an exception in zone 2 (warning), a person in zone 3 (the monitored area beyond the
     warning zone, far from the trolley): the exception holds."""
