@@ -10,10 +10,10 @@ import re
 
 import pytest
 
-from kernel import Arbiter, Reason, Severity
+from kernel import Arbiter, CellConfig, Reason, Severity
 from kernel import wire
 from tests.kernel.cells import MS, design7, design7_text
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, disc, started, zones_cell
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, disc, started, zones_cell
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
@@ -160,3 +160,25 @@ def test_the_ramp_after_a_slow_down_ends_exactly_at_the_ramp_time():
     assert last_moment.state == Severity.WARN, last_moment.reasons
     ramp_over = decide_at(slowed.now + ramp_ns)
     assert ramp_over.state == Severity.STOP and "OVERSPEED" in ramp_over.reason_names(), ramp_over.reasons
+
+
+def test_a_clear_decision_gives_the_single_reason_clear_for_the_cell():
+    """A1: every decision names at least one reason; with nothing to report it is SAFE / CLEAR about the cell,
+    as the decision table and the audit log show it."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    clear = cell.step()
+    assert clear.state == Severity.SAFE, clear.reasons
+    assert [r.to_json() for r in clear.reasons] == [
+        {"severity": "SAFE", "reason": "CLEAR", "subject": "cell", "detail": "", "requirement": Reason.CLEAR.requirement}]
+
+
+@pytest.mark.parametrize("reported_mps,overspeed", [(1.9, False), (2.0, False), (2.01, True)])
+def test_the_permitted_speed_is_the_states_fraction_of_the_machines_maximum(reported_mps, overspeed):
+    """DESIGN §3: SAFE permits speeds.safe x max_speed. With a maximum of 2 m/s and safe = 1.0 an AGV may report
+    up to 2 m/s; above that it is OVERSPEED (STOP). (The seed cells' maximum of 1 m/s cannot tell x from /.)"""
+    cfg = CellConfig.from_toml(blockade_text().replace("max_speed_mps = 1.0", "max_speed_mps = 2.0"))
+    cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
+    cell.agv = (0.0, 0.0, 0.0, reported_mps)
+    d = cell.step()
+    assert ("OVERSPEED" in d.reason_names()) is overspeed, d.reasons
+    assert d.state == (Severity.STOP if overspeed else Severity.SAFE), d.reasons
