@@ -309,6 +309,21 @@ def test_maximum_duration_expires_and_returns_after_the_hold_outside():
     assert again.state == Severity.SAFE and "EXCEPTION_GRANTED" in again.reason_names()
 
 
+def test_an_expired_exception_does_not_come_back_when_the_clock_goes_back():
+    """H2 / M1: once the maximum duration (2 s) has run out, the exception stays lost until the tag has been outside
+    for the hold time. A host clock that then jumps back to within the 2 s is a clock fault (INTERLOCK), and the
+    decision must not list the trolley as exempt again: the expiry is remembered, not recomputed from the clock."""
+    cfg = alg1_cell(exceptions=(ExceptionSpec(max_duration_ms=2000),))
+    cell = started(cfg)
+    show_trolley(cell, ROUTE_X, 0.0)
+    t0 = cell.step().now
+    at_expiry = cell.run(2000)[-1]
+    assert at_expiry.now - t0 == 2000 * MS and "EXCEPTION_GRANTED" not in at_expiry.reason_names()
+    back = cell.arb.decide(t0 + 1500 * MS)           # the host's clock jumps back 500 ms
+    assert back.state == Severity.INTERLOCK and "CLOCK_BACKWARDS" in back.reason_names(), back.reasons
+    assert "EXCEPTION_GRANTED" not in back.reason_names(), back.reasons
+
+
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
 
 def test_config_refuses_an_exception_in_the_interlock_zone():
