@@ -182,3 +182,20 @@ def test_the_permitted_speed_is_the_states_fraction_of_the_machines_maximum(repo
     d = cell.step()
     assert ("OVERSPEED" in d.reason_names()) is overspeed, d.reasons
     assert d.state == (Severity.STOP if overspeed else Severity.SAFE), d.reasons
+
+
+class _UncomparableTime(int):
+    """An integer time whose comparison raises, as a broken host-side type might."""
+
+    def __lt__(self, other):
+        raise RuntimeError("cannot compare")
+
+
+def test_a_reset_input_that_raises_inside_the_arbiter_fails_towards_interlock():
+    """E2: set_reset_input never raises; if anything inside it does, the arbiter treats it as a clock fault and
+    the next decision is INTERLOCK (CLOCK_BACKWARDS), not a silently ignored button press."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    assert cell.step().state == Severity.SAFE
+    cell.arb.set_reset_input(True, _UncomparableTime(cell.now + MS))   # must not raise
+    after = cell.step()
+    assert after.state == Severity.INTERLOCK and "CLOCK_BACKWARDS" in after.reason_names(), after.reasons

@@ -324,6 +324,24 @@ def test_an_expired_exception_does_not_come_back_when_the_clock_goes_back():
     assert "EXCEPTION_GRANTED" not in back.reason_names(), back.reasons
 
 
+@pytest.mark.parametrize("outside_ms,granted", [(950, False), (1000, True)])
+def test_an_expired_exception_returns_once_the_tag_has_been_outside_for_exactly_the_hold_time(outside_ms, granted):
+    """H2: after the maximum duration the tag must be seen outside all zones for the hold time (1 s). Outside at
+    t .. t + 1000 ms (the hold time has passed at the last of these decisions) is enough; t .. t + 950 ms is not."""
+    cfg = alg1_cell(exceptions=(ExceptionSpec(max_duration_ms=2000),))
+    cell = started(cfg)
+    show_trolley(cell, ROUTE_X, 0.0)
+    cell.run(2100)                                   # the exception has expired
+    show_trolley(cell, 5.5, 0.0)
+    first_outside = cell.step()
+    last_outside = cell.run(outside_ms)[-1]
+    assert last_outside.now - first_outside.now == outside_ms * MS
+    show_trolley(cell, ROUTE_X, 0.0)
+    back = cell.step()
+    assert ("EXCEPTION_GRANTED" in back.reason_names()) is granted, back.reasons
+    assert back.state == (Severity.SAFE if granted else Severity.WARN), back.reasons
+
+
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
 
 def test_config_refuses_an_exception_in_the_interlock_zone():
