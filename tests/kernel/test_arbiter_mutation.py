@@ -30,7 +30,7 @@ def test_a_rejected_claim_names_its_source_and_seq():
     claim = cam1_claim(seq=5)
     claim["crc32"] = "00000000" if claim["crc32"] != "00000000" else "00000001"
     v = Arbiter(design7()).submit(claim, 0)
-    assert not v.accepted and v.reason == Reason.CRC_MISMATCH, v
+    assert v.accepted is False and v.reason == Reason.CRC_MISMATCH, v     # a bool in the audit log, not null
     assert v.source == "cam1" and v.seq == 5, v
 
 

@@ -535,6 +535,9 @@ def test_an_error_inside_validation_rejects_the_claim_without_raising(monkeypatc
     cell.at(cell.now / MS + CYCLE)
     verdict = cell.arb.submit(cell.cams["cam1"].claim(cell.now), cell.now)
     assert not verdict.accepted and verdict.reason == Reason.INTERNAL_ERROR
+    # the audit log's verdict says what went wrong and whose claim it was (the seq is not read: nothing was)
+    assert verdict.to_json() == {"accepted": False, "reason": "INTERNAL_ERROR", "detail": "MemoryError: validator",
+                                 "source": "cam1", "seq": None, "gap": 0}, verdict
 
 
 @pytest.mark.parametrize("bad_now", [1.5e9, 2e9, float("nan"), "2000000000", None, True, [1], 2**70 + 0.5])
