@@ -144,3 +144,35 @@ def test_an_envelope_integer_is_refused_naming_the_field(field, value, reason):
     v = Arbiter(design7()).submit(wire.seal(claim, "crc32"), 0)
     assert (v.accepted, v.reason) == (False, reason), v
     assert names_field(v.detail, field), v.detail
+
+
+@pytest.mark.parametrize("t_ns,reason", [
+    (-(2**63), Reason.DELAYED),             # the smallest int64: a valid field, far too old
+    (-(2**63) - 1, Reason.BOUNDS),
+    (2**63 - 1, Reason.FUTURE_TIMESTAMP),   # the largest int64: a valid field, far in the future
+    (2**63, Reason.BOUNDS),
+])
+def test_t_ns_is_a_signed_64_bit_integer_at_both_ends(t_ns, reason):
+    """WIRE_FORMAT: t_ns is an int64 of nanoseconds. Inside that range the claim is judged by its time (C3); one
+    past either end is out of bounds, naming the field."""
+    v = Arbiter(design7()).submit(wire.seal(wire.objects_claim("cam1", 0, 1, t_ns, "0", []), "crc32"), 0)
+    assert (v.accepted, v.reason) == (False, reason), v
+    if reason == Reason.BOUNDS:
+        assert names_field(v.detail, "t_ns"), v.detail
+
+
+def test_a_wrong_schema_is_refused_saying_which_schema_is_expected():
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    claim["schema"] = "other.claim"
+    v = Arbiter(design7()).submit(wire.seal(claim, "crc32"), 0)
+    assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
+    assert repr(wire.SCHEMA) in v.detail and "schema" in v.detail, v.detail
+
+
+@pytest.mark.parametrize("body", [[], "coverage", None, 3])
+def test_a_body_that_is_not_an_object_is_refused_naming_the_body(body):
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    claim["body"] = body
+    v = Arbiter(design7()).submit(wire.seal(claim, "crc32"), 0)
+    assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
+    assert v.detail == "body must be an object", v.detail
