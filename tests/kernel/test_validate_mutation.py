@@ -176,3 +176,23 @@ def test_a_body_that_is_not_an_object_is_refused_naming_the_body(body):
     v = Arbiter(design7()).submit(wire.seal(claim, "crc32"), 0)
     assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
     assert v.detail == "body must be an object", v.detail
+
+
+def _cam1_claim_with(**changes) -> dict:
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    claim.update(changes)
+    return wire.seal(claim, "crc32")
+
+
+@pytest.mark.parametrize("raw,reason,detail", [
+    (["not", "a", "claim"], Reason.NOT_A_CLAIM, "expected a JSON object, got list"),
+    (_cam1_claim_with(version=2), Reason.VERSION, f"version must be {wire.VERSION}"),
+    (_cam1_claim_with(source="cam9"), Reason.UNKNOWN_SOURCE, "source 'cam9' is not configured"),
+    (_cam1_claim_with(source="c" * 80), Reason.UNKNOWN_SOURCE, f"source {'c' * 64!r} is not configured"),
+    (_cam1_claim_with(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source \"['cam1']\" is not configured"),
+])
+def test_the_envelope_refusals_say_what_was_expected_and_what_came(raw, reason, detail):
+    """C1: the first failed check of the envelope decides the reason; the detail quotes what came (cut to the 64
+    characters an id may have) and, for the fixed fields, what was expected."""
+    v = Arbiter(design7()).submit(raw, 0)
+    assert (v.accepted, v.reason, v.detail) == (False, reason, detail), v
