@@ -190,9 +190,21 @@ def _cam1_claim_with(**changes) -> dict:
     (_cam1_claim_with(source="cam9"), Reason.UNKNOWN_SOURCE, "source 'cam9' is not configured"),
     (_cam1_claim_with(source="c" * 80), Reason.UNKNOWN_SOURCE, f"source {'c' * 64!r} is not configured"),
     (_cam1_claim_with(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source \"['cam1']\" is not configured"),
+    (wire.objects_claim("cam1", 0, 1, 0, "0", []), Reason.INTEGRITY_MISSING,
+     "source cam1 is configured 'crc32'; claim carries none"),
+    (dict(_cam1_claim_with(), hmac="00"), Reason.INTEGRITY_MISSING,
+     "source cam1 is configured 'crc32'; claim carries ['hmac', 'crc32']"),
+    (_cam1_claim_with(foo=1), Reason.SCHEMA, "unknown field 'foo'"),
+    (_cam1_claim_with(kind="tags"), Reason.WRONG_KIND, "source cam1 sends 'objects', not 'tags'"),
 ])
 def test_the_envelope_refusals_say_what_was_expected_and_what_came(raw, reason, detail):
     """C1: the first failed check of the envelope decides the reason; the detail quotes what came (cut to the 64
     characters an id may have) and, for the fixed fields, what was expected."""
     v = Arbiter(design7()).submit(raw, 0)
     assert (v.accepted, v.reason, v.detail) == (False, reason, detail), v
+
+
+def test_seq_starts_at_zero():
+    """WIRE_FORMAT: seq is 0 .. MAX_SEQ; an adapter's first claim may carry 0."""
+    v = Arbiter(design7()).submit(_cam1_claim_with(seq=0), 0)
+    assert v.accepted and v.seq == 0, v
