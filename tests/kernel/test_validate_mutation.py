@@ -15,6 +15,7 @@ from kernel import wire
 from kernel.claims import Claim
 from kernel.validate import MAX_SEQ, check_claim
 from tests.kernel.cells import design7, design7_text
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, zones_cell
 
 HOUR_NS = 3_600 * 10**9
 
@@ -208,3 +209,41 @@ def test_seq_starts_at_zero():
     """WIRE_FORMAT: seq is 0 .. MAX_SEQ; an adapter's first claim may carry 0."""
     v = Arbiter(design7()).submit(_cam1_claim_with(seq=0), 0)
     assert v.accepted and v.seq == 0, v
+
+
+def test_integrity_mismatches_and_non_canonical_claims_are_refused_saying_so():
+    """C1: a wrong crc32 / hmac names the source whose claim it is; a claim that has no canonical JSON (a NaN
+    under a crc32 field) cannot have been sealed, and says that."""
+    crc = _cam1_claim_with()
+    crc["crc32"] = "00000000" if crc["crc32"] != "00000000" else "00000001"
+    v = Arbiter(design7()).submit(crc, 0)
+    assert (v.reason, v.detail) == (Reason.CRC_MISMATCH, "crc32 does not match the claim of cam1"), v
+    gate = wire.seal(wire.people_count_claim("gate", 0, 1, 0, 0), "hmac", bytes.fromhex(GATE_KEY_HEX))
+    gate["hmac"] = "0" * 64
+    v = Arbiter(zones_cell(gate=True)).submit(gate, 0)
+    assert (v.reason, v.detail) == (Reason.HMAC_MISMATCH, "hmac does not match the claim of gate"), v
+    nan = dict(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [(0, 0), (1, 0), (1, 1)])]),
+               crc32="00000000")
+    nan["body"]["objects"][0]["radius"] = math.nan
+    v = Arbiter(design7()).submit(nan, 0)
+    assert v.reason == Reason.SCHEMA and v.detail.startswith("claim is not canonical JSON: "), v
+
+
+@pytest.mark.parametrize("heading,accepted", [
+    (4 * math.pi, True), (-4 * math.pi, True),
+    (4 * math.pi + 0.01, False), (-4 * math.pi - 0.01, False),
+])
+def test_a_machine_heading_is_within_two_turns_either_way(heading, accepted):
+    """WIRE_FORMAT machine_state: heading_rad is in [-4 pi, 4 pi]; beyond, BOUNDS naming the field."""
+    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, 0.0), "crc32")
+    v = Arbiter(blockade_cell()).submit(claim, 0)
+    assert v.accepted is accepted, v
+    if not accepted:
+        assert v.reason == Reason.BOUNDS and names_field(v.detail, "body.heading_rad"), v
+
+
+def test_a_bad_coverage_mask_and_a_meta_that_is_not_an_object_name_their_field():
+    v = Arbiter(design7()).submit(_cam1_claim_with(body={"coverage": "zz", "objects": []}), 0)
+    assert v.reason == Reason.BOUNDS and v.detail.startswith("body.coverage: "), v
+    v = Arbiter(design7()).submit(with_meta(["processing_ns", 5]), 0)
+    assert (v.reason, v.detail) == (Reason.SCHEMA, "meta must be an object"), v
