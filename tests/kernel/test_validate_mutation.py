@@ -247,3 +247,43 @@ def test_a_bad_coverage_mask_and_a_meta_that_is_not_an_object_name_their_field()
     assert v.reason == Reason.BOUNDS and v.detail.startswith("body.coverage: "), v
     v = Arbiter(design7()).submit(with_meta(["processing_ns", 5]), 0)
     assert (v.reason, v.detail) == (Reason.SCHEMA, "meta must be an object"), v
+
+
+# --- object entries (WIRE_FORMAT objects): defaults, bounds and the path of the refused field ------------------------
+
+def _objects_claim(entry_changes=(), drop=(), coverage="0") -> dict:
+    entry = wire.object_entry("o1", [(1.0, 1.0), (1.5, 1.0), (1.5, 1.5)])
+    entry.update(dict(entry_changes))
+    for key in drop:
+        del entry[key]
+    return wire.seal(wire.objects_claim("cam1", 0, 1, 0, coverage, [entry]), "crc32")
+
+
+def test_an_object_without_human_evidence_or_cells_has_neither():
+    """Both fields are optional: absent, the object has no human evidence and names no cells."""
+    result = check_claim(_objects_claim(drop=("human_evidence",)), 0, design7(), None)
+    assert isinstance(result, Claim), result
+    (obj,) = result.body.objects
+    assert obj.human_evidence is False and obj.cells == 0, obj
+
+
+@pytest.mark.parametrize("velocity,accepted", [((10.0, 0.0), True), ((0.0, -10.0), True), ((10.0, 0.01), False)])
+def test_an_objects_speed_may_reach_the_limit_but_not_exceed_it(velocity, accepted):
+    """limits.max_object_speed_mps (10 m/s in this cell) bounds the speed |v|, inclusive."""
+    v = Arbiter(design7()).submit(_objects_claim({"velocity": list(velocity)}), 0)
+    assert v.accepted is accepted, v
+    if not accepted:
+        assert (v.reason, v.detail) == (Reason.BOUNDS, "body.objects[0].velocity exceeds 10.0 m/s"), v
+
+
+@pytest.mark.parametrize("changes,coverage,reason,detail", [
+    ({"class": "dog"}, "0", Reason.SCHEMA, f"body.objects[0].class must be one of {wire.OBJECT_CLASSES}"),
+    ({"human_evidence": 1}, "0", Reason.SCHEMA, None),
+    ({"cells": "1"}, "0", Reason.BOUNDS, "body.objects[0].cells must lie inside body.coverage"),
+    ({"cells": "zz"}, "0", Reason.BOUNDS, None),
+])
+def test_a_bad_object_field_is_refused_naming_it(changes, coverage, reason, detail):
+    v = Arbiter(design7()).submit(_objects_claim(changes, coverage=coverage), 0)
+    assert (v.accepted, v.reason) == (False, reason), v
+    field = "body.objects[0]." + next(iter(changes))
+    assert v.detail == detail if detail else names_field(v.detail, field), v.detail
