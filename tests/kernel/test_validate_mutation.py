@@ -12,8 +12,9 @@ import pytest
 
 from kernel import Arbiter, CellConfig, Reason
 from kernel import wire
-from kernel.claims import Claim
+from kernel.claims import Claim, DetectedObject
 from kernel.validate import MAX_SEQ, check_claim
+from models.geometry import Shape
 from tests.kernel.cells import design7, design7_text
 from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, zones_cell
 
@@ -287,3 +288,28 @@ def test_a_bad_object_field_is_refused_naming_it(changes, coverage, reason, deta
     assert (v.accepted, v.reason) == (False, reason), v
     field = "body.objects[0]." + next(iter(changes))
     assert v.detail == detail if detail else names_field(v.detail, field), v.detail
+
+
+def test_an_accepted_object_entry_is_carried_field_by_field():
+    """Every field of an entry reaches the kernel's object as sent; radius and velocity default to 0."""
+    sent = {"velocity": [1.0, -2.0], "class": "vehicle", "human_evidence": True, "cells": "1", "radius": 0.2}
+    result = check_claim(_objects_claim(sent, coverage="1"), 0, design7(), None)
+    assert isinstance(result, Claim), result
+    footprint = ((1.0, 1.0), (1.5, 1.0), (1.5, 1.5))
+    assert result.body.objects == (DetectedObject("o1", Shape.hull(footprint, 0.2), (1.0, -2.0), "vehicle", True, 1),)
+    bare = check_claim(_objects_claim(drop=("radius", "velocity")), 0, design7(), None)
+    assert bare.body.objects == (DetectedObject("o1", Shape.hull(footprint, 0.0), (0.0, 0.0), "unknown", False, 0),)
+
+
+@pytest.mark.parametrize("changes,field", [
+    ({"id": ""}, "body.objects[0].id"),
+    ({"footprint": [[1.0]]}, "body.objects[0].footprint[0]"),
+    ({"footprint": []}, "body.objects[0].footprint"),
+    ({"radius": -1.0}, "body.objects[0].radius"),
+    ({"velocity": [0.0]}, "body.objects[0].velocity"),
+    ({"colour": "red"}, "body.objects[0]"),
+])
+def test_each_object_field_is_named_by_its_path_when_refused(changes, field):
+    v = Arbiter(design7()).submit(_objects_claim(changes), 0)
+    assert not v.accepted and v.reason in (Reason.SCHEMA, Reason.BOUNDS), v
+    assert names_field(v.detail, field), v.detail
