@@ -307,9 +307,22 @@ def test_an_accepted_object_entry_is_carried_field_by_field():
     ({"footprint": []}, "body.objects[0].footprint"),
     ({"radius": -1.0}, "body.objects[0].radius"),
     ({"velocity": [0.0]}, "body.objects[0].velocity"),
+    ({"velocity": [11.0, 0.0]}, "body.objects[0].velocity[0]"),
+    ({"velocity": [0.0, "fast"]}, "body.objects[0].velocity[1]"),
     ({"colour": "red"}, "body.objects[0]"),
 ])
 def test_each_object_field_is_named_by_its_path_when_refused(changes, field):
     v = Arbiter(design7()).submit(_objects_claim(changes), 0)
     assert not v.accepted and v.reason in (Reason.SCHEMA, Reason.BOUNDS), v
+    assert names_field(v.detail, field), v.detail
+
+
+@pytest.mark.parametrize("body,field", [
+    ({"coverage": "0", "objects": [], "extra": 1}, "body.extra"),
+    ({"coverage": "0"}, "body.objects"),
+    ({"coverage": "0", "objects": "none"}, "body.objects"),
+])
+def test_the_objects_body_names_its_refused_field(body, field):
+    v = Arbiter(design7()).submit(_cam1_claim_with(body=body), 0)
+    assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
     assert names_field(v.detail, field), v.detail
