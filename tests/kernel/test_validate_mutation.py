@@ -326,3 +326,94 @@ def test_the_objects_body_names_its_refused_field(body, field):
     v = Arbiter(design7()).submit(_cam1_claim_with(body=body), 0)
     assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
     assert names_field(v.detail, field), v.detail
+
+
+# --- the exact refusal of each field reader: the detail the audit log shows for a refused field --------------------
+# Limits of DESIGN §7's cell: floor -6 .. 6 m both ways, ids of 1..64 characters, footprints of 1..64 points, radius
+# 0..5 m, objects 0..256, tags 0..64, people 0..1000, speeds up to 10 m/s.
+
+def _tag(**changes) -> dict:
+    entry = {"tag": "T-17", "position": [1.0, 2.0], "dispersion": 0.15}
+    entry.update(changes)
+    return entry
+
+
+def _tags_claim(*entries) -> dict:
+    return wire.envelope("tags", "tag1", 0, 1, 0, {"tags": list(entries)})
+
+
+def _gate_claim(body) -> dict:
+    return wire.seal(wire.envelope("people_count", "gate", 0, 1, 0, body), "hmac", bytes.fromhex(GATE_KEY_HEX))
+
+
+def _agv_claim(**body_changes) -> dict:
+    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, 0.0)
+    claim["body"].update(body_changes)
+    return wire.seal(claim, "crc32")
+
+
+DETAILS = [
+    # integers (_int): type, then range with the value
+    (lambda: _cam1_claim_with(seq="7"), design7, Reason.SCHEMA, "seq must be an integer"),
+    (lambda: _cam1_claim_with(seq=-1), design7, Reason.BOUNDS, f"seq = -1 outside 0..{MAX_SEQ}"),
+    (lambda: with_meta({"frame": -1}), design7, Reason.BOUNDS, f"meta.frame = -1 outside 0..{MAX_SEQ}"),
+    # numbers (_num): type, finiteness, range
+    (lambda: _objects_claim({"radius": "big"}), design7, Reason.SCHEMA, "body.objects[0].radius must be a number"),
+    (lambda: _objects_claim({"radius": 5.5}), design7, Reason.BOUNDS, "body.objects[0].radius = 5.5 outside 0.0..5.0"),
+    (lambda: _tags_claim(_tag(dispersion=math.inf)), unauthenticated_tags_cell, Reason.BOUNDS,
+     "body.tags[0].dispersion must be finite"),
+    (lambda: _tags_claim(_tag(dispersion=0.0)), unauthenticated_tags_cell, Reason.BOUNDS,
+     "body.tags[0].dispersion = 0.0 outside 1e-06..10.0"),
+    # text, booleans, lists, points
+    (lambda: _objects_claim({"id": ""}), design7, Reason.BOUNDS,
+     "body.objects[0].id must be a string of 1..64 characters"),
+    (lambda: _objects_claim({"id": 5}), design7, Reason.SCHEMA,
+     "body.objects[0].id must be a string of 1..64 characters"),
+    (lambda: _objects_claim({"human_evidence": 1}), design7, Reason.SCHEMA,
+     "body.objects[0].human_evidence must be true or false"),
+    (lambda: _cam1_claim_with(body={"coverage": "0", "objects": "none"}), design7, Reason.SCHEMA,
+     "body.objects must be a list"),
+    (lambda: _objects_claim({"footprint": []}), design7, Reason.BOUNDS,
+     "body.objects[0].footprint has 0 entries, allowed 1..64"),
+    (lambda: _objects_claim({"footprint": [[1.0]]}), design7, Reason.BOUNDS,
+     "body.objects[0].footprint[0] has 1 entries, allowed 2..2"),
+    (lambda: _objects_claim({"footprint": [[6.5, 0.0]]}), design7, Reason.BOUNDS,
+     "body.objects[0].footprint[0][0] = 6.5 outside -6.0..6.0"),
+    (lambda: _objects_claim({"footprint": [[0.0, -6.5]]}), design7, Reason.BOUNDS,
+     "body.objects[0].footprint[0][1] = -6.5 outside -6.0..6.0"),
+    # tags
+    (lambda: _tags_claim(_tag(), _tag()), unauthenticated_tags_cell, Reason.SCHEMA, "body.tags repeats a tag"),
+    (lambda: _tags_claim(_tag(tag="")), unauthenticated_tags_cell, Reason.BOUNDS,
+     "body.tags[0].tag must be a string of 1..64 characters"),
+    (lambda: _tags_claim(_tag(position=[7.0, 0.0])), unauthenticated_tags_cell, Reason.BOUNDS,
+     "body.tags[0].position[0] = 7.0 outside -6.0..6.0"),
+    (lambda: _tags_claim(_tag(extra=1)), unauthenticated_tags_cell, Reason.SCHEMA,
+     "unknown field body.tags[0].extra"),
+    (lambda: wire.envelope("tags", "tag1", 0, 1, 0, {}), unauthenticated_tags_cell, Reason.SCHEMA,
+     "missing field body.tags"),
+    # people counts
+    (lambda: _gate_claim({"count": 1001}), lambda: zones_cell(gate=True), Reason.BOUNDS,
+     "body.count = 1001 outside 0..1000"),
+    (lambda: _gate_claim({"count": 1, "rezero": "yes"}), lambda: zones_cell(gate=True), Reason.SCHEMA,
+     "body.rezero must be true or false"),
+    (lambda: _gate_claim({"rezero": False}), lambda: zones_cell(gate=True), Reason.SCHEMA,
+     "missing field body.count"),
+    # machine state
+    (lambda: _agv_claim(speed_mps=-0.1), blockade_cell, Reason.BOUNDS, "body.speed_mps = -0.1 outside 0.0..10.0"),
+    (lambda: _agv_claim(position=[0.0, 11.0]), blockade_cell, Reason.BOUNDS,
+     "body.position[1] = 11.0 outside -10.0..10.0"),
+    (lambda: _agv_claim(heading_rad="north"), blockade_cell, Reason.SCHEMA, "body.heading_rad must be a number"),
+    (lambda: _agv_claim(extra=1), blockade_cell, Reason.SCHEMA, "unknown field body.extra"),
+]
+
+
+@pytest.mark.parametrize("build,cell,reason,detail", DETAILS, ids=[d[3][:48] for d in DETAILS])
+def test_each_field_reader_refuses_with_its_exact_detail(build, cell, reason, detail):
+    v = Arbiter(cell()).submit(build(), 0)
+    assert (v.accepted, v.reason, v.detail) == (False, reason, detail), v
+
+
+def test_a_repeated_object_id_is_refused_naming_the_second_entry():
+    entry = wire.object_entry("o1", [(1.0, 1.0), (1.5, 1.0), (1.5, 1.5)])
+    v = Arbiter(design7()).submit(wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [entry, dict(entry)]), "crc32"), 0)
+    assert (v.reason, v.detail) == (Reason.SCHEMA, "body.objects[1].id 'o1' repeated"), v
