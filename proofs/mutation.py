@@ -14,6 +14,15 @@ Environment:
 * ``MUTATION_TIMEOUT``: seconds before the run is stopped and the figures marked partial (default 3600).
 * ``MUTATION_REPORT_ONLY=1``: do not run mutmut, report the results already in ``mutants/``.
 
+Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...]``): runs the given test files, a
+part of the selection, against every mutant that mutmut has not killed (not run, survived, no tests), one pytest run
+per mutant with ``MUTANT_UNDER_TEST`` set in ``mutants/``, two at a time, and appends each verdict to
+``mutants/recheck.log`` with the hash of the mutated function. A mutant those tests kill is killed by the selection
+too; the report counts it as killed (column "recheck") as long as its function is unchanged, and counts a re-check
+survivor that mutmut never ran as a survivor. It is how a campaign finishes the mutants mutmut did not reach in its
+time: a file's own tests kill most mutants in a second or two, where mutmut runs every selected test that reaches
+the function.
+
 Needs in pyproject.toml ``[tool.mutmut]``: ``source_paths``, ``also_copy`` (proofs/, workcell/, docs/) and
 ``pytest_add_cli_args_test_selection`` (the test folders to run).
 """
@@ -31,8 +40,13 @@ PROOFS_MD = os.path.join(ROOT, "docs", "PROOFS.md")
 MODULE_PAGES = os.path.join(ROOT, "docs", "mutation")
 STATUS = re.compile(r"^\s*(?P<name>[\w.\-]+__mutmut_\d+): (?P<status>.+?)\s*$")
 NAME = re.compile(r"`([\w.\-]+__mutmut_\d+)`")
-ALIVE = ("survived", "no tests")          # a mutant no selected test reaches is as alive as a survivor
-DEAD = ("killed", "timeout")
+ALIVE = ("survived", "no tests", "survived (recheck)")   # a mutant no selected test reaches is alive too
+DEAD = ("killed", "timeout", "killed (recheck)")
+
+
+RECHECK_LOG = "recheck.log"
+KILLED_BY_RECHECK = "killed (recheck)"
+ALIVE_IN_RECHECK = "survived (recheck)"
 
 
 def explained(text: str | None = None) -> set[str]:
@@ -65,6 +79,86 @@ def results() -> dict[str, str]:
     return out
 
 
+def function_key(name: str) -> tuple[str, str]:
+    """kernel.arbiter.xǁArbiterǁ_accept__mutmut_3 -> ("kernel/arbiter.py", "xǁArbiterǁ_accept")"""
+    function = name.rsplit("__mutmut_", 1)[0].rpartition(".")[2]
+    return module_of(name), function
+
+
+def function_hashes(mutants_dir: str) -> dict[tuple[str, str], str]:
+    """The hash mutmut keeps of every mutated function (``mutants/<file>.meta``); it changes with the function."""
+    import json
+    hashes = {}
+    for folder, _, files in os.walk(mutants_dir):
+        for f in files:
+            if f.endswith(".py.meta"):
+                path = os.path.relpath(os.path.join(folder, f[:-5]), mutants_dir).replace(os.sep, "/")
+                with open(os.path.join(folder, f), encoding="utf-8") as fh:
+                    for function, h in json.load(fh).get("hash_by_function_name", {}).items():
+                        hashes[(path, function)] = h
+    return hashes
+
+
+def recheck_verdicts(mutants_dir: str) -> dict[str, str]:
+    """The re-check log's last verdict per mutant whose function still has the hash it had then."""
+    log = os.path.join(mutants_dir, RECHECK_LOG)
+    if not os.path.exists(log):
+        return {}
+    hashes = function_hashes(mutants_dir)
+    verdicts = {}
+    for line in open(log, encoding="utf-8"):
+        parts = line.split()
+        if len(parts) >= 3 and hashes.get(function_key(parts[1])) == parts[2]:
+            verdicts[parts[1]] = parts[0]
+    return verdicts
+
+
+def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
+    """mutmut's status, or the re-check's where mutmut did not kill: killed, or alive if mutmut never ran it."""
+    out = dict(res)
+    for name, status in res.items():
+        verdict = verdicts.get(name)
+        if status in DEAD or verdict is None:
+            continue
+        if verdict == "killed":
+            out[name] = KILLED_BY_RECHECK
+        elif verdict == "survived" and status == "not checked":
+            out[name] = ALIVE_IN_RECHECK
+    return out
+
+
+def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float) -> str:
+    """killed (the tests fail or cannot be collected with the mutant on), survived, or an error / timeout that
+    proves nothing. pytest's exit codes: 0 passed, 1 failed, 2 interrupted (e.g. a collection error), 5 no tests."""
+    env = dict(os.environ, MUTANT_UNDER_TEST=name)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)     # the mutant files are megabytes: compiling them costs seconds
+    try:
+        rc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
+                             *tests], cwd=mutants_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            timeout=timeout_s).returncode
+    except subprocess.TimeoutExpired:
+        return "timeout"
+    return {0: "survived", 1: "killed", 2: "killed"}.get(rc, f"error-{rc}")
+
+
+def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0) -> dict:
+    """Run ``tests`` against each mutant in ``names`` (in ``root``/mutants); append the verdicts to the log."""
+    from concurrent.futures import ThreadPoolExecutor
+    mutants_dir = os.path.join(root, "mutants")
+    baseline = recheck_one(mutants_dir, "", tests, timeout_s)
+    if baseline != "survived":
+        raise RuntimeError(f"the tests do not pass without a mutant ({baseline}): {' '.join(tests)}")
+    hashes = function_hashes(mutants_dir)
+    verdicts = {}
+    with ThreadPoolExecutor(max_workers=workers) as pool, \
+            open(os.path.join(mutants_dir, RECHECK_LOG), "a", encoding="utf-8") as log:
+        for name, verdict in zip(names, pool.map(lambda n: recheck_one(mutants_dir, n, tests, timeout_s), names)):
+            verdicts[name] = verdict
+            log.write(f"{verdict} {name} {hashes.get(function_key(name), '-')} {','.join(tests)}\n")
+            log.flush()
+    return verdicts
+
+
 def selected(name: str, patterns: list[str]) -> bool:
     return not patterns or any(name == p or fnmatch.fnmatch(name, p) for p in patterns)
 
@@ -81,10 +175,12 @@ def summary(res: dict[str, str], known: set[str]) -> tuple[list[str], list[str]]
     for name, status in res.items():
         row = per_file.setdefault(module_of(name), {})
         row[status] = row.get(status, 0) + 1
-    print(f"{'file':28} {'mutants':>7} {'killed':>7} {'timeout':>7} {'survived':>8} {'no tests':>8} {'not run':>7}")
+    print(f"{'file':28} {'mutants':>7} {'killed':>7} {'timeout':>7} {'recheck':>7} {'survived':>8} {'no tests':>8} "
+          f"{'not run':>7}")
     for path, row in sorted(per_file.items()):
         print(f"{path:28} {sum(row.values()):7} {row.get('killed', 0):7} {row.get('timeout', 0):7} "
-              f"{row.get('survived', 0):8} {row.get('no tests', 0):8} {row.get('not checked', 0):7}")
+              f"{row.get(KILLED_BY_RECHECK, 0):7} {row.get('survived', 0) + row.get(ALIVE_IN_RECHECK, 0):8} "
+              f"{row.get('no tests', 0):8} {row.get('not checked', 0):7}")
     counts: dict[str, int] = {}
     for status in res.values():
         counts[status] = counts.get(status, 0) + 1
@@ -102,7 +198,28 @@ def summary(res: dict[str, str], known: set[str]) -> tuple[list[str], list[str]]
     return survived, unexplained
 
 
+def recheck_main(argv: list[str]) -> int:
+    tests, patterns = argv, []
+    if "--names" in argv:
+        i = argv.index("--names")
+        tests, patterns = argv[:i], argv[i + 1:]
+    if not tests:
+        print("usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...]", file=sys.stderr)
+        return 2
+    res = merged(results(), recheck_verdicts(os.path.join(ROOT, "mutants")))
+    todo = sorted(n for n, s in res.items() if s not in DEAD and selected(n, patterns))
+    print(f"re-checking {len(todo)} mutants with {' '.join(tests)}")
+    verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")))
+    counts: dict[str, int] = {}
+    for v in verdicts.values():
+        counts[v] = counts.get(v, 0) + 1
+    print("  ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
+    return 0
+
+
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--recheck"]:
+        return recheck_main(argv[1:])
     patterns = argv or os.environ.get("MUTATION_NAMES", "").split()
     timeout = int(os.environ.get("MUTATION_TIMEOUT", "3600"))
     children = os.environ.get("MUTATION_CHILDREN", "2")
@@ -115,7 +232,8 @@ def main(argv: list[str]) -> int:
         except subprocess.TimeoutExpired:
             finished = False
             print(f"mutmut stopped after {timeout}s (MUTATION_TIMEOUT); the figures below are partial")
-    res = {n: s for n, s in results().items() if selected(n, patterns)}
+    res = merged(results(), recheck_verdicts(os.path.join(ROOT, "mutants")))
+    res = {n: s for n, s in res.items() if selected(n, patterns)}
     _, unexplained = summary(res, explained())
     print(f"{time.perf_counter() - t0:.0f}s" + ("" if finished else " [partial]"))
     return 1 if unexplained or not finished else 0

@@ -1,0 +1,119 @@
+"""``make mutation``'s runner (proofs/mutation.py): which survivors count as explained, how re-check verdicts are
+merged with mutmut's, and the re-check itself, run for real on a two-mutant project built here.
+
+The project imitates what mutmut leaves in ``mutants/``: a module whose function switches on ``MUTANT_UNDER_TEST``,
+its ``.meta`` file with the function's hash, and a test file.
+"""
+from __future__ import annotations
+
+import json
+import textwrap
+
+import pytest
+
+from proofs import mutation as m
+
+ADD = "pkg.calc.x_add__mutmut_{}"
+
+
+def make_project(root, test_body="assert add(2, 1) == 3", function_hash="abc123"):
+    mutants = root / "mutants"
+    (mutants / "pkg").mkdir(parents=True)
+    (mutants / "tests").mkdir()
+    (mutants / "pkg" / "__init__.py").write_text("")
+    (mutants / "pkg" / "calc.py").write_text(textwrap.dedent(f"""\
+        import os
+
+        def add(a, b):
+            active = os.environ.get("MUTANT_UNDER_TEST")
+            if active == "{ADD.format(1)}":
+                return a - b
+            if active == "{ADD.format(2)}":
+                return b + a          # equivalent: no test can kill it
+            if active == "{ADD.format(3)}":
+                raise ImportError("a mutant that breaks the import")
+            return a + b
+        """))
+    (mutants / "tests" / "test_calc.py").write_text(f"from pkg.calc import add\n\n\ndef test_add():\n    {test_body}\n")
+    write_meta(mutants, function_hash)
+    return mutants
+
+
+def write_meta(mutants, function_hash):
+    meta = {"hash_by_function_name": {"x_add": function_hash},
+            "exit_code_by_key": {ADD.format(i): None for i in (1, 2, 3)}}
+    (mutants / "pkg" / "calc.py.meta").write_text(json.dumps(meta))
+
+
+def test_a_recheck_kills_what_the_tests_catch_and_logs_the_function_hash(tmp_path):
+    mutants = make_project(tmp_path)
+    verdicts = m.recheck(str(tmp_path), [ADD.format(1), ADD.format(2), ADD.format(3)], ["tests/test_calc.py"],
+                         workers=2, timeout_s=120)
+    assert verdicts == {ADD.format(1): "killed", ADD.format(2): "survived", ADD.format(3): "killed"}
+    lines = (mutants / m.RECHECK_LOG).read_text().splitlines()
+    assert sorted(line.split()[:3] for line in lines) == sorted(
+        [["killed", ADD.format(1), "abc123"], ["survived", ADD.format(2), "abc123"],
+         ["killed", ADD.format(3), "abc123"]])
+    assert m.recheck_verdicts(str(mutants)) == verdicts
+
+
+def test_a_recheck_refuses_tests_that_fail_without_any_mutant(tmp_path):
+    """Otherwise every mutant would look killed."""
+    make_project(tmp_path, test_body="assert add(2, 1) == 4")
+    with pytest.raises(RuntimeError, match="do not pass without a mutant"):
+        m.recheck(str(tmp_path), [ADD.format(2)], ["tests/test_calc.py"], timeout_s=120)
+
+
+def test_a_recheck_that_collects_no_tests_proves_nothing(tmp_path):
+    mutants = make_project(tmp_path)
+    (mutants / "tests" / "test_empty.py").write_text("")
+    assert m.recheck_one(str(mutants), ADD.format(1), ["tests/test_empty.py"], 120) == "error-5"
+
+
+def test_verdicts_of_a_function_that_changed_since_are_dropped(tmp_path):
+    mutants = make_project(tmp_path)
+    (mutants / m.RECHECK_LOG).write_text(f"killed {ADD.format(1)} abc123 tests/test_calc.py\n")
+    assert m.recheck_verdicts(str(mutants)) == {ADD.format(1): "killed"}
+    write_meta(mutants, "def456")                    # mutmut regenerated the function's mutants
+    assert m.recheck_verdicts(str(mutants)) == {}
+
+
+@pytest.mark.parametrize("mutmut,recheck,expected", [
+    ("killed", "survived", "killed"),                 # mutmut's kill stands
+    ("timeout", None, "timeout"),
+    ("survived", "killed", m.KILLED_BY_RECHECK),      # a newer test kills a survivor
+    ("no tests", "killed", m.KILLED_BY_RECHECK),
+    ("not checked", "killed", m.KILLED_BY_RECHECK),
+    ("not checked", "survived", m.ALIVE_IN_RECHECK),  # never run by mutmut, alive in the re-check: a survivor
+    ("survived", "survived", "survived"),
+    ("not checked", "timeout", "not checked"),        # a wall-clock timeout is not evidence either way
+    ("not checked", "error-5", "not checked"),
+])
+def test_merging_recheck_verdicts_with_mutmuts(mutmut, recheck, expected):
+    name = ADD.format(1)
+    verdicts = {} if recheck is None else {name: recheck}
+    assert m.merged({name: mutmut}, verdicts) == {name: expected}
+
+
+def test_only_names_in_the_survivors_section_or_a_module_page_count_as_explained():
+    text = textwrap.dedent("""\
+        ## Proofs
+        `kernel.step.x_a__mutmut_1` is mentioned elsewhere.
+        ## Mutation survivors
+        - `kernel.step.x_b__mutmut_2`: equivalent.
+        ## Next section
+        - `kernel.step.x_c__mutmut_3`
+        """)
+    assert m.explained(text) == {"kernel.step.x_b__mutmut_2"}
+    assert m.explained("no section here `kernel.step.x_b__mutmut_2`") == set()
+
+
+def test_the_summary_counts_recheck_kills_and_lists_unexplained_survivors(capsys):
+    res = {"kernel.step.x_a__mutmut_1": "killed", "kernel.step.x_a__mutmut_2": m.KILLED_BY_RECHECK,
+           "kernel.step.x_a__mutmut_3": "survived", "kernel.step.x_a__mutmut_4": m.ALIVE_IN_RECHECK,
+           "kernel.step.x_a__mutmut_5": "not checked"}
+    survived, unexplained = m.summary(res, {"kernel.step.x_a__mutmut_3"})
+    assert survived == ["kernel.step.x_a__mutmut_3", "kernel.step.x_a__mutmut_4"]
+    assert unexplained == ["kernel.step.x_a__mutmut_4"]
+    out = capsys.readouterr().out
+    assert "mutation score: 50.0% (2 killed of 4 run; 1 not run)" in out
