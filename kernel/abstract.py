@@ -316,7 +316,7 @@ def fresh_tags(cfg: CellConfig, ctx: Context) -> dict:
     return best
 
 
-def match_exception_tags(cfg: CellConfig, ctx: Context, seen: list[Seen], tags: dict) -> None:
+def match_exception_tags(cfg: CellConfig, seen: list[Seen], tags: dict) -> None:
     """H2: the kernel matches tags to objects itself, one tag to one object, per object source (two cameras may
     each see the same trolley). An ambiguous match gives no exception."""
     for src in sorted({s.source for s in seen}):
@@ -361,7 +361,7 @@ def observed_cells(cfg: CellConfig, ctx: Context) -> int:
     return observed
 
 
-def region_pairs(mask: int, geo: CellGeometry, layers: MachineLayers) -> frozenset:
+def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
     pairs = set()
     for m, per_object_layer in enumerate(layers.masks):
         for o, layer_mask in enumerate(per_object_layer):
@@ -377,14 +377,14 @@ def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
     seen = collect_detections(cfg, ctx, layers)
     tags = fresh_tags(cfg, ctx)
     if seen and tags:
-        match_exception_tags(cfg, ctx, seen, tags)
+        match_exception_tags(cfg, seen, tags)
     for s in seen:
         if s.tag:
             judge_candidate(s, cfg, ctx, geo, layers)
     observed = observed_cells(cfg, ctx)
     regions = unknown_regions(cfg, ctx, seen, layers, observed)
     objects = [object_facts(s, seen, regions, cfg, ctx, geo, layers) for s in seen]
-    objects += [ObjectFacts(ident, "", region_pairs(mask, geo, layers), unobserved=True)
+    objects += [ObjectFacts(ident, "", region_pairs(mask, layers), unobserved=True)
                 for ident, mask in regions]
     count, counts_zero = people_counts(cfg, ctx)
     facts = AbstractInput(tuple(objects), stale, lost, ctx.clock_fault, overspeed(cfg, ctx), count, counts_zero,

@@ -7,7 +7,7 @@ with a reason, an internal error yields a latched INTERLOCK.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from kernel.abstract import Abstraction, CellGeometry, Context, ExceptionMemory, abstract
@@ -154,10 +154,9 @@ class Arbiter:
             raise TypeError(f"now must be an integer of nanoseconds, got {type(now).__name__}")
         cfg = self.config
         abstraction = abstract(cfg, self.geometry, self._context(now))
-        facts = replace(abstraction.facts, clock_fault=self._clock_fault)
         timing = TimingInput(now, self._reset_edge, self._reset_clock_ok(now), abstraction.evidence_since,
                              cfg.timing.hold_ns, cfg.timing.max_cycle_ns)
-        result = step(self._machine, facts, timing, cfg.tables)
+        result = step(self._machine, abstraction.facts, timing, cfg.tables)   # the context carried the clock fault
         previous_state = Severity(self._machine.state)
         self._machine = result.machine
         self._reset_edge = False

@@ -139,7 +139,7 @@ def all_required_fresh(facts: AbstractInput) -> bool:
     return not facts.stale_sources and not facts.lost_sources
 
 
-def guards(machine: MachineState, demand: Severity, facts: AbstractInput, timing: TimingInput, run_start):
+def guards(demand: Severity, facts: AbstractInput, timing: TimingInput, run_start):
     fresh = all_required_fresh(facts)
     restart = (run_start is not None and timing.now - run_start >= timing.hold_ns and fresh
                and timing.evidence_since is not None and timing.evidence_since >= run_start + timing.hold_ns)
@@ -167,7 +167,7 @@ def step(machine: MachineState, facts: AbstractInput, timing: TimingInput, table
     run_start = None
     if demand < Severity.STOP and state in (Severity.STOP, Severity.INTERLOCK):
         run_start = machine.run_start if machine.run_start is not None else timing.now
-    active = guards(machine, demand, facts, timing, run_start if state == Severity.STOP else None)
+    active = guards(demand, facts, timing, run_start if state == Severity.STOP else None)
     new_state = next_state(state, demand, active, tables)
     reasons += state_reasons(machine, state, new_state, active, timing)
     ever_reset = machine.ever_reset or (state == Severity.INTERLOCK and new_state == Severity.STOP)
