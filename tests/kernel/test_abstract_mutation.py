@@ -13,7 +13,7 @@ from kernel import wire
 from kernel.abstract import overlaps
 from models.geometry import EPS, Shape
 from models.geometry import overlaps as exact_overlaps
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, layer_pairs_of, started, zones_cell
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, disc, layer_pairs_of, started, zones_cell
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
 # x -10 .. -9.75, y -10 .. -9.75 of the 20 m x 20 m floor (0.25 m grid). The cell's nearest point (-9.75, -9.75) is
@@ -50,6 +50,23 @@ def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():
     verdict = cell.arb.submit(rezero, cell.now)
     assert verdict.accepted and verdict.reason == Reason.ACCEPTED, verdict
     assert verdict.detail == "people count re-zeroed while the cell was observed empty", verdict.detail
+
+
+@pytest.mark.parametrize("scene", ["an object is seen", "a watched cell is unobserved"])
+def test_a_rezero_is_refused_unless_the_cell_is_both_empty_and_fully_observed(scene):
+    """F2: "observed empty" needs both: no object (even one outside every zone), and every watched cell observed
+    (a person may stand in the one nobody sees)."""
+    cfg = zones_cell(gate=True)
+    cell = started(cfg)
+    if scene == "an object is seen":
+        cell.objects["cam1"] = [disc("far", 5.5, 5.5, 0.1)]             # outside both zones (4.5 m)
+    else:
+        cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(4.0, 0.0))   # in the warning zone
+    cell.step()
+    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now, 0, rezero=True), "hmac",
+                       bytes.fromhex(GATE_KEY_HEX))
+    verdict = cell.arb.submit(rezero, cell.now)
+    assert (verdict.accepted, verdict.reason) == (False, Reason.REZERO_REFUSED), verdict
 
 
 # --- contact: the kernel's bounding-box shortcut in front of models.geometry.overlaps ------------------------------
