@@ -39,6 +39,7 @@ def test_the_floors_first_cell_is_unobserved_exactly_when_no_source_observes_it(
     else:
         assert d.state == Severity.STOP and d.reason_names() == {"UNOBSERVED"}, d.reasons
         assert layer_pairs_of(d, "UNOBSERVED") == CORNER_PAIRS
+        assert {r.subject for r in d.reasons} == {"unobserved"}, d.reasons     # A1: what the reason is about
 
 
 def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():

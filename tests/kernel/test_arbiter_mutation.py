@@ -172,10 +172,11 @@ def test_a_clear_decision_gives_the_single_reason_clear_for_the_cell():
         {"severity": "SAFE", "reason": "CLEAR", "subject": "cell", "detail": "", "requirement": Reason.CLEAR.requirement}]
 
 
-@pytest.mark.parametrize("reported_mps,overspeed", [(1.9, False), (2.0, False), (2.01, True)])
+@pytest.mark.parametrize("reported_mps,overspeed", [(1.9, False), (2.0, False), (2.0 + 1e-9, False), (2.01, True)])
 def test_the_permitted_speed_is_the_states_fraction_of_the_machines_maximum(reported_mps, overspeed):
     """DESIGN §3: SAFE permits speeds.safe x max_speed. With a maximum of 2 m/s and safe = 1.0 an AGV may report
-    up to 2 m/s; above that it is OVERSPEED (STOP). (The seed cells' maximum of 1 m/s cannot tell x from /.)"""
+    up to 2 m/s (with the kernel's float tolerance of 1e-9 m/s); above that it is OVERSPEED (STOP). (The seed cells'
+    maximum of 1 m/s cannot tell x from /.)"""
     cfg = CellConfig.from_toml(blockade_text().replace("max_speed_mps = 1.0", "max_speed_mps = 2.0"))
     cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
     cell.agv = (0.0, 0.0, 0.0, reported_mps)
