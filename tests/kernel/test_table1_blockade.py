@@ -21,9 +21,9 @@ that meet are exactly {(m', o') : m' >= m, o' >= o}.
 """
 import pytest
 
-from kernel import Severity
+from kernel import CellConfig, Severity
 from tests.kernel.seed_cells import (AGV_REACH_AHEAD, AGV_REACH_BEHIND, PERSON_STOP_M, PERSON_WARNING_M,
-                                     VEHICLE_EXTRA_M, blockade_cell, disc, layer_pairs_of, started)
+                                     VEHICLE_EXTRA_M, blockade_cell, blockade_text, disc, layer_pairs_of, started)
 
 LAYERS = ("object", "stop", "warning")
 R = 0.1  # object disc radius
@@ -133,6 +133,29 @@ def test_stop_layer_stretched_by_permitted_speed_when_reporting_zero():
     decision = place(cell, "ahead", 2.65, "unknown")
     assert decision.state == Severity.STOP, decision.reasons
     assert ("stop", "object") in layer_pairs_of(decision)
+
+
+def test_layers_stretch_with_a_reported_speed_above_the_permitted_one():
+    """T2: the layers use max(reported, permitted). An AGV reporting 1.2 m/s (above SAFE's 1.0: OVERSPEED, STOP)
+    brakes over 1.2 x 1.0 + 1.2^2 / (2 x 0.5) = 2.64 m, so its stop layer reaches 0.5 + 0.3 + 2.64 = 3.44 ahead: an
+    unknown disc at 3.2 meets (stop, object) (3.2 <= 3.44 + 0.1), which at 1.0 m/s it would not (2.8 + 0.1)."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 1.2))
+    decision = place(cell, "ahead", 3.2, "unknown")
+    assert decision.state == Severity.STOP and "OVERSPEED" in decision.reason_names(), decision.reasons
+    assert ("stop", "object") in layer_pairs_of(decision)
+
+
+def test_layers_keep_the_safe_speed_while_stopped_so_the_decision_does_not_chatter():
+    """T2 / DESIGN §3: the layers are swept at least at the speed SAFE permits (safe x max_speed), whatever the
+    state. With a maximum of 2 m/s the stop layer reaches 0.5 + 0.3 + 2.0 x 1.0 + 2.0^2 / (2 x 0.5) = 6.8 ahead,
+    so an unknown disc at 6.5 meets (stop, object): STOP, and it stays STOP with that overlap for as long as the disc
+    stays. Layers swept at STOP's permitted speed (0) would miss it one decision later and let the cell restart."""
+    cfg = CellConfig.from_toml(blockade_text().replace("max_speed_mps = 1.0", "max_speed_mps = 2.0"))
+    cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
+    first = place(cell, "ahead", 6.5, "unknown")
+    later = cell.run(1500)
+    for d in [first] + later:
+        assert d.state == Severity.STOP and ("stop", "object") in layer_pairs_of(d), (d.now, d.reasons)
 
 
 def test_reported_speed_above_permitted_is_overspeed():
