@@ -29,11 +29,13 @@ Needs in pyproject.toml ``[tool.mutmut]``: ``source_paths``, ``also_copy`` (proo
 from __future__ import annotations
 
 import fnmatch
+import json
 import os
 import re
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PROOFS_MD = os.path.join(ROOT, "docs", "PROOFS.md")
@@ -87,7 +89,6 @@ def function_key(name: str) -> tuple[str, str]:
 
 def function_hashes(mutants_dir: str) -> dict[tuple[str, str], str]:
     """The hash mutmut keeps of every mutated function (``mutants/<file>.meta``); it changes with the function."""
-    import json
     hashes = {}
     for folder, _, files in os.walk(mutants_dir):
         for f in files:
@@ -143,7 +144,6 @@ def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float)
 
 def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0) -> dict:
     """Run ``tests`` against each mutant in ``names`` (in ``root``/mutants); append the verdicts to the log."""
-    from concurrent.futures import ThreadPoolExecutor
     mutants_dir = os.path.join(root, "mutants")
     baseline = recheck_one(mutants_dir, "", tests, timeout_s)
     if baseline != "survived":
