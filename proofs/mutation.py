@@ -115,15 +115,16 @@ def recheck_verdicts(mutants_dir: str) -> dict[str, str]:
 
 
 def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
-    """mutmut's status, or the re-check's where mutmut did not kill: killed, or alive if mutmut never ran it."""
+    """mutmut's status, or the re-check's where mutmut did not kill: killed, or alive if mutmut never ran it. A
+    mutmut timeout whose tests pass in the re-check (which has no CPU limit) was a slow survivor, not a kill."""
     out = dict(res)
     for name, status in res.items():
         verdict = verdicts.get(name)
-        if status in DEAD or verdict is None:
+        if status == "killed" or verdict is None:
             continue
-        if verdict == "killed":
+        if verdict == "killed" and status != "timeout":
             out[name] = KILLED_BY_RECHECK
-        elif verdict == "survived" and status == "not checked":
+        elif verdict == "survived" and status in ("not checked", "timeout"):
             out[name] = ALIVE_IN_RECHECK
     return out
 

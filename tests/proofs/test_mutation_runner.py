@@ -81,6 +81,8 @@ def test_verdicts_of_a_function_that_changed_since_are_dropped(tmp_path):
 @pytest.mark.parametrize("mutmut,recheck,expected", [
     ("killed", "survived", "killed"),                 # mutmut's kill stands
     ("timeout", None, "timeout"),
+    ("timeout", "killed", "timeout"),
+    ("timeout", "survived", m.ALIVE_IN_RECHECK),      # it only ran out of CPU time: a slow survivor
     ("survived", "killed", m.KILLED_BY_RECHECK),      # a newer test kills a survivor
     ("no tests", "killed", m.KILLED_BY_RECHECK),
     ("not checked", "killed", m.KILLED_BY_RECHECK),
