@@ -307,6 +307,7 @@ def test_an_accepted_object_entry_is_carried_field_by_field():
     ({"footprint": []}, "body.objects[0].footprint"),
     ({"radius": -1.0}, "body.objects[0].radius"),
     ({"velocity": [0.0]}, "body.objects[0].velocity"),
+    ({"velocity": [0.0, 0.0, 0.0]}, "body.objects[0].velocity"),    # exactly two components
     ({"velocity": [11.0, 0.0]}, "body.objects[0].velocity[0]"),
     ({"velocity": [0.0, "fast"]}, "body.objects[0].velocity[1]"),
     ({"colour": "red"}, "body.objects[0]"),
