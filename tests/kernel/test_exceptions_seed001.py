@@ -342,6 +342,37 @@ def test_an_expired_exception_returns_once_the_tag_has_been_outside_for_exactly_
     assert back.state == (Severity.SAFE if granted else Severity.WARN), back.reasons
 
 
+def test_the_maximum_duration_runs_from_the_first_exempt_decision_not_from_entering_the_zone():
+    """H2: the duration runs per tag from its first *exempt* decision. A trolley that waits 1.5 s in the warning
+    zone while a person there cancels its exception still has its full 2 s once the person has gone."""
+    cell = started(alg2_cell(exceptions=(ExceptionSpec(max_duration_ms=2000),)))
+    show_trolley(cell, ROUTE_X, 0.0)
+    cell.objects["cam1"].append(disc("blob", -3.9, 0.0, 0.2))       # a person in the same zone
+    cell.objects["hog"] = [disc("person", -3.9, 0.0, 0.25)]
+    cancelled = cell.run(1500)
+    assert all("EXCEPTION_GRANTED" not in d.reason_names() for d in cancelled), [d.reasons for d in cancelled]
+    cell.objects["cam1"] = [o for o in cell.objects["cam1"] if o["id"] != "blob"]
+    cell.objects["hog"] = []
+    granted = cell.step()
+    assert "EXCEPTION_GRANTED" in granted.reason_names(), granted.reasons
+    for d in cell.run(2500):
+        assert ("EXCEPTION_GRANTED" in d.reason_names()) is (d.now - granted.now < 2000 * MS), (d.now, d.reasons)
+
+
+def test_the_hold_outside_restarts_when_the_tag_comes_back_in():
+    """H2: after the maximum duration the tag must be outside all zones for the hold time (1 s) *in one go*:
+    600 ms out, 100 ms back in, 500 ms out again is not enough."""
+    cell = started(alg1_cell(exceptions=(ExceptionSpec(max_duration_ms=2000),)))
+    show_trolley(cell, ROUTE_X, 0.0)
+    cell.run(2100)                                   # expired
+    for x, ms in ((5.5, 600), (ROUTE_X, 100), (5.5, 500)):
+        show_trolley(cell, x, 0.0)
+        cell.run(ms)
+    show_trolley(cell, ROUTE_X, 0.0)
+    back = cell.step()
+    assert back.state == Severity.WARN and "EXCEPTION_GRANTED" not in back.reason_names(), back.reasons
+
+
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
 
 def test_config_refuses_an_exception_in_the_interlock_zone():
