@@ -373,6 +373,28 @@ def test_the_hold_outside_restarts_when_the_tag_comes_back_in():
     assert back.state == Severity.WARN and "EXCEPTION_GRANTED" not in back.reason_names(), back.reasons
 
 
+def test_each_tag_counts_its_own_hold_outside():
+    """H2: the hold outside is per tag. Trolley B (tag T-18) expires, leaves for the hold time and comes back: its
+    exception holds again, although another exception tag (T-17, read inside the warning zone with no object
+    matched to it) was inside all along."""
+    cfg = alg1_cell(exceptions=(ExceptionSpec(max_duration_ms=2000), ExceptionSpec(tag="T-18", max_duration_ms=2000)))
+    cell = started(cfg)
+
+    def scene(b_x):
+        cell.objects["cam1"] = [trolley("b", b_x, 0.0)]
+        cell.tags = [(TROLLEY_TAG, ROUTE_X, 0.0, 0.15), ("T-18", b_x, 0.0, 0.15)]
+
+    scene(-ROUTE_X)
+    assert "EXCEPTION_GRANTED" in cell.step().reason_names()
+    expired = cell.run(2100)[-1]
+    assert expired.state == Severity.WARN and "EXCEPTION_GRANTED" not in expired.reason_names(), expired.reasons
+    scene(-5.5)                                      # B outside every zone for the hold time
+    cell.run(1100)
+    scene(-ROUTE_X)
+    back = cell.step()
+    assert back.state == Severity.SAFE and "EXCEPTION_GRANTED" in back.reason_names(), back.reasons
+
+
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
 
 def test_config_refuses_an_exception_in_the_interlock_zone():
