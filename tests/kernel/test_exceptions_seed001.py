@@ -11,12 +11,14 @@ maximum 10 s). Algorithm 1: people excluded, declared and confirmed by the entry
 a person detector ("hog") instead. The trolley's route crosses the warning zone at x = 3.9 m (its near side 3.5 m
 from the robot: never in the danger zone). People walk beside a trolley when within K x ΣT = 1.072 m of it.
 """
+import math
+
 import pytest
 
-from kernel import ConfigError, Severity
+from kernel import CellConfig, ConfigError, Severity
 from models.geometry import Shape
 from tests.kernel.seed_cells import (BESIDE_M, MS, TROLLEY_TAG, ExceptionSpec, alg1_cell, alg2_cell, box, disc,
-                                     person, started, trolley, zones_cell)
+                                     person, started, trolley, zones_cell, zones_text)
 
 ROUTE_X = 3.9
 
@@ -393,6 +395,46 @@ def test_each_tag_counts_its_own_hold_outside():
     scene(-ROUTE_X)
     back = cell.step()
     assert back.state == Severity.SAFE and "EXCEPTION_GRANTED" in back.reason_names(), back.reasons
+
+
+def _match_radius_fixed_point(origin, age_s=0.0):
+    """The tag offset delta above the trolley's top edge (y = 0.3) at which the tag is exactly on its match radius
+    (DESIGN §3: dispersion 0.15 + camera error 0.05 + 0.01 per metre of range from the camera + 0.65 m/s x age),
+    the range measured from the camera's origin to the tag at (3.9, 0.3 + delta)."""
+    delta = 0.3
+    for _ in range(60):                              # a contraction (slope 0.01): converges to the last bit
+        delta = 0.15 + 0.05 + 0.01 * math.hypot(ROUTE_X - origin[0], 0.3 + delta - origin[1]) + 0.65 * age_s
+    return delta
+
+
+@pytest.mark.parametrize("side,granted", [(-0.0007, True), (+0.0007, False)])
+def test_the_match_radius_grows_with_the_range_from_the_camera(side, granted):
+    """H2: the camera error grows with the range from the camera's origin, here (-3, 2), not from the cell's origin.
+    A tag 0.7 mm inside its radius matches the trolley (exception granted); 0.7 mm outside it does not."""
+    text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
+    cfg = CellConfig.from_toml(text.replace("origin = [0.0, 0.0]", "origin = [-3.0, 2.0]", 1))
+    delta = _match_radius_fixed_point((-3.0, 2.0)) + side
+    cell = started(cfg)
+    cell.objects["cam1"] = [trolley("trolley", ROUTE_X, 0.0)]
+    cell.tags = [(TROLLEY_TAG, ROUTE_X, 0.3 + delta, 0.15)]
+    decision = cell.step()
+    assert ("EXCEPTION_GRANTED" in decision.reason_names()) is granted, (delta, decision.reasons)
+
+
+def test_the_match_radius_grows_with_the_age_of_the_reading_by_the_tags_speed():
+    """H2: a reading 100 ms older than the camera's frame may be 0.65 m/s x 0.1 s = 6.5 cm off: a tag 4 cm beyond
+    the radius of a same-time reading still matches, and, with a second object 8 m away, only the trolley."""
+    cell = started(alg1_cell())
+    cell.silent.add("rtls")
+    cell.run(100)                                    # the RTLS's last reading is 100 ms old (fresh: TTL 200 ms)
+    cell.objects["cam1"] = [trolley("trolley", ROUTE_X, 0.0), box("crate", -5.8, -5.8, -5.4, -5.4, "vehicle")]
+    delta = _match_radius_fixed_point((0.0, 0.0)) + 0.04
+    cell.tags = [(TROLLEY_TAG, ROUTE_X, 0.3 + delta, 0.15)]
+    frame_t = cell.now + 50 * MS
+    assert cell.arb.submit(cell.claim("rtls", frame_t - 100 * MS), cell.now).accepted
+    decision = cell.step()                           # the camera's frame is taken at frame_t
+    assert decision.now == frame_t
+    assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons
 
 
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
