@@ -32,6 +32,16 @@ def test_own_detection_alone_is_not_a_stop():
         assert decision.speed == 1.0
 
 
+def test_objects_listed_after_the_machines_own_detection_are_still_judged():
+    """Dropping the AGV's own blob must not drop the rest of the claim: a dummy listed after it, 2.6 m ahead
+    (heading pi: -x), meets the AGV's stop layer (reach 2.8 + 0.1) and stops it."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, math.pi, 0.0))
+    cell.objects["cam1"] = [agv_blob(0.0), disc("blob-dummy", -2.6, 0.0, 0.1)]
+    decision = cell.step()
+    assert decision.state == Severity.STOP, decision.reasons
+    assert ("stop", "object") in layer_pairs_of(decision)
+
+
 def test_own_detection_beyond_the_tolerance_is_a_merge():
     """0.15 m larger than the body on every side is more than the 0.1 m tolerance: something else is there."""
     cell = started(blockade_cell(), agv=(0.0, 0.0, math.pi, 0.0))
