@@ -206,3 +206,26 @@ def test_count_rule_against_an_oracle(count, seen):
 @functools.lru_cache(maxsize=None)
 def base_count():
     return count_cell()
+
+
+def test_an_unclassified_object_may_account_for_a_counted_person():
+    """DESIGN §3 / F2: a possible person is an unclassified object, so one counted person and one unknown blob in
+    sight is no count error."""
+    cell = count_cell()
+    cell.count = 1
+    cell.objects["cam1"] = [disc("blob", -5.0, 5.0, 0.25)]
+    decision = cell.step()
+    assert decision.state == Severity.SAFE and "PEOPLE_COUNT_ERROR" not in decision.reason_names(), decision
+
+
+def test_two_cameras_seeing_the_same_person_account_for_one_counted_person_not_two():
+    """F2: the persons seen are the most seen by any one source, since two sources may see the same person. A
+    gate counting 2 while both cameras see the same one person is a count error."""
+    cell = count_cell(cam2=True)
+    cell.count = 2
+    cell.objects["cam1"] = [person("p", -5.0, 5.0)]
+    cell.objects["cam2"] = [person("p", -5.0, 5.0)]
+    decision = cell.step()
+    assert decision.state == Severity.WARN and "PEOPLE_COUNT_ERROR" in decision.reason_names(), decision
+    cell.count = 1
+    assert cell.step().state == Severity.SAFE
