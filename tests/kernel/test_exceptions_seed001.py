@@ -437,6 +437,20 @@ def test_the_match_radius_grows_with_the_age_of_the_reading_by_the_tags_speed():
     assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons
 
 
+def test_a_person_detectors_detection_anywhere_voids_the_people_excluded_declaration():
+    """H3: a person detector's detection is human evidence whatever its class label, and the declaration "people
+    excluded" is void while any human evidence exists. The trolley (outside the detector's coverage, so only the
+    declaration could exempt it) loses its exception as soon as the detector sees someone, even far away."""
+    cfg = zones_cell(rtls=True, gate=True, people_excluded=True, person_detector=True, exceptions=(ExceptionSpec(),))
+    cell = started(cfg)
+    cell.coverage["hog"] = cfg.grid.full_mask & ~cell.mask(Shape.rectangle(3.0, -1.0, 5.0, 1.0))
+    show_trolley(cell, ROUTE_X, 0.0)
+    assert "EXCEPTION_GRANTED" in cell.step().reason_names()
+    cell.objects["hog"] = [box("someone", 5.2, 5.2, 5.6, 5.6)]      # class "unknown", outside every zone
+    decision = cell.step()
+    assert decision.state == Severity.WARN and "EXCEPTION_GRANTED" not in decision.reason_names(), decision.reasons
+
+
 # --- which zones an exception may hold in (H2) ---------------------------------------------------------------------
 
 def test_config_refuses_an_exception_in_the_interlock_zone():
