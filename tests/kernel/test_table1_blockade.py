@@ -158,6 +158,26 @@ def test_layers_keep_the_safe_speed_while_stopped_so_the_decision_does_not_chatt
         assert d.state == Severity.STOP and ("stop", "object") in layer_pairs_of(d), (d.now, d.reasons)
 
 
+def test_a_vehicle_far_out_meets_through_its_enlarged_warning_layer():
+    """T2: class "vehicle" adds 2.0 m to its layers; a vehicle disc 8.5 m ahead meets the AGV's warning layer
+    (5.1 + 0.1 + 2.9 + 1.0 = 9.1) but not its stop layer (5.1 + 3.0 = 8.1), where an unknown one meets nothing
+    (5.1 + 1.9 = 7.0): WARN, not SAFE."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    decision = place(cell, "ahead", 8.5, "vehicle")
+    assert decision.state == Severity.WARN and ("warning", "warning") in layer_pairs_of(decision), decision.reasons
+    assert place(cell, "ahead", 8.5, "unknown").state == Severity.SAFE
+
+
+def test_a_silent_machine_is_stale_not_overspeed():
+    """C2: the machine's state claim going stale demands STOP as SOURCE_STALE; its last reported speed is not
+    judged any more, so no OVERSPEED is claimed from it."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    cell.silent.add("agv")
+    decision = cell.run(300)[-1]                      # TTL 200 ms
+    assert decision.state == Severity.STOP and "SOURCE_STALE" in decision.reason_names(), decision.reasons
+    assert "OVERSPEED" not in decision.reason_names(), decision.reasons
+
+
 def test_reported_speed_above_permitted_is_overspeed():
     """DESIGN §3: a mobile machine reporting a speed above the permitted one after the ramp demands STOP."""
     cell = started(blockade_cell(safe=0.8, warn=0.4), agv=(0.0, 0.0, 0.0, 0.8))
