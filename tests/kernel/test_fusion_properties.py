@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from kernel import Severity
 from models.geometry import Shape
-from tests.kernel.seed_cells import TROLLEY_TAG, alg2_cell, disc, person, started, trolley, zones_cell
+from tests.kernel.seed_cells import TROLLEY_TAG, alg2_cell, box, disc, person, started, trolley, zones_cell
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -229,3 +229,15 @@ def test_two_cameras_seeing_the_same_person_account_for_one_counted_person_not_t
     assert decision.state == Severity.WARN and "PEOPLE_COUNT_ERROR" in decision.reason_names(), decision
     cell.count = 1
     assert cell.step().state == Severity.SAFE
+
+
+def test_a_labelled_vehicle_that_a_person_detector_sees_as_someone_counts_as_a_person():
+    """F2 / H1: a detection overlapped by a person detector's detection has human evidence, whatever its label.
+    Gate count 2; the depth camera sees a "vehicle" that the person detector sees as someone, and a person
+    elsewhere: two persons for the depth camera, so no count error."""
+    cell = started(zones_cell(gate=True, person_detector=True))
+    cell.count = 2
+    cell.objects["cam1"] = [trolley("cart", -5.0, 5.0, cls="vehicle"), person("p", 5.0, -5.0)]
+    cell.objects["hog"] = [box("someone", -5.2, 4.8, -4.8, 5.2)]
+    decision = cell.step()
+    assert decision.state == Severity.SAFE and "PEOPLE_COUNT_ERROR" not in decision.reason_names(), decision
