@@ -84,3 +84,18 @@ def test_shapes_at_most_eps_apart_meet_on_every_side(side, gap, meet):
          "above": Shape.rectangle(-0.5, gap, 0.5, 1.0), "below": Shape.rectangle(-0.5, -1.0, 0.5, -gap)}[side]
     assert exact_overlaps(a, b) is meet                     # the reference
     assert overlaps(a, b) is meet and overlaps(b, a) is meet
+
+
+@pytest.mark.parametrize("zones,cell_at", [
+    ({"interlock": 1.0}, (4.0, 0.0)),      # three zones: the outermost (warning) is watched, not the middle one
+    ({"warning": 9.0}, (-5.9, -5.9)),      # a warning zone beyond the floor's corner: the corner cell is watched
+])
+def test_every_cell_of_the_outermost_zone_is_watched(zones, cell_at):
+    """V1 (zones profile): the watched cells are those of the outermost zone (less a masked machine, none here). A
+    cell of it that no source observes is an unknown object (WARN in the warning zone), wherever it lies: between
+    the danger and warning circles of a three-zone cell, or in the floor's first cell (bit 0)."""
+    cfg = zones_cell(**zones)
+    cell = started(cfg)
+    cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(*cell_at))
+    d = cell.step()
+    assert d.state == Severity.WARN and d.reason_names() == {"UNOBSERVED"}, d.reasons
