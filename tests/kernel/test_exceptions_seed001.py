@@ -487,3 +487,13 @@ def test_no_exception_in_the_interlock_zone_even_with_allow_danger():
 def test_people_excluded_needs_a_gate():
     with pytest.raises(ConfigError):
         zones_cell(rtls=True, people_excluded=True, exceptions=(ExceptionSpec(),))
+
+
+def test_two_rtls_readers_reporting_the_same_tag_give_one_reading():
+    """H2: the newest fresh reading per tag over every tag source. Two RTLS readers reporting T-17 at the same
+    instant are one reading of it, not an ambiguity and not an error: the exception holds."""
+    text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
+    cell = started(CellConfig.from_toml(text + '\n[[sources]]\nid = "rtls2"\nrole = "rtls"\nintegrity = "crc32"\n'))
+    show_trolley(cell, ROUTE_X, 0.0)
+    decision = cell.step()
+    assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons
