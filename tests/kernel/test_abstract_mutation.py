@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import pytest
 
-from kernel import Reason, Severity
+from kernel import CellConfig, Reason, Severity
 from kernel import wire
 from kernel.abstract import overlaps
 from models.geometry import EPS, Shape
 from models.geometry import overlaps as exact_overlaps
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, disc, layer_pairs_of, started, zones_cell
+from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, disc, layer_pairs_of, started, zones_cell
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
 # x -10 .. -9.75, y -10 .. -9.75 of the 20 m x 20 m floor (0.25 m grid). The cell's nearest point (-9.75, -9.75) is
@@ -99,3 +99,40 @@ def test_every_cell_of_the_outermost_zone_is_watched(zones, cell_at):
     cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(*cell_at))
     d = cell.step()
     assert d.state == Severity.WARN and d.reason_names() == {"UNOBSERVED"}, d.reasons
+
+
+# --- V1 in the blockade profile: the warning layer and the fixed [[watched]] areas -------------------------------
+
+def blockade_with_watched(*areas: str) -> CellConfig:
+    return CellConfig.from_toml(blockade_text() + "".join(f"\n[[watched]]\n{a}\n" for a in areas))
+
+
+@pytest.mark.parametrize("areas", [
+    ('circle = [-2.625, 0.125, 0.1]', 'circle = [8.0, 8.0, 1.0]'),     # the near area listed first ...
+    ('circle = [8.0, 8.0, 1.0]', 'circle = [-2.625, 0.125, 0.1]'),     # ... or last: every area counts
+])
+def test_a_fixed_watched_area_is_watched_beyond_the_machines_warning_layer(areas):
+    """V1 / docs/CONFIG.md: [[watched]] adds fixed areas to the machine's warning layer. The AGV at the origin
+    heading +x has its stop and warning layers reaching 0.8 and 1.1 m behind; the grid cell x -2.75 .. -2.5,
+    y 0 .. 0.25 lies outside both, 1.7 and 1.4 m from them, within an unknown object's warning margin (1.9 m).
+    Unobserved, it is an unknown object only because a watched area covers it: STOP (stop x warning)."""
+    cfg = blockade_with_watched(*areas)
+    cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
+    cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(-2.6, 0.1))
+    d = cell.step()
+    assert d.state == Severity.STOP and d.reason_names() == {"UNOBSERVED"}, d.reasons
+    assert layer_pairs_of(d, "UNOBSERVED") == {("stop", "warning"), ("warning", "warning")}
+    plain = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    plain.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(-2.6, 0.1))
+    assert plain.step().state == Severity.SAFE                       # without the area nobody watches that cell
+
+
+def test_the_floors_first_cell_outside_every_watched_area_is_not_watched():
+    """V1: bit 0 is watched only if the warning layer or an area covers it. The AGV at (-8, -9): the corner cell is
+    1.33 m from its body, outside its warning layer (0.6 m aside and behind) though within an unknown object's
+    warning margin of it: unobserved, it changes nothing (SAFE)."""
+    cfg = blockade_cell()
+    cell = started(cfg, agv=(-8.0, -9.0, 0.0, 0.0))
+    cell.coverage["cam1"] = cfg.grid.full_mask & ~1
+    d = cell.step()
+    assert d.state == Severity.SAFE and d.reason_names() == {"CLEAR"}, d.reasons
