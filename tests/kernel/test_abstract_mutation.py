@@ -13,7 +13,8 @@ from kernel import wire
 from kernel.abstract import overlaps
 from models.geometry import EPS, Shape
 from models.geometry import overlaps as exact_overlaps
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, disc, layer_pairs_of, started, zones_cell
+from tests.kernel.seed_cells import (GATE_KEY_HEX, TROLLEY_TAG, ExceptionSpec, blockade_cell, blockade_text, disc,
+                                     layer_pairs_of, started, trolley, zones_cell)
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
 # x -10 .. -9.75, y -10 .. -9.75 of the 20 m x 20 m floor (0.25 m grid). The cell's nearest point (-9.75, -9.75) is
@@ -87,7 +88,7 @@ def test_shapes_at_most_eps_apart_meet_on_every_side(side, gap, meet):
 
 
 @pytest.mark.parametrize("zones,cell_at", [
-    ({"interlock": 1.0}, (4.0, 0.0)),      # three zones: the outermost (warning) is watched, not the middle one
+    ({"interlock": 1.0}, (4.0, 0.0)),      # three zones: the outermost (warning) is watched, not only the middle one
     ({"warning": 9.0}, (-5.9, -5.9)),      # a warning zone beyond the floor's corner: the corner cell is watched
 ])
 def test_every_cell_of_the_outermost_zone_is_watched(zones, cell_at):
@@ -114,7 +115,7 @@ def blockade_with_watched(*areas: str) -> CellConfig:
 def test_a_fixed_watched_area_is_watched_beyond_the_machines_warning_layer(areas):
     """V1 / docs/CONFIG.md: [[watched]] adds fixed areas to the machine's warning layer. The AGV at the origin
     heading +x has its stop and warning layers reaching 0.8 and 1.1 m behind; the grid cell x -2.75 .. -2.5,
-    y 0 .. 0.25 lies outside both, 1.7 and 1.4 m from them, within an unknown object's warning margin (1.9 m).
+    y 0 .. 0.25 lies outside both, 1.7 and 1.4 m from them, within an unknown object's warning margin (1.8 m).
     Unobserved, it is an unknown object only because a watched area covers it: STOP (stop x warning)."""
     cfg = blockade_with_watched(*areas)
     cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
@@ -136,3 +137,17 @@ def test_the_floors_first_cell_outside_every_watched_area_is_not_watched():
     cell.coverage["cam1"] = cfg.grid.full_mask & ~1
     d = cell.step()
     assert d.state == Severity.SAFE and d.reason_names() == {"CLEAR"}, d.reasons
+
+
+def test_an_exempt_trolleys_shadow_in_the_floors_first_cell_is_an_unknown_object():
+    """V1 / H2: the cells a detection claims beyond its exception's shadow allowance count as unobserved unless
+    another depth camera observes them. A trolley whose shadow is the floor's first cell (bit 0), watched because
+    the warning zone (9 m) reaches past the floor's corner, and no second camera: that cell is an unknown object in
+    the warning zone, which cancels the exception (WARN)."""
+    cfg = zones_cell(warning=9.0, rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
+    cell = started(cfg)
+    cell.objects["cam1"] = [trolley("trolley", 3.9, 0.0, cells="1")]
+    cell.tags = [(TROLLEY_TAG, 3.9, 0.0, 0.15)]
+    d = cell.step()
+    assert d.state == Severity.WARN and "EXCEPTION_GRANTED" not in d.reason_names(), d.reasons
+    assert any(r.reason == Reason.UNOBSERVED and r.subject == "shadow:cam1/trolley" for r in d.reasons), d.reasons

@@ -169,7 +169,7 @@ def test_a_clear_decision_gives_the_single_reason_clear_for_the_cell():
     clear = cell.step()
     assert clear.state == Severity.SAFE, clear.reasons
     assert [r.to_json() for r in clear.reasons] == [
-        {"severity": "SAFE", "reason": "CLEAR", "subject": "cell", "detail": "", "requirement": Reason.CLEAR.requirement}]
+        {"severity": "SAFE", "reason": "CLEAR", "subject": "cell", "detail": "", "requirement": "A1"}]
 
 
 @pytest.mark.parametrize("reported_mps,overspeed", [(1.9, False), (2.0, False), (2.0 + 1e-9, False), (2.01, True)])

@@ -423,7 +423,7 @@ def test_the_match_radius_grows_with_the_range_from_the_camera(side, granted):
 
 def test_the_match_radius_grows_with_the_age_of_the_reading_by_the_tags_speed():
     """H2: a reading 100 ms older than the camera's frame may be 0.65 m/s x 0.1 s = 6.5 cm off: a tag 4 cm beyond
-    the radius of a same-time reading still matches, and, with a second object 8 m away, only the trolley."""
+    the radius of a same-time reading still matches, and, with a second object 10 m away, only the trolley."""
     cell = started(alg1_cell())
     cell.silent.add("rtls")
     cell.run(100)                                    # the RTLS's last reading is 100 ms old (fresh: TTL 200 ms)

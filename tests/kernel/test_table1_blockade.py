@@ -159,9 +159,9 @@ def test_layers_keep_the_safe_speed_while_stopped_so_the_decision_does_not_chatt
 
 
 def test_a_vehicle_far_out_meets_through_its_enlarged_warning_layer():
-    """T2: class "vehicle" adds 2.0 m to its layers; a vehicle disc 8.5 m ahead meets the AGV's warning layer
-    (5.1 + 0.1 + 2.9 + 1.0 = 9.1) but not its stop layer (5.1 + 3.0 = 8.1), where an unknown one meets nothing
-    (5.1 + 1.9 = 7.0): WARN, not SAFE."""
+    """T2: class "vehicle" adds 2.0 m to its layers; a vehicle disc 8.5 m ahead meets the AGV's warning layer with
+    its warning layer (5.1 + 3.9 = 9.0) but not with its stop layer (5.1 + 2.9 = 8.0), where an unknown one meets
+    nothing (5.1 + 1.9 = 7.0): WARN, not SAFE."""
     cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
     decision = place(cell, "ahead", 8.5, "vehicle")
     assert decision.state == Severity.WARN and ("warning", "warning") in layer_pairs_of(decision), decision.reasons
@@ -169,11 +169,12 @@ def test_a_vehicle_far_out_meets_through_its_enlarged_warning_layer():
 
 
 def test_a_silent_machine_is_stale_not_overspeed():
-    """C2: the machine's state claim going stale demands STOP as SOURCE_STALE; its last reported speed is not
-    judged any more, so no OVERSPEED is claimed from it."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    """C2: the machine's state claim going stale demands STOP as SOURCE_STALE; its last report (0.8 m/s, above
+    what STOP permits, and past the 500 ms ramp by then) is not judged any more, so no OVERSPEED is claimed from it."""
+    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell.step()
     cell.silent.add("agv")
-    decision = cell.run(300)[-1]                      # TTL 200 ms
+    decision = cell.run(800)[-1]                      # TTL 200 ms, ramp 500 ms
     assert decision.state == Severity.STOP and "SOURCE_STALE" in decision.reason_names(), decision.reasons
     assert "OVERSPEED" not in decision.reason_names(), decision.reasons
 

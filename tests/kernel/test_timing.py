@@ -535,7 +535,8 @@ def test_an_error_inside_validation_rejects_the_claim_without_raising(monkeypatc
     cell.at(cell.now / MS + CYCLE)
     verdict = cell.arb.submit(cell.cams["cam1"].claim(cell.now), cell.now)
     assert not verdict.accepted and verdict.reason == Reason.INTERNAL_ERROR
-    # the audit log's verdict says what went wrong and whose claim it was (the seq is not read: nothing was)
+    # the audit log's verdict says what went wrong and whose claim it was (a verdict of an internal error names
+    # the source only: nothing of the claim is trusted)
     assert verdict.to_json() == {"accepted": False, "reason": "INTERNAL_ERROR", "detail": "MemoryError: validator",
                                  "source": "cam1", "seq": None, "gap": 0}, verdict
 

@@ -576,7 +576,8 @@ def test_a_tag_dispersion_out_of_bounds_is_refused(twin, dispersion):
 def test_bitsets_must_be_lowercase_hex_inside_the_grid(twin):
     cam = twin.src["cam1"]
     ncells = twin.cfg.grid.ncells
-    for coverage in ["xyz", "FF", "0x1f", "", "-1", format(1 << ncells, "x"), format(twin.cfg.grid.full_mask, "x") + "0"]:
+    too_wide = [format(1 << ncells, "x"), format(twin.cfg.grid.full_mask, "x") + "0"]
+    for coverage in ["xyz", "FF", "0x1f", "", "-1", *too_wide]:
         body = cam.clear_body()
         body["coverage"] = coverage
         twin.reject_then_follow(cam.claim(twin.now, body), Reason.BOUNDS, 1)

@@ -139,7 +139,7 @@ def test_sealing_refuses_an_unknown_mode_and_an_hmac_without_a_key_naming_what_i
 def test_an_objects_claim_carries_its_objects_and_the_adapters_meta():
     """The objects builder hands every object entry and the meta to the envelope unchanged (a dropped meta would
     lose the adapter's processing time, a dropped entry an object)."""
-    entry = wire.object_entry("o1", [(1.0, 1.0), (1.5, 1.0), (1.5, 1.5)], "person", human_evidence=True)
+    entry = wire.object_entry("o1", [(1.0, 1.0), (1.5, 1.0), (1.5, 1.5)], "human", human_evidence=True)
     meta = {"processing_ns": 2500, "frame": 11}
     claim = wire.objects_claim("cam1", 0, 1, 0, "0", [entry], meta)
     assert claim["body"] == {"coverage": "0", "objects": [entry]} and claim["meta"] == meta
