@@ -14,14 +14,18 @@ Environment:
 * ``MUTATION_TIMEOUT``: seconds before the run is stopped and the figures marked partial (default 3600).
 * ``MUTATION_REPORT_ONLY=1``: do not run mutmut, report the results already in ``mutants/``.
 
-Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...]``): runs the given test files, a
-part of the selection, against every mutant that mutmut has not killed (not run, survived, no tests), one pytest run
-per mutant with ``MUTANT_UNDER_TEST`` set in ``mutants/``, two at a time, and appends each verdict to
-``mutants/recheck.log`` with the hash of the mutated function. A mutant those tests kill is killed by the selection
-too; the report counts it as killed (column "recheck") as long as its function is unchanged, and counts a re-check
-survivor that mutmut never ran as a survivor. It is how a campaign finishes the mutants mutmut did not reach in its
-time: a file's own tests kill most mutants in a second or two, where mutmut runs every selected test that reaches
-the function.
+Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts]``): runs the given
+test files, which must lie in the selection, against every mutant that mutmut has not killed (not run, survived, no
+tests; with ``--timeouts`` also mutmut's timeouts), one pytest run per mutant with ``MUTANT_UNDER_TEST`` set in
+``mutants/``, ``MUTATION_CHILDREN`` at a time, each bounded by ``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock
+(default 600), and appends each verdict to ``mutants/recheck.log`` with the hash of the mutated function. A mutant
+those tests kill is killed by the selection too; the report counts it as killed (column "recheck") as long as its
+function is unchanged, counts a re-check survivor that mutmut never ran as a survivor, and counts a mutmut timeout
+whose tests pass in the re-check (no CPU limit there) as a survivor too. A timeout or an error of the re-check proves
+nothing and never replaces an earlier verdict. The verdicts are tied to the function, not to the tests: after
+weakening a test, re-check again. It is how a campaign finishes the mutants mutmut did not reach in its time: a
+file's own tests kill most mutants in a second or two, where mutmut runs every selected test that reaches the
+function.
 
 Needs in pyproject.toml ``[tool.mutmut]``: ``source_paths``, ``also_copy`` (proofs/, workcell/, docs/) and
 ``pytest_add_cli_args_test_selection`` (the test folders to run).
@@ -35,6 +39,7 @@ import re
 import subprocess
 import sys
 import time
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -44,9 +49,8 @@ STATUS = re.compile(r"^\s*(?P<name>[\w.\-]+__mutmut_\d+): (?P<status>.+?)\s*$")
 NAME = re.compile(r"`([\w.\-]+__mutmut_\d+)`")
 ALIVE = ("survived", "no tests", "survived (recheck)")   # a mutant no selected test reaches is alive too
 DEAD = ("killed", "timeout", "killed (recheck)")
-
-
 RECHECK_LOG = "recheck.log"
+CONCLUSIVE = ("killed", "survived")
 KILLED_BY_RECHECK = "killed (recheck)"
 ALIVE_IN_RECHECK = "survived (recheck)"
 
@@ -101,22 +105,25 @@ def function_hashes(mutants_dir: str) -> dict[tuple[str, str], str]:
 
 
 def recheck_verdicts(mutants_dir: str) -> dict[str, str]:
-    """The re-check log's last verdict per mutant whose function still has the hash it had then."""
+    """The re-check log's last conclusive verdict (killed or survived) per mutant whose function still has the hash
+    it had then; a timeout or an error proves nothing and does not replace an earlier verdict."""
     log = os.path.join(mutants_dir, RECHECK_LOG)
     if not os.path.exists(log):
         return {}
     hashes = function_hashes(mutants_dir)
     verdicts = {}
-    for line in open(log, encoding="utf-8"):
-        parts = line.split()
-        if len(parts) >= 3 and hashes.get(function_key(parts[1])) == parts[2]:
-            verdicts[parts[1]] = parts[0]
+    with open(log, encoding="utf-8") as lines:
+        for line in lines:
+            parts = line.split()
+            if len(parts) >= 3 and parts[0] in CONCLUSIVE and hashes.get(function_key(parts[1])) == parts[2]:
+                verdicts[parts[1]] = parts[0]
     return verdicts
 
 
 def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
     """mutmut's status, or the re-check's where mutmut did not kill: killed, or alive if mutmut never ran it. A
-    mutmut timeout whose tests pass in the re-check (which has no CPU limit) was a slow survivor, not a kill."""
+    mutmut timeout whose tests pass in the re-check (which has no CPU limit, only a wall clock) was a slow survivor,
+    not a kill; so is a mutant of any other mutmut status (segfault, suspicious, ...) that the re-check saw pass."""
     out = dict(res)
     for name, status in res.items():
         verdict = verdicts.get(name)
@@ -124,8 +131,8 @@ def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
             continue
         if verdict == "killed" and status != "timeout":
             out[name] = KILLED_BY_RECHECK
-        elif verdict == "survived" and status in ("not checked", "timeout"):
-            out[name] = ALIVE_IN_RECHECK
+        elif verdict == "survived" and status not in ALIVE:
+            out[name] = ALIVE_IN_RECHECK      # not run, a timeout, or any other mutmut status: a survivor now
     return out
 
 
@@ -150,12 +157,16 @@ def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, tim
     if baseline != "survived":
         raise RuntimeError(f"the tests do not pass without a mutant ({baseline}): {' '.join(tests)}")
     hashes = function_hashes(mutants_dir)
+    unknown = [n for n in names if function_key(n) not in hashes]
+    if unknown:
+        raise RuntimeError(f"no mutmut hash for the function of {unknown[0]} (and {len(unknown) - 1} more): "
+                           "run mutmut once to generate the mutants")
     verdicts = {}
     with ThreadPoolExecutor(max_workers=workers) as pool, \
             open(os.path.join(mutants_dir, RECHECK_LOG), "a", encoding="utf-8") as log:
         for name, verdict in zip(names, pool.map(lambda n: recheck_one(mutants_dir, n, tests, timeout_s), names)):
             verdicts[name] = verdict
-            log.write(f"{verdict} {name} {hashes.get(function_key(name), '-')} {','.join(tests)}\n")
+            log.write(f"{verdict} {name} {hashes[function_key(name)]} {','.join(tests)}\n")
             log.flush()
     return verdicts
 
@@ -199,23 +210,43 @@ def summary(res: dict[str, str], known: set[str]) -> tuple[list[str], list[str]]
     return survived, unexplained
 
 
+def selection() -> list[str]:
+    """The test paths of ``[tool.mutmut] pytest_add_cli_args_test_selection`` in pyproject.toml."""
+    with open(os.path.join(ROOT, "pyproject.toml"), "rb") as f:
+        return tomllib.load(f)["tool"]["mutmut"]["pytest_add_cli_args_test_selection"]
+
+
+def in_selection(test: str, chosen: list[str]) -> bool:
+    path = os.path.normpath(test)
+    return any(path == os.path.normpath(c) or path.startswith(os.path.normpath(c) + os.sep) for c in chosen)
+
+
 def recheck_main(argv: list[str]) -> int:
+    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts]"
+    with_timeouts = "--timeouts" in argv
+    argv = [a for a in argv if a != "--timeouts"]
     tests, patterns = argv, []
     if "--names" in argv:
         i = argv.index("--names")
         tests, patterns = argv[:i], argv[i + 1:]
-    if not tests:
-        print("usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...]", file=sys.stderr)
+        if not patterns:
+            print(f"--names needs at least one name or glob\n{usage}", file=sys.stderr)
+            return 2
+    outside = [t for t in tests if not in_selection(t, selection())]
+    if not tests or outside:
+        print(f"{'not in the mutmut test selection: ' + ' '.join(outside) if outside else usage}", file=sys.stderr)
         return 2
     res = merged(results(), recheck_verdicts(os.path.join(ROOT, "mutants")))
-    todo = sorted(n for n, s in res.items() if s not in DEAD and selected(n, patterns))
+    done = ("killed", KILLED_BY_RECHECK) if with_timeouts else DEAD
+    todo = sorted(n for n, s in res.items() if s not in done and selected(n, patterns))
     print(f"re-checking {len(todo)} mutants with {' '.join(tests)}")
-    verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")))
+    verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")),
+                       float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")))
     counts: dict[str, int] = {}
     for v in verdicts.values():
         counts[v] = counts.get(v, 0) + 1
     print("  ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
-    return 0
+    return 1 if todo and not any(v in CONCLUSIVE for v in verdicts.values()) else 0
 
 
 def main(argv: list[str]) -> int:

@@ -1,5 +1,5 @@
 """``make mutation``'s runner (proofs/mutation.py): which survivors count as explained, how re-check verdicts are
-merged with mutmut's, and the re-check itself, run for real on a two-mutant project built here.
+merged with mutmut's, and the re-check itself, run for real on a three-mutant project built here.
 
 The project imitates what mutmut leaves in ``mutants/``: a module whose function switches on ``MUTANT_UNDER_TEST``,
 its ``.meta`` file with the function's hash, and a test file.
@@ -70,6 +70,30 @@ def test_a_recheck_that_collects_no_tests_proves_nothing(tmp_path):
     assert m.recheck_one(str(mutants), ADD.format(1), ["tests/test_empty.py"], 120) == "error-5"
 
 
+def test_a_timeout_or_an_error_does_not_replace_an_earlier_verdict(tmp_path):
+    mutants = make_project(tmp_path)
+    (mutants / m.RECHECK_LOG).write_text(f"survived {ADD.format(2)} abc123 tests/test_calc.py\n"
+                                         f"timeout {ADD.format(2)} abc123 tests/test_calc.py\n"
+                                         f"error-5 {ADD.format(2)} abc123 tests/test_calc.py\n")
+    assert m.recheck_verdicts(str(mutants)) == {ADD.format(2): "survived"}
+
+
+def test_a_recheck_refuses_a_mutant_mutmut_has_no_hash_for(tmp_path):
+    make_project(tmp_path)
+    with pytest.raises(RuntimeError, match="no mutmut hash"):
+        m.recheck(str(tmp_path), ["pkg.other.x_sub__mutmut_1"], ["tests/test_calc.py"], timeout_s=120)
+
+
+@pytest.mark.parametrize("path,inside", [
+    ("tests/kernel/test_timing.py", True), ("tests/kernel", True), ("./tests/models/test_grid_mask.py", True),
+    ("tests/proofs/test_drift.py", True), ("tests/proofs/test_negative_controls.py", False),
+    ("tests/kernelx/test_a.py", False), ("tests/workcell/test_cli.py", False),
+])
+def test_only_tests_of_the_mutmut_selection_may_decide_a_mutant(path, inside):
+    """A kill counts as a kill of the selection only if the test is part of it (pyproject.toml)."""
+    assert m.in_selection(path, m.selection()) is inside
+
+
 def test_verdicts_of_a_function_that_changed_since_are_dropped(tmp_path):
     mutants = make_project(tmp_path)
     (mutants / m.RECHECK_LOG).write_text(f"killed {ADD.format(1)} abc123 tests/test_calc.py\n")
@@ -90,6 +114,7 @@ def test_verdicts_of_a_function_that_changed_since_are_dropped(tmp_path):
     ("survived", "survived", "survived"),
     ("not checked", "timeout", "not checked"),        # a wall-clock timeout is not evidence either way
     ("not checked", "error-5", "not checked"),
+    ("segfault", "survived", m.ALIVE_IN_RECHECK),     # any other mutmut status the re-check saw pass
 ])
 def test_merging_recheck_verdicts_with_mutmuts(mutmut, recheck, expected):
     name = ADD.format(1)
