@@ -20,6 +20,14 @@ def design7() -> CellConfig:
     return CellConfig.from_toml(design7_text())
 
 
+def sealed_cam1_claim(**envelope) -> dict:
+    """DESIGN §7's camera claim (cam1, epoch 0, seq 1, t 0, no coverage, no objects) with ``envelope``'s fields set
+    as given, then sealed with crc32: a claim that only the changed fields can get refused."""
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    claim.update(envelope)
+    return wire.seal(claim, "crc32")
+
+
 def person_at(distance_m: float, ident: str = "p1", width: float = 0.4, y: float = 0.0, cls: str = "human",
               human_evidence: bool = False):
     """A person whose nearest point is ``distance_m`` from the robot along +x."""

@@ -12,22 +12,15 @@ import pytest
 
 from kernel import Arbiter, CellConfig, Reason, Severity
 from kernel import wire
-from tests.kernel.cells import MS, design7, design7_text
+from tests.kernel.cells import MS, design7, design7_text, sealed_cam1_claim
 from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, disc, started, zones_cell
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
 
-def cam1_claim(seq=5, source="cam1", **changes) -> dict:
-    """DESIGN §7's camera claim, sealed after ``changes`` to the envelope."""
-    claim = wire.objects_claim(source, 0, seq, 0, "0", [])
-    claim.update(changes)
-    return wire.seal(claim, "crc32")
-
-
 def test_a_rejected_claim_names_its_source_and_seq():
     """A corrupted claim (crc32 mismatch) is rejected, and its verdict still says it came from cam1 as seq 5."""
-    claim = cam1_claim(seq=5)
+    claim = sealed_cam1_claim(seq=5)
     claim["crc32"] = "00000000" if claim["crc32"] != "00000000" else "00000001"
     v = Arbiter(design7()).submit(claim, 0)
     assert v.accepted is False and v.reason == Reason.CRC_MISMATCH, v     # a bool in the audit log, not null
@@ -42,7 +35,7 @@ def test_a_rejected_claim_names_its_source_and_seq():
     (None, ""),
 ])
 def test_an_unknown_source_is_named_at_most_64_characters_and_only_if_a_string(source, named):
-    v = Arbiter(design7()).submit(cam1_claim(source=source), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(seq=5, source=source), 0)
     assert not v.accepted and v.reason == Reason.UNKNOWN_SOURCE, v
     assert v.source == named and v.seq == 5, v
 
@@ -51,7 +44,7 @@ def test_an_unknown_source_is_named_at_most_64_characters_and_only_if_a_string(s
 def test_a_seq_that_is_not_an_integer_is_refused_and_not_echoed(seq):
     """WIRE_FORMAT: seq is an int (true/false are not numbers): the claim is refused (SCHEMA, naming seq) and
     its verdict carries no sequence number."""
-    v = Arbiter(design7()).submit(cam1_claim(seq=seq), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(seq=seq), 0)
     assert not v.accepted and v.reason == Reason.SCHEMA and "seq" in v.detail, v
     assert v.source == "cam1" and v.seq is None, v
 
@@ -117,12 +110,12 @@ def test_a_claim_submitted_with_a_bad_or_backward_now_is_refused_naming_the_cloc
     """M1: submit with a now that is not an integer, or before the largest now seen, is refused as
     CLOCK_BACKWARDS; the verdict gives the now it was handed and the largest one seen."""
     arb = Arbiter(design7())
-    claim = cam1_claim(seq=1)
+    claim = sealed_cam1_claim(seq=1)
     assert arb.submit(claim, 20 * MS).accepted
-    back = arb.submit(cam1_claim(seq=2), 10 * MS)
+    back = arb.submit(sealed_cam1_claim(seq=2), 10 * MS)
     assert (back.accepted, back.reason) == (False, Reason.CLOCK_BACKWARDS), back
     assert str(10 * MS) in back.detail and str(20 * MS) in back.detail, back.detail
-    odd = arb.submit(cam1_claim(seq=2), 2.5e7)
+    odd = arb.submit(sealed_cam1_claim(seq=2), 2.5e7)
     assert (odd.accepted, odd.reason) == (False, Reason.CLOCK_BACKWARDS), odd
     assert "25000000.0" in odd.detail, odd.detail
 

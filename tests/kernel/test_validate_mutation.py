@@ -15,7 +15,7 @@ from kernel import wire
 from kernel.claims import Claim, DetectedObject
 from kernel.validate import MAX_SEQ, check_claim
 from models.geometry import Shape
-from tests.kernel.cells import design7, design7_text
+from tests.kernel.cells import design7, design7_text, sealed_cam1_claim
 from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, zones_cell
 
 HOUR_NS = 3_600 * 10**9
@@ -24,12 +24,6 @@ HOUR_NS = 3_600 * 10**9
 def names_field(detail: str, path: str) -> bool:
     """The detail names the field by its full path, as a word (not inside a longer name)."""
     return re.search(r"(?<![\w.])" + re.escape(path) + r"(?![\w])", detail) is not None
-
-
-def with_meta(meta) -> dict:
-    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
-    claim["meta"] = meta
-    return wire.seal(claim, "crc32")
 
 
 @pytest.mark.parametrize("meta,processing", [
@@ -43,7 +37,7 @@ def with_meta(meta) -> dict:
     ({"processing_ns": 12_000_000, "adapter": "depth_change", "frame": 42}, 12_000_000),
 ])
 def test_meta_at_its_bounds_is_accepted_and_the_processing_time_kept(meta, processing):
-    result = check_claim(with_meta(meta), 0, design7(), None)
+    result = check_claim(sealed_cam1_claim(meta=meta), 0, design7(), None)
     assert isinstance(result, Claim), result
     assert result.processing_ns == processing
 
@@ -61,7 +55,7 @@ def test_meta_at_its_bounds_is_accepted_and_the_processing_time_kept(meta, proce
     ({"processing_ns": 1, "adapter": ""}, Reason.BOUNDS, "meta.adapter"),
 ])
 def test_meta_out_of_its_bounds_is_refused_naming_the_field(meta, reason, path):
-    v = Arbiter(design7()).submit(with_meta(meta), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(meta=meta), 0)
     assert not v.accepted and v.reason == reason, v
     assert names_field(v.detail, path), v.detail
 
@@ -103,11 +97,8 @@ def test_a_sequence_refusal_names_the_conflicting_numbers(epoch, seq, t_ns, reas
     with its reason code, and its detail gives the values that conflict."""
     arb = Arbiter(design7())
 
-    def claim(e, s, t):
-        return wire.seal(wire.objects_claim("cam1", e, s, t, "0", []), "crc32")
-
-    assert arb.submit(claim(3, 41, 2_000), 3_000).accepted
-    v = arb.submit(claim(epoch, seq, t_ns), 3_000)
+    assert arb.submit(sealed_cam1_claim(epoch=3, seq=41, t_ns=2_000), 3_000).accepted
+    v = arb.submit(sealed_cam1_claim(epoch=epoch, seq=seq, t_ns=t_ns), 3_000)
     assert (v.accepted, v.reason) == (False, reason), v
     assert named <= numbers_in(v.detail), v.detail
 
@@ -180,24 +171,18 @@ def test_a_body_that_is_not_an_object_is_refused_naming_the_body(body):
     assert v.detail == "body must be an object", v.detail
 
 
-def _cam1_claim_with(**changes) -> dict:
-    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
-    claim.update(changes)
-    return wire.seal(claim, "crc32")
-
-
 @pytest.mark.parametrize("raw,reason,detail", [
     (["not", "a", "claim"], Reason.NOT_A_CLAIM, "expected a JSON object, got list"),
-    (_cam1_claim_with(version=2), Reason.VERSION, f"version must be {wire.VERSION}"),
-    (_cam1_claim_with(source="cam9"), Reason.UNKNOWN_SOURCE, "source 'cam9' is not configured"),
-    (_cam1_claim_with(source="c" * 80), Reason.UNKNOWN_SOURCE, f"source {'c' * 64!r} is not configured"),
-    (_cam1_claim_with(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source \"['cam1']\" is not configured"),
+    (sealed_cam1_claim(version=2), Reason.VERSION, f"version must be {wire.VERSION}"),
+    (sealed_cam1_claim(source="cam9"), Reason.UNKNOWN_SOURCE, "source 'cam9' is not configured"),
+    (sealed_cam1_claim(source="c" * 80), Reason.UNKNOWN_SOURCE, f"source {'c' * 64!r} is not configured"),
+    (sealed_cam1_claim(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source \"['cam1']\" is not configured"),
     (wire.objects_claim("cam1", 0, 1, 0, "0", []), Reason.INTEGRITY_MISSING,
      "source cam1 is configured 'crc32'; claim carries none"),
-    (dict(_cam1_claim_with(), hmac="00"), Reason.INTEGRITY_MISSING,
+    (dict(sealed_cam1_claim(), hmac="00"), Reason.INTEGRITY_MISSING,
      "source cam1 is configured 'crc32'; claim carries ['hmac', 'crc32']"),
-    (_cam1_claim_with(foo=1), Reason.SCHEMA, "unknown field 'foo'"),
-    (_cam1_claim_with(kind="tags"), Reason.WRONG_KIND, "source cam1 sends 'objects', not 'tags'"),
+    (sealed_cam1_claim(foo=1), Reason.SCHEMA, "unknown field 'foo'"),
+    (sealed_cam1_claim(kind="tags"), Reason.WRONG_KIND, "source cam1 sends 'objects', not 'tags'"),
 ])
 def test_the_envelope_refusals_say_what_was_expected_and_what_came(raw, reason, detail):
     """C1: the first failed check of the envelope decides the reason; the detail quotes what came (cut to the 64
@@ -208,14 +193,14 @@ def test_the_envelope_refusals_say_what_was_expected_and_what_came(raw, reason, 
 
 def test_seq_starts_at_zero():
     """WIRE_FORMAT: seq is 0 .. MAX_SEQ; an adapter's first claim may carry 0."""
-    v = Arbiter(design7()).submit(_cam1_claim_with(seq=0), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(seq=0), 0)
     assert v.accepted and v.seq == 0, v
 
 
 def test_integrity_mismatches_and_non_canonical_claims_are_refused_saying_so():
     """C1: a wrong crc32 / hmac names the source whose claim it is; a claim that has no canonical JSON (a NaN
     under a crc32 field) cannot have been sealed, and says that."""
-    crc = _cam1_claim_with()
+    crc = sealed_cam1_claim()
     crc["crc32"] = "00000000" if crc["crc32"] != "00000000" else "00000001"
     v = Arbiter(design7()).submit(crc, 0)
     assert (v.reason, v.detail) == (Reason.CRC_MISMATCH, "crc32 does not match the claim of cam1"), v
@@ -244,9 +229,9 @@ def test_a_machine_heading_is_within_two_turns_either_way(heading, accepted):
 
 
 def test_a_bad_coverage_mask_and_a_meta_that_is_not_an_object_name_their_field():
-    v = Arbiter(design7()).submit(_cam1_claim_with(body={"coverage": "zz", "objects": []}), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(body={"coverage": "zz", "objects": []}), 0)
     assert v.reason == Reason.BOUNDS and v.detail.startswith("body.coverage: "), v
-    v = Arbiter(design7()).submit(with_meta(["processing_ns", 5]), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(meta=["processing_ns", 5]), 0)
     assert (v.reason, v.detail) == (Reason.SCHEMA, "meta must be an object"), v
 
 
@@ -324,7 +309,7 @@ def test_each_object_field_is_named_by_its_path_when_refused(changes, field):
     ({"coverage": "0", "objects": "none"}, "body.objects"),
 ])
 def test_the_objects_body_names_its_refused_field(body, field):
-    v = Arbiter(design7()).submit(_cam1_claim_with(body=body), 0)
+    v = Arbiter(design7()).submit(sealed_cam1_claim(body=body), 0)
     assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
     assert names_field(v.detail, field), v.detail
 
@@ -355,9 +340,9 @@ def _agv_claim(**body_changes) -> dict:
 
 DETAILS = [
     # integers (_int): type, then range with the value
-    (lambda: _cam1_claim_with(seq="7"), design7, Reason.SCHEMA, "seq must be an integer"),
-    (lambda: _cam1_claim_with(seq=-1), design7, Reason.BOUNDS, f"seq = -1 outside 0..{MAX_SEQ}"),
-    (lambda: with_meta({"frame": -1}), design7, Reason.BOUNDS, f"meta.frame = -1 outside 0..{MAX_SEQ}"),
+    (lambda: sealed_cam1_claim(seq="7"), design7, Reason.SCHEMA, "seq must be an integer"),
+    (lambda: sealed_cam1_claim(seq=-1), design7, Reason.BOUNDS, f"seq = -1 outside 0..{MAX_SEQ}"),
+    (lambda: sealed_cam1_claim(meta={"frame": -1}), design7, Reason.BOUNDS, f"meta.frame = -1 outside 0..{MAX_SEQ}"),
     # numbers (_num): type, finiteness, range
     (lambda: _objects_claim({"radius": "big"}), design7, Reason.SCHEMA, "body.objects[0].radius must be a number"),
     (lambda: _objects_claim({"radius": 5.5}), design7, Reason.BOUNDS, "body.objects[0].radius = 5.5 outside 0.0..5.0"),
@@ -372,7 +357,7 @@ DETAILS = [
      "body.objects[0].id must be a string of 1..64 characters"),
     (lambda: _objects_claim({"human_evidence": 1}), design7, Reason.SCHEMA,
      "body.objects[0].human_evidence must be true or false"),
-    (lambda: _cam1_claim_with(body={"coverage": "0", "objects": "none"}), design7, Reason.SCHEMA,
+    (lambda: sealed_cam1_claim(body={"coverage": "0", "objects": "none"}), design7, Reason.SCHEMA,
      "body.objects must be a list"),
     (lambda: _objects_claim({"footprint": []}), design7, Reason.BOUNDS,
      "body.objects[0].footprint has 0 entries, allowed 1..64"),
