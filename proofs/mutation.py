@@ -232,7 +232,8 @@ def recheck_main(argv: list[str]) -> int:
         if not patterns:
             print(f"--names needs at least one name or glob\n{usage}", file=sys.stderr)
             return 2
-    outside = [t for t in tests if not in_selection(t, selection())]
+    chosen = selection()
+    outside = [t for t in tests if not in_selection(t, chosen)]
     if not tests or outside:
         print(f"{'not in the mutmut test selection: ' + ' '.join(outside) if outside else usage}", file=sys.stderr)
         return 2
