@@ -5,6 +5,7 @@ and held in integer nanoseconds. Nothing here reads a file or the environment: t
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -47,6 +48,7 @@ class Timing:
     stopping_time_ns: int
     perception_delay_ns: int
     ramp_ns: int
+    cycle_ns: int = 0          # the live loop's decide period ([timing] cycle_ms); 0 here means max_cycle / 2
 
     @property
     def response_time_s(self) -> float:
@@ -67,6 +69,8 @@ class Source:
     origin: tuple[float, float]
     position_error_m: float
     position_error_per_m: float
+    ttl_ns: int = 0            # this source's TTL (C2); the parser always sets it (the cell's [timing] by default)
+    loss_timeout_ns: int = 0   # this source's loss timeout (C2); the parser always sets it
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ class ExceptionRule:
     envelope_radius_m: float
     shadow_allowance_m: float
     max_duration_ns: int
+    shadow_reason: str = ""    # the risk assessment that lets a person-sized shadow allowance be blind (S3)
 
 
 @dataclass(frozen=True)
@@ -99,6 +104,8 @@ class MachineSpec:
     stop_margin_m: float
     warning_margin_m: float
     warning_time_s: float
+    height_m: float = 0.5               # for the machine's own shadow (DESIGN §3 "Blockade spaces")
+    standstill_tolerance_mps: float = 0.02  # overspeed rule's bound for a stopped machine's reported speed (<= 0.05)
 
 
 @dataclass(frozen=True)
@@ -110,6 +117,7 @@ class Limits:
     max_object_speed_mps: float = 10.0
     max_id_len: int = 64
     max_radius_m: float = 5.0
+    max_claim_bytes: int = 262_144      # C4: a claim's canonical size bound, checked before anything is hashed
 
 
 @dataclass(frozen=True)
@@ -139,6 +147,10 @@ class CellConfig:
     tables: Tables
     approach: tuple[tuple[str, Any], ...]
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    restart_mode: str = "manual"          # S3: "manual" (default) or "automatic"
+    automatic_reason: str = ""            # S3: the integrator's risk assessment that allows "automatic"
+    min_person_diameter_m: float = 0.3    # S3: the smallest person the cell assumes, seen from above
+    min_person_height_m: float = 1.0      # H4: the smallest person's height (the machine's shadow rule)
 
     # -- derived -------------------------------------------------------------------------------------------------
     @cached_property
@@ -261,7 +273,7 @@ class _Parser:
         d = self.table(self.data, "<root>", {"schema_version", "name", "profile", "timing", "speeds", "cell",
                                              "approach", "people", "class_margins", "zones", "mask", "machine",
                                              "watched", "sources", "exceptions", "people_count", "limits",
-                                             "matrix"})
+                                             "matrix", "restart"})
         self.get(d, "schema_version", "<root>", int, check=lambda v: v == SCHEMA_VERSION,
                  rule=f"must be {SCHEMA_VERSION}")
         name = self.get(d, "name", "<root>", str, check=lambda v: 0 < len(v) <= 128, rule="1..128 characters")
@@ -272,7 +284,8 @@ class _Parser:
         grid, machine_position, self_tol = self.floor(d.get("cell"))
         approach = self.approach(d.get("approach"))
         people = self.table(d.get("people", {}), "people", {"approach_speed_mps", "response_time_ms",
-                                                            "warning_margin_m"})
+                                                            "warning_margin_m", "min_person_diameter_m",
+                                                            "min_person_height_m"})
         person_speed = self.get(people, "approach_speed_mps", "people", float, 1.6, lambda v: v >= 1.6,
                                 "must be >= 1.6 m/s (ISO 13855 walking speed)")
         person_response = self.get(people, "response_time_ms", "people", int, 0, lambda v: v >= 0, "must be >= 0")
@@ -284,7 +297,12 @@ class _Parser:
         class_margins = tuple(sorted((k, self.get(margins, k, "class_margins", float, check=lambda v: v >= 0,
                                                   rule="must be >= 0 (a class can only enlarge margins)"))
                                      for k in margins))
-        sources = self.sources(d.get("sources"), profile)
+        person_diameter = self.get(people, "min_person_diameter_m", "people", float, 0.3, lambda v: 0.2 <= v <= 1.0,
+                                   "must be 0.2..1.0 m (S3)")
+        person_height = self.get(people, "min_person_height_m", "people", float, 1.0, lambda v: 0.5 <= v <= 2.5,
+                                 "must be 0.5..2.5 m (H4)")
+        restart_mode, automatic_reason = self.restart(d.get("restart", {}))
+        sources = self.sources(d.get("sources"), profile, timing)
         zones, mask, machine, watched = self.geometry(d, profile, sources)
         exceptions, tag_speed = self.exceptions(d.get("exceptions", []), zones, profile)
         count = self.table(d.get("people_count", {}), "people_count", {"error_severity", "people_excluded"})
@@ -308,14 +326,16 @@ class _Parser:
         cfg = CellConfig(name, profile, timing, safe, warn, grid, machine_position, zones, mask, self_tol, machine,
                          watched, person_speed, person_response_s, warn_margin, class_margins, sources, exceptions,
                          tag_speed, Severity[severity], excluded, limits, tables, tuple(sorted(approach.items())),
-                         raw=json.loads(json.dumps(dict(self.data), default=str)))
+                         raw=json.loads(json.dumps(dict(self.data), default=str)), restart_mode=restart_mode,
+                         automatic_reason=automatic_reason, min_person_diameter_m=person_diameter,
+                         min_person_height_m=person_height)
         self.check_danger_zone(cfg)
         return cfg
 
     def timing(self, data) -> Timing:
         t = self.table(data if data is not None else {}, "timing",
                        {"ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms", "skew_ms", "output_latency_ms",
-                        "stopping_time_ms", "perception_delay_ms", "ramp_ms"})
+                        "stopping_time_ms", "perception_delay_ms", "ramp_ms", "cycle_ms"})
         timing = Timing(self.ms(t, "ttl_ms", "timing"), self.ms(t, "loss_timeout_ms", "timing"),
                         self.ms(t, "hold_ms", "timing"), self.ms(t, "max_cycle_ms", "timing"),
                         self.ms(t, "skew_ms", "timing", positive=False),
@@ -325,7 +345,20 @@ class _Parser:
                         self.ms(t, "ramp_ms", "timing", 500))
         if timing.loss_timeout_ns <= timing.ttl_ns:
             raise ConfigError("timing.loss_timeout_ms", "must be > timing.ttl_ms")
-        return timing
+        cycle_ns = self.ms(t, "cycle_ms", "timing", max(timing.max_cycle_ns // (2 * MS), 1))
+        if 2 * cycle_ns > timing.max_cycle_ns:
+            raise ConfigError("timing.cycle_ms", "must be at most half of timing.max_cycle_ms (W1)")
+        return dataclasses.replace(timing, cycle_ns=cycle_ns)
+
+    def restart(self, data) -> tuple[str, str]:
+        """S3: the restart mode; 'automatic' needs the geometry check of check-config or an explicit reason."""
+        r = self.table(data, "restart", {"mode", "automatic_reason"})
+        mode = self.get(r, "mode", "restart", str, "manual", lambda v: v in ("manual", "automatic"),
+                        "must be 'manual' or 'automatic'")
+        reason = self.get(r, "automatic_reason", "restart", str, "", lambda v: len(v) <= 512, "0..512 characters")
+        if reason and mode != "automatic":
+            raise ConfigError("restart.automatic_reason", "only goes with mode = 'automatic'")
+        return mode, reason
 
     def speeds(self, data) -> tuple[float, float]:
         s = self.table(data if data is not None else {}, "speeds", {"safe", "warn"})
@@ -371,14 +404,14 @@ class _Parser:
                                             rule="must be 0 < d <= 40 mm")
         return out
 
-    def sources(self, data, profile) -> tuple[Source, ...]:
+    def sources(self, data, profile, timing: Timing) -> tuple[Source, ...]:
         if not isinstance(data, list) or not data:
             raise ConfigError("sources", "must list at least one [[sources]] entry")
         out, seen = [], set()
         for i, raw in enumerate(data):
             path = f"sources[{i}]"
             s = self.table(raw, path, {"id", "role", "required", "integrity", "key_hex", "origin",
-                                       "position_error_m", "position_error_per_m"})
+                                       "position_error_m", "position_error_per_m", "ttl_ms", "loss_timeout_ms"})
             sid = self.get(s, "id", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
             if sid in seen:
                 raise ConfigError(f"{path}.id", f"duplicate source id {sid!r}")
@@ -400,7 +433,11 @@ class _Parser:
             origin = self.point(s.get("origin", [0.0, 0.0]), f"{path}.origin")
             err = self.get(s, "position_error_m", path, float, 0.05, lambda v: v >= 0, "must be >= 0")
             err_per = self.get(s, "position_error_per_m", path, float, 0.01, lambda v: v >= 0, "must be >= 0")
-            out.append(Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per))
+            ttl = self.ms(s, "ttl_ms", path, timing.ttl_ns // MS)
+            loss = self.ms(s, "loss_timeout_ms", path, timing.loss_timeout_ns // MS)
+            if loss <= ttl:
+                raise ConfigError(f"{path}.loss_timeout_ms", "must be > this source's ttl_ms (C2)")
+            out.append(Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per, ttl, loss))
         if not any(s.role == "depth" for s in out):
             raise ConfigError("sources", "at least one depth (object) source must watch the cell")
         machines = [s for s in out if s.role == "machine"]
@@ -457,7 +494,8 @@ class _Parser:
     def machine(self, data, sources) -> MachineSpec:
         m = self.table(data if data is not None else {}, "machine",
                        {"source", "length_m", "width_m", "max_speed_mps", "reaction_time_ms", "deceleration_mps2",
-                        "stop_margin_m", "warning_margin_m", "warning_time_ms"})
+                        "stop_margin_m", "warning_margin_m", "warning_time_ms", "height_m",
+                        "standstill_tolerance_mps"})
         src = self.get(m, "source", "machine", str)
         if not any(s.id == src and s.role == "machine" for s in sources):
             raise ConfigError("machine.source", f"{src!r} is not a configured machine source")
@@ -470,7 +508,10 @@ class _Parser:
                            self.get(m, "deceleration_mps2", "machine", float, check=pos, rule="must be > 0"),
                            self.get(m, "stop_margin_m", "machine", float, 0.2, nonneg, "must be >= 0"),
                            self.get(m, "warning_margin_m", "machine", float, 1.0, nonneg, "must be >= 0"),
-                           self.ms(m, "warning_time_ms", "machine", 1000) / 1e9)
+                           self.ms(m, "warning_time_ms", "machine", 1000) / 1e9,
+                           self.get(m, "height_m", "machine", float, 0.5, pos, "must be > 0"),
+                           self.get(m, "standstill_tolerance_mps", "machine", float, 0.02, lambda v: 0 <= v <= 0.05,
+                                    "must be 0..0.05 m/s"))
 
     def exceptions(self, data, zones, profile):
         if not isinstance(data, list):
@@ -483,7 +524,7 @@ class _Parser:
         for i, raw in enumerate(data):
             path = f"exceptions[{i}]"
             e = self.table(raw, path, {"tag", "zones", "allow_danger", "envelope_radius_m", "shadow_allowance_m",
-                                       "max_duration_ms", "max_speed_mps"})
+                                       "max_duration_ms", "max_speed_mps", "shadow_reason"})
             tag = self.get(e, "tag", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
             names = self.get(e, "zones", path, list, check=lambda v: len(v) > 0, rule="must name at least one zone")
             allow_danger = self.get(e, "allow_danger", path, bool, False)
@@ -501,7 +542,8 @@ class _Parser:
                                                 "must be > 0"))
             if any(x.tag == tag for x in out):
                 raise ConfigError(f"{path}.tag", f"duplicate exception for tag {tag!r}")
-            out.append(ExceptionRule(tag, tuple(names), allow_danger, env, shadow, duration))
+            shadow_reason = self.get(e, "shadow_reason", path, str, "", lambda v: len(v) <= 512, "0..512 characters")
+            out.append(ExceptionRule(tag, tuple(names), allow_danger, env, shadow, duration, shadow_reason))
         return tuple(out), tag_speed
 
     def limits(self, data) -> Limits:

@@ -32,7 +32,7 @@ SHAPE_RULE = "needs a shape: circle = [x, y, r] or polygon = [[x, y], ...]"
 POINT_RULE = "must be [x, y] with finite numbers"
 POSITIVE_MS = "must be > 0 (0 never means disabled)"
 ROOT_KEYS = ("approach, cell, class_margins, exceptions, limits, machine, mask, matrix, name, people, people_count, "
-             "profile, schema_version, sources, speeds, timing, watched, zones")
+             "profile, restart, schema_version, sources, speeds, timing, watched, zones")
 
 
 def build(base: str, *edits) -> dict:
@@ -90,7 +90,7 @@ REFUSALS = [
     case("timing-not-a-table", zones((("timing",), 5)), "timing", "must be a table"),
     case("timing-absent", zones((("timing",), DROP)), "timing.ttl_ms", "is required"),
     case("timing-unknown-key", zones((("timing", "ttl"), 1)), "timing.ttl",
-         "unknown key (allowed: hold_ms, loss_timeout_ms, max_cycle_ms, output_latency_ms, perception_delay_ms, "
+         "unknown key (allowed: cycle_ms, hold_ms, loss_timeout_ms, max_cycle_ms, output_latency_ms, perception_delay_ms, "
          "ramp_ms, skew_ms, stopping_time_ms, ttl_ms)"),
     *[case(f"timing-{k}-0", zones((("timing", k), 0)), f"timing.{k}", POSITIVE_MS)
       for k in ("ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms", "stopping_time_ms", "ramp_ms")],
@@ -163,7 +163,8 @@ REFUSALS = [
     # [people]
     case("people-not-a-table", zones((("people",), [1])), "people", "must be a table"),
     case("people-unknown-key", zones((("people", "speed"), 1)), "people.speed",
-         "unknown key (allowed: approach_speed_mps, response_time_ms, warning_margin_m)"),
+         "unknown key (allowed: approach_speed_mps, min_person_diameter_m, min_person_height_m, response_time_ms, "
+         "warning_margin_m)"),
     case("people-slower-than-walking", zones((("people", "approach_speed_mps"), 1.59)), "people.approach_speed_mps",
          "must be >= 1.6 m/s (ISO 13855 walking speed)"),
     case("people-response-negative", zones((("people", "response_time_ms"), -1)), "people.response_time_ms",
@@ -185,8 +186,8 @@ REFUSALS = [
          "must list at least one [[sources]] entry"),
     case("source-not-a-table", zones((("sources", 0), "cam1")), "sources[0]", "must be a table"),
     case("source-unknown-key", zones((("sources", 0, "trusted"), True)), "sources[0].trusted",
-         "unknown key (allowed: id, integrity, key_hex, origin, position_error_m, position_error_per_m, required, "
-         "role)"),
+         "unknown key (allowed: id, integrity, key_hex, loss_timeout_ms, origin, position_error_m, position_error_per_m, "
+         "required, role, ttl_ms)"),
     case("source-id-missing", zones((("sources", 0, "id"), DROP)), "sources[0].id", "is required"),
     case("source-id-empty", zones((("sources", 0, "id"), "")), "sources[0].id", "1..64 characters"),
     case("source-id-65", zones((("sources", 0, "id"), "c" * 65)), "sources[0].id", "1..64 characters"),
@@ -275,8 +276,8 @@ REFUSALS = [
     case("machine-absent", blockade((("machine",), DROP)), "machine.source", "is required"),
     case("machine-not-a-table", blockade((("machine",), "agv")), "machine", "must be a table"),
     case("machine-unknown-key", blockade((("machine", "colour"), "red")), "machine.colour",
-         "unknown key (allowed: deceleration_mps2, length_m, max_speed_mps, reaction_time_ms, source, stop_margin_m, "
-         "warning_margin_m, warning_time_ms, width_m)"),
+         "unknown key (allowed: deceleration_mps2, height_m, length_m, max_speed_mps, reaction_time_ms, source, "
+         "standstill_tolerance_mps, stop_margin_m, warning_margin_m, warning_time_ms, width_m)"),
     case("machine-source-missing", blockade((("machine", "source"), DROP)), "machine.source", "is required"),
     case("machine-source-number", blockade((("machine", "source"), 1)), "machine.source", "must be str"),
     case("machine-source-unknown", blockade((("machine", "source"), "forklift")), "machine.source",
@@ -308,7 +309,7 @@ REFUSALS = [
     case("exception-unknown-key", zones((("exceptions",), [dict(EXC, ignore_humans=True)])),
          "exceptions[0].ignore_humans",
          "unknown key (allowed: allow_danger, envelope_radius_m, max_duration_ms, max_speed_mps, shadow_allowance_m, "
-         "tag, zones)"),
+         "shadow_reason, tag, zones)"),
     case("exception-tag-empty", zones((("exceptions",), [dict(EXC, tag="")])), "exceptions[0].tag",
          "1..64 characters"),
     case("exception-tag-65", zones((("exceptions",), [dict(EXC, tag="t" * 65)])), "exceptions[0].tag",
@@ -367,8 +368,8 @@ REFUSALS = [
     # [limits]
     case("limits-not-a-table", zones((("limits",), 256)), "limits", "must be a table"),
     case("limits-unknown-key", zones((("limits", "max_objs"), 1)), "limits.max_objs",
-         "unknown key (allowed: max_id_len, max_object_speed_mps, max_objects, max_people, max_points, "
-         "max_radius_m, max_tags)"),
+         "unknown key (allowed: max_claim_bytes, max_id_len, max_object_speed_mps, max_objects, max_people, "
+         "max_points, max_radius_m, max_tags)"),
     *[case(f"limits-{k}-0", zones((("limits", k), 0)), f"limits.{k}", "must be > 0")
       for k in ("max_objects", "max_points", "max_tags", "max_people", "max_object_speed_mps", "max_id_len",
                 "max_radius_m")],
@@ -478,7 +479,7 @@ ACCEPTED = [
     ("zones", [(("people_count", "people_excluded"), False)], lambda c: c.people_excluded, False),
     ("zones", [], lambda c: c.limits.__dict__, {"max_objects": 256, "max_points": 64, "max_tags": 64,
                                                  "max_people": 1000, "max_object_speed_mps": 10.0, "max_id_len": 64,
-                                                 "max_radius_m": 5.0}),
+                                                 "max_radius_m": 5.0, "max_claim_bytes": 262_144}),
     ("zones", [(("limits",), {"max_objects": 1, "max_object_speed_mps": 3, "max_radius_m": 0.5})],
      lambda c: (c.limits.max_objects, c.limits.max_object_speed_mps, c.limits.max_radius_m, c.limits.max_points),
      (1, 3.0, 0.5, 64)),
@@ -492,7 +493,7 @@ ACCEPTED = [
     ("zones", [(("exceptions",), [dict(EXC, tag="t")])], lambda c: c.exceptions[0].tag, "t"),
     ("zones", [(("exceptions",), [dict(EXC)])], lambda c: c.exception_for("T-1").__dict__,
      {"tag": "T-1", "zones": ("warning",), "allow_danger": False, "envelope_radius_m": 1.0, "shadow_allowance_m": 0.0,
-      "max_duration_ns": 5_000_000_000}),
+      "max_duration_ns": 5_000_000_000, "shadow_reason": ""}),
     ("zones", [(("exceptions",), [dict(EXC, envelope_radius_m=5, shadow_allowance_m=5)])],
      lambda c: (c.exceptions[0].envelope_radius_m, c.exceptions[0].shadow_allowance_m), (5.0, 5.0)),
     ("zones", [(("exceptions",), [dict(EXC, shadow_allowance_m=0)])], lambda c: c.exceptions[0].shadow_allowance_m,
@@ -703,7 +704,7 @@ def test_describe_summarises_the_cell_for_check_config_and_the_decision_table():
         "name": "design-7-worked-timeline", "profile": "zones", "config_hash": cfg.hash, "response_time_s": 0.67,
         "danger_distance_mm": 2962.0, "required_sources": ["cam1", "gate1"], "withdrawn_guarantees": [],
         "exceptions": [{"tag": "T-1", "zones": ("warning",), "allow_danger": False, "envelope_radius_m": 1.0,
-                        "shadow_allowance_m": 0.25, "max_duration_ns": 5_000_000_000}],
+                        "shadow_allowance_m": 0.25, "max_duration_ns": 5_000_000_000, "shadow_reason": ""}],
         "people_excluded_declared": True}
     assert len(cfg.hash) == 64 and int(cfg.hash, 16) >= 0
 
