@@ -106,6 +106,8 @@ class MachineSpec:
     warning_time_s: float
     height_m: float = 0.5               # for the machine's own shadow (DESIGN §3 "Blockade spaces")
     standstill_tolerance_mps: float = 0.02  # overspeed rule's bound for a stopped machine's reported speed (<= 0.05)
+    holonomic: bool = False             # may its velocity point away from its heading (sideways motion)?
+    max_yaw_rate_rps: float = 1.0       # the largest yaw rate the machine can produce
 
 
 @dataclass(frozen=True)
@@ -495,7 +497,7 @@ class _Parser:
         m = self.table(data if data is not None else {}, "machine",
                        {"source", "length_m", "width_m", "max_speed_mps", "reaction_time_ms", "deceleration_mps2",
                         "stop_margin_m", "warning_margin_m", "warning_time_ms", "height_m",
-                        "standstill_tolerance_mps"})
+                        "standstill_tolerance_mps", "holonomic", "max_yaw_rate_rps"})
         src = self.get(m, "source", "machine", str)
         if not any(s.id == src and s.role == "machine" for s in sources):
             raise ConfigError("machine.source", f"{src!r} is not a configured machine source")
@@ -511,7 +513,10 @@ class _Parser:
                            self.ms(m, "warning_time_ms", "machine", 1000) / 1e9,
                            self.get(m, "height_m", "machine", float, 0.5, pos, "must be > 0"),
                            self.get(m, "standstill_tolerance_mps", "machine", float, 0.02, lambda v: 0 <= v <= 0.05,
-                                    "must be 0..0.05 m/s"))
+                                    "must be 0..0.05 m/s"),
+                           self.get(m, "holonomic", "machine", bool, False),
+                           self.get(m, "max_yaw_rate_rps", "machine", float, 1.0, lambda v: 0 < v <= 10,
+                                    "must be 0 < rate <= 10 rad/s"))
 
     def exceptions(self, data, zones, profile):
         if not isinstance(data, list):

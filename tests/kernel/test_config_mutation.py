@@ -276,8 +276,9 @@ REFUSALS = [
     case("machine-absent", blockade((("machine",), DROP)), "machine.source", "is required"),
     case("machine-not-a-table", blockade((("machine",), "agv")), "machine", "must be a table"),
     case("machine-unknown-key", blockade((("machine", "colour"), "red")), "machine.colour",
-         "unknown key (allowed: deceleration_mps2, height_m, length_m, max_speed_mps, reaction_time_ms, source, "
-         "standstill_tolerance_mps, stop_margin_m, warning_margin_m, warning_time_ms, width_m)"),
+         "unknown key (allowed: deceleration_mps2, height_m, holonomic, length_m, max_speed_mps, max_yaw_rate_rps, "
+         "reaction_time_ms, source, standstill_tolerance_mps, stop_margin_m, warning_margin_m, warning_time_ms, "
+         "width_m)"),
     case("machine-source-missing", blockade((("machine", "source"), DROP)), "machine.source", "is required"),
     case("machine-source-number", blockade((("machine", "source"), 1)), "machine.source", "must be str"),
     case("machine-source-unknown", blockade((("machine", "source"), "forklift")), "machine.source",
