@@ -134,7 +134,7 @@ def cmd_replay(ns) -> int:
             from workcell.audit import read_head
             stored = read_head(log) or {}
             head = {"head": ns.head, "records": stored.get("records")}
-    result = replay(log, head, require_head=not ns.no_head)
+    result = replay(log, head, require_head=not ns.no_head, cell=Path(ns.cell) if ns.cell else None)
     print(("OK " if result.ok else "FAIL ") + result.message)
     return 0 if result.ok else 1
 
@@ -226,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--head", help="the head hash the run printed (default: the LOG.head file)")
     rp.add_argument("--records", type=int, help="the record count the run printed")
     rp.add_argument("--no-head", action="store_true", help="accept a log without a head (truncation undetected)")
+    rp.add_argument("--cell", help="the cell file: its hash must match the log's, its keys verify the seals")
     rp.set_defaults(fn=cmd_replay)
     pr = sub.add_parser("prove", help="run the proofs (proofs/)")
     pr.add_argument("rest", nargs=argparse.REMAINDER)
@@ -236,7 +237,20 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check-config", help="validate a cell configuration and print its ISO 13855 zone sizing")
     c.add_argument("config")
     c.set_defaults(fn=cmd_check_config)
+    _add_live_commands(sub)
     return p
+
+
+def _add_live_commands(sub) -> None:
+    """The live arbiter and its reference watchdog (docs/SERVE.md)."""
+    from workcell import watchdog
+    s = sub.add_parser("serve", help="run the arbiter live: UDP claims in; heartbeat, OPC UA and audit log out")
+    s.add_argument("cell", help="the cell file (TOML, with an optional [serve] section)")
+    s.add_argument("--log-dir", help="audit log folder (default: the cell's [serve.log] dir)")
+    s.add_argument("--http", help="HOST:PORT for the read-only live view")
+    s.add_argument("--max-cycles", type=int, default=None, help=argparse.SUPPRESS)
+    s.set_defaults(fn=lambda ns: importlib.import_module("workcell.serve.main").cmd_serve(ns))
+    watchdog.add_parser(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

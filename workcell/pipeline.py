@@ -19,7 +19,7 @@ from pathlib import Path
 
 from kernel import Arbiter, Severity
 from models.geometry import distance, Shape
-from workcell.audit import AuditWriter
+from workcell.audit import AuditWriter, fresh_path
 from workcell.scenario import Anchors, Check, Scenario, evaluate
 from workcell import sensors as S
 
@@ -170,10 +170,8 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        log = out_dir / (log_name or f"{scen.name}.audit.jsonl")
-        for p in (log, Path(str(log) + ".head")):
-            if p.exists():
-                p.unlink()
+        # never overwrite or delete an earlier log: a rerun into the same folder gets the next free name
+        log = fresh_path(out_dir / (log_name or f"{scen.name}.audit.jsonl"))
         writer = AuditWriter(log)
         writer.header(scen.name, cfg.raw, cfg.hash, {"scenario_file": scen.path.name, "seed": scen.seed})
 

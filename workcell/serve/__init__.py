@@ -1,0 +1,1 @@
+"""The live arbiter (``safeconfirm serve``) and its own datagrams; docs/SERVE.md."""
