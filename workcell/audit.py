@@ -398,6 +398,7 @@ def verify_chain(log: Path, expected_head: dict | None = None) -> ChainResult:
     (``{"records": N, "head": H}``), also that record N-1 hashes to H: fewer records is a truncation, another hash
     an edit (a re-chained edit included). Records beyond N were written after the last commit."""
     prev, records, hashes = GENESIS, [], []
+    torn = None
     files = segments(Path(log))
     if not files:
         return ChainResult(False, [], 0, prev, "the log file does not exist", 0)
@@ -407,9 +408,12 @@ def verify_chain(log: Path, expected_head: dict | None = None) -> ChainResult:
         lines = data.split(b"\n")
         if lines[-1] == b"":
             lines.pop()
+        elif f_index == len(files) - 1:
+            lines.pop()                       # judged below, against the head
+            torn = n + len(lines)
         else:
-            return ChainResult(False, records, n, prev, f"{path.name}: the last record is incomplete (no newline): "
-                               "the writer was interrupted while writing it", n + len(lines) - 1)
+            return ChainResult(False, records, n, prev, f"{path.name}: a rotated file ends with an incomplete "
+                               "record", n + len(lines) - 1)
         for k, line in enumerate(lines):
             try:
                 record = json.loads(line)
@@ -430,6 +434,10 @@ def verify_chain(log: Path, expected_head: dict | None = None) -> ChainResult:
             records.append(record)
             hashes.append(prev)
             n += 1
+    if torn is not None and (expected_head is None or not _int(expected_head.get("records"))
+                             or len(records) < expected_head["records"]):
+        return ChainResult(False, records, len(records), prev, "the last record is incomplete (no newline): the "
+                           "writer was interrupted while writing it", torn)
     if not records:
         return ChainResult(False, records, 0, prev, "the log is empty", 0)
     uncommitted = 0
@@ -447,8 +455,12 @@ def verify_chain(log: Path, expected_head: dict | None = None) -> ChainResult:
                                f"record {want - 1} hashes to {hashes[want - 1][:16]}..., but the head gives "
                                f"{str(want_hash)[:16]}...: the log was edited and re-chained (or the head belongs "
                                "to another log)", want - 1)
-        uncommitted = len(records) - want
+        uncommitted = len(records) - want + (torn is not None)
     return ChainResult(True, records, len(records), prev, uncommitted=uncommitted)
+
+
+def _int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def read_head(log: Path) -> dict | None:

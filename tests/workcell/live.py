@@ -172,3 +172,41 @@ def env_with(**extra) -> dict:
     env = dict(os.environ)
     env.update(extra)
     return env
+
+
+# --- OPC UA: certificates generated offline into a test's folder ------------------------------------------------------
+SERVER_URI = "urn:safeconfirm:test:server"
+CLIENT_URI = "urn:safeconfirm:test:plc"
+
+
+def make_certificates(folder: Path) -> dict:
+    """A server certificate, a trusted client (the PLC) and an untrusted one (a stranger), all self-signed."""
+    import asyncio
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+    from asyncua.crypto.cert_gen import setup_self_signed_certificate
+
+    out = {}
+    jobs = [("server", SERVER_URI, ExtendedKeyUsageOID.SERVER_AUTH), ("plc", CLIENT_URI, ExtendedKeyUsageOID.CLIENT_AUTH),
+            ("stranger", "urn:safeconfirm:test:stranger", ExtendedKeyUsageOID.CLIENT_AUTH)]
+
+    async def make():
+        for name, uri, use in jobs:
+            key, cert = folder / f"{name}.key.pem", folder / f"{name}.cert.der"
+            await setup_self_signed_certificate(key, cert, uri, "localhost", [use], {"commonName": name})
+            out[name] = (cert, key, uri)
+
+    asyncio.run(make())
+    return out
+
+
+def opcua_serve_section(endpoint: str, certs: dict) -> str:
+    return (f'[serve.opcua]\nendpoint = "{endpoint}"\ncertificate = "{certs["server"][0]}"\n'
+            f'private_key = "{certs["server"][1]}"\ntrusted_clients = ["{certs["plc"][0]}"]\n')
+
+
+def free_tcp_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
