@@ -32,7 +32,7 @@ def cell_text(hb_port: int | None = None, extra_serve: str = "", timing: str = "
         base = base.replace("[timing]\n", "[timing]\n" + timing + "\n")
     if restart and "[restart]" not in base:
         base += f"\n[restart]\n{restart}\n"
-    serve = '\n[serve]\nlisten = "127.0.0.1:0"\n' + extra_serve + "\n"
+    serve = '\n[serve]\nlisten = "127.0.0.1:0"\nmax_datagram_bytes = 16384\n' + extra_serve + "\n"
     serve += f'[serve.reset]\nsource = "plc"\nkey_hex = "{RESET_KEY}"\n'
     if hb_port is not None:
         serve += f'[serve.heartbeat]\nsend_to = ["127.0.0.1:{hb_port}"]\nkey_hex = "{HB_KEY}"\nhead_period_ms = 200\n'
