@@ -258,7 +258,7 @@ class AuditLog:
         try:
             if self._size + len(line) + 1 > self._rotate_bytes and self._size > 0:
                 self._rotate()
-                body = {**body, "prev": self._prev}
+                body = {**body, "i": self._count, "prev": self._prev}
                 line = encode_record(body)
             self._write_all(line + b"\n")
         except OSError as exc:
