@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean
+.PHONY: demo test bench bench-perception bench-live mutation proofs table docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,10 @@ docs: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_kernel.py
+
+bench-live: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[live]"
+	$(PY) benchmarks/bench_live.py --json benchmarks/live.json
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py

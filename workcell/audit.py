@@ -330,6 +330,7 @@ class AuditLog:
         st = self.status
         st.committed, st.committed_head, st.commits = self._count, self._prev, st.commits + 1
         st.commit_s_max = max(st.commit_s_max, took)
+        st.extra["commit_s_total"] = st.extra.get("commit_s_total", 0.0) + took
         if not self._pending and not self._lost:
             st.ok, st.error = True, ""
         return True

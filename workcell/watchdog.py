@@ -90,6 +90,12 @@ def run(ns) -> int:
     except (ValueError, OSError) as exc:
         sys.stderr.write(f"safeconfirm watchdog: {exc}\n")
         return 2
+    if ns.realtime_priority:
+        try:
+            import os
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(ns.realtime_priority))
+        except (OSError, AttributeError) as exc:
+            sys.stderr.write(f"safeconfirm watchdog: realtime priority refused ({exc})\n")
     dog = Watchdog(key, ns.expect_config_hash, ns.max_valid_ms)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(listen)
@@ -99,7 +105,7 @@ def run(ns) -> int:
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
-    arrivals = open(ns.arrivals, "a", buffering=1 << 16) if ns.arrivals else None
+    arrivals = open(ns.arrivals, "a", buffering=1) if ns.arrivals else None
     host, port = sock.getsockname()
     print(f"watchdog listening on udp://{host}:{port}, expecting config {ns.expect_config_hash[:16]}...",
           flush=True)
@@ -170,5 +176,7 @@ def add_parser(sub) -> None:
     w.add_argument("--export", help="udp://HOST:PORT: send each output transition there")
     w.add_argument("--arrivals", help="append each accepted heartbeat's arrival time (benchmarks)")
     w.add_argument("--duration-s", type=float, default=0.0, help="stop after this long (0: until SIGTERM)")
+    w.add_argument("--realtime-priority", type=int, default=0, choices=range(0, 51), metavar="0..50",
+                   help="run with SCHED_FIFO at this priority (0: normal scheduling)")
     w.add_argument("--verbose", action="store_true", help="print every refused datagram")
     w.set_defaults(fn=run)

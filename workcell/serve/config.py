@@ -46,6 +46,7 @@ class IngestBudget:
     peer_burst: int = 400
     max_ingest_fraction: float = 0.6    # share of each cycle that ingest may use before the decide
     socket_buffer_bytes: int = 1 << 20
+    max_queue_ns: int = 50_000_000      # a datagram that waited longer in the socket buffer is dropped unread
 
     def rate_of(self, source: str) -> float:
         return dict(self.per_source).get(source, self.rate_hz)
@@ -92,6 +93,7 @@ class ServeConfig:
     heartbeat: Heartbeat | None
     log: LogPolicy
     opcua: OpcUa | None
+    realtime_priority: int | None = None   # SCHED_FIFO priority for the arbiter's process; None: normal scheduling
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -177,7 +179,7 @@ def _key(data: Mapping, path: str) -> bytes:
 
 def parse_serve(data: Any, cfg: CellConfig) -> ServeConfig:
     d = _table(data, "serve", {"listen", "max_datagram_bytes", "decide_on", "masquerade_withdrawn", "ingest",
-                               "reset", "heartbeat", "log", "opcua"})
+                               "reset", "heartbeat", "log", "opcua", "realtime_priority"})
     listen = _address(d.get("listen", f"127.0.0.1:{DEFAULT_PORT}"), "serve.listen", any_port=True)
     default_size = min(UDP_MAX_PAYLOAD, cfg.limits.max_claim_bytes + 1024)
     max_bytes = _get(d, "max_datagram_bytes", "serve", int, default_size, lambda v: 256 <= v <= UDP_MAX_PAYLOAD,
@@ -226,13 +228,15 @@ def parse_serve(data: Any, cfg: CellConfig) -> ServeConfig:
             raise ConfigError("serve.opcua.trusted_clients", "must list file names")
         opcua = OpcUa(endpoint, _get(o, "certificate", "serve.opcua", str), _get(o, "private_key", "serve.opcua", str),
                       tuple(trusted))
-    return ServeConfig(listen, max_bytes, decide_on, tuple(withdrawn), ingest, reset, heartbeat, log, opcua,
+    rt = _get(d, "realtime_priority", "serve", int, None, lambda v: 1 <= v <= 50,
+              "must be 1..50 (SCHED_FIFO; leave it out for normal scheduling)")
+    return ServeConfig(listen, max_bytes, decide_on, tuple(withdrawn), ingest, reset, heartbeat, log, opcua, rt,
                        raw=json.loads(json.dumps(dict(d), default=str)))
 
 
 def _ingest(data: Any, cfg: CellConfig) -> IngestBudget:
     g = _table(data, "serve.ingest", {"rate_hz", "burst", "per_source", "peer_rate_hz", "peer_burst",
-                                     "max_ingest_fraction", "socket_buffer_bytes"})
+                                     "max_ingest_fraction", "socket_buffer_bytes", "max_queue_ms"})
     positive = (lambda v: 0 < v <= 1e6, "must be > 0 and <= 1e6 (0 never means unlimited)")
     per = _table(g.get("per_source", {}), "serve.ingest.per_source", {s.id for s in cfg.sources})
     return IngestBudget(
@@ -245,7 +249,8 @@ def _ingest(data: Any, cfg: CellConfig) -> IngestBudget:
         _get(g, "max_ingest_fraction", "serve.ingest", float, 0.6, lambda v: 0.05 <= v <= 0.9,
              "must be 0.05..0.9 (the rest of each cycle belongs to the decide)"),
         _get(g, "socket_buffer_bytes", "serve.ingest", int, 1 << 20, lambda v: 1 << 14 <= v <= 1 << 28,
-             "must be 16384..2**28"))
+             "must be 16384..2**28"),
+        _ms(g, "max_queue_ms", "serve.ingest", 50, 10_000))
 
 
 def check_socket_integrity(cfg: CellConfig, withdrawn: tuple[str, ...]) -> None:

@@ -33,16 +33,47 @@ def _address(text: str) -> tuple[str, int]:
     return host, int(port)
 
 
-def start_view(address: str, cfg) -> RecordFeed:
+class ViewFeed:
+    """Hands serve's records to ``workcell.view.live.LiveView`` in the form it follows (docs/VIEW.md): a claim
+    datagram becomes a ``claim`` record with the parsed claim, and the header carries the configuration the view's
+    shadow arbiter needs (in memory only: the page shows key fingerprints). Runs on the log writer's thread."""
+
+    def __init__(self, view, cfg, cell_name: str = ""):
+        self.view, self.cfg, self.cell_name = view, cfg, cell_name
+
+    def offer(self, record: dict) -> None:
+        kind = record.get("type")
+        if kind == "header":
+            record = {**record, "config": self.cfg.raw, "scenario": self.cell_name or record.get("cell", "")}
+        elif kind == "datagram" and record.get("kind") == "claim":
+            import base64
+            try:
+                claim = json.loads(base64.b64decode(record["raw"]))
+            except (ValueError, KeyError):
+                return
+            record = {"type": "claim", "i": record.get("i"), "now": record["now"], "claim": claim,
+                      "verdict": record.get("verdict")}
+        self.view.offer(record)
+
+    def stop(self) -> None:
+        try:
+            self.view.stop()
+        except Exception:
+            pass
+
+
+def start_view(address: str, cfg, cell_name: str = ""):
+    """The live view when ``workcell.view.live`` is installed, else the read-only JSON endpoint below."""
     host, port = _address(address)
-    feed = RecordFeed()
     try:
         live = importlib.import_module("workcell.view.live")
     except ImportError:
         live = None
-    if live is not None and hasattr(live, "start"):
-        live.start(feed, host, port, cfg)
-        return feed
+    if live is not None and hasattr(live, "LiveView"):
+        view = live.LiveView(host, port, process=True, title=cell_name)
+        view.start()
+        return ViewFeed(view, cfg, cell_name)
+    feed = RecordFeed()
     serve_json(feed, host, port)
     return feed
 

@@ -37,6 +37,7 @@ from workcell.serve.sdnotify import SdNotify
 
 MS = 1_000_000
 SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)     # Linux: the kernel's count of datagrams dropped on this socket
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)   # Linux: the kernel's receive time (CLOCK_REALTIME)
 LOGGED_PREFIX = 1024                                # bytes of an oversized datagram kept in the log
 CTL_RESET = b"R"                                   # OPC UA process -> arbiter: a reset datagram written over OPC UA
 
@@ -64,6 +65,7 @@ class Stats:
     rate_limited: int = 0           # per-source budget exceeded: dropped before validation
     peer_limited: int = 0           # per-sender budget exceeded: dropped before parsing
     os_dropped: int = 0             # the socket buffer overflowed (SO_RXQ_OVFL)
+    queue_expired: int = 0          # waited longer than max_queue_ms in the socket buffer: dropped unread
     deferred_cycles: int = 0        # cycles whose ingest budget ran out (the rest waited for the next cycle)
     decisions: int = 0
     late_cycles: int = 0            # a decide started more than one cycle after its deadline
@@ -104,6 +106,7 @@ class Serve:
         self._next_head_ns = 0
         self._last_drops_log = 0
         self._os_drops_seen = 0
+        self.scheduling = self._schedule()
         self.sock = self._bind()
         self.hb_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.hb_sock.setblocking(False)
@@ -121,11 +124,26 @@ class Serve:
         self._write_header(cell_name)
 
     # --- set-up ------------------------------------------------------------------------------------------------
+    def _schedule(self) -> str:
+        """Optionally SCHED_FIFO, before any thread exists (threads inherit it): the decide loop then runs before
+        every normal process on the host when its deadline comes. A refusal is reported, never fatal."""
+        sys.setswitchinterval(0.001)        # hand the GIL over to the decide thread quickly
+        prio = self.scfg.realtime_priority
+        if prio is None:
+            return "normal"
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            return f"SCHED_FIFO {prio}"
+        except (OSError, AttributeError) as exc:
+            sys.stderr.write(f"safeconfirm serve: realtime priority refused ({exc}); normal scheduling\n")
+            return f"normal (SCHED_FIFO {prio} refused: {exc})"
+
     def _bind(self) -> socket.socket:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, self.scfg.ingest.socket_buffer_bytes)
         try:
             s.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            s.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
             self._rxq_ovfl = True
         except OSError:
             self._rxq_ovfl = False
@@ -142,7 +160,7 @@ class Serve:
                         "cell": cell_name, "boot_id": self.boot_id, "clock": "CLOCK_MONOTONIC ns",
                         "config": redact(self.cfg.raw), "config_hash": self.cfg.hash,
                         "serve": redact(self.scfg.raw), "serve_hash": self.scfg.hash,
-                        "cycle_ns": self.cycle_ns, "listen": str(self.scfg.listen),
+                        "cycle_ns": self.cycle_ns, "scheduling": self.scheduling, "listen": str(self.scfg.listen),
                         "address": "%s:%d" % self.address, "decide_on": self.scfg.decide_on,
                         "withdrawn_guarantees": withdrawn_guarantees(self.cfg, self.scfg),
                         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")})
@@ -169,6 +187,9 @@ class Serve:
 
     # --- the loop ----------------------------------------------------------------------------------------------
     def run(self, max_cycles: int | None = None) -> int:
+        import gc
+        gc.collect()
+        gc.freeze()            # start-up objects never again scanned: shorter collector pauses in the loop
         now = time.monotonic_ns()
         next_deadline = now
         cycles = 0
@@ -217,9 +238,10 @@ class Serve:
                 self.stats.deferred_cycles += 1
                 break
             try:
+                queued_ns = 0
                 if self._rxq_ovfl:
-                    raw, anc, flags, peer = self.sock.recvmsg(bufsize, socket.CMSG_SPACE(4))
-                    self._count_os_drops(anc)
+                    raw, anc, flags, peer = self.sock.recvmsg(bufsize, socket.CMSG_SPACE(4) + socket.CMSG_SPACE(16))
+                    queued_ns = self._count_os_drops(anc)
                 else:
                     raw, peer = self.sock.recvfrom(bufsize)
                     flags = 0
@@ -228,17 +250,31 @@ class Serve:
             except OSError:
                 break
             arrival = time.monotonic_ns()
+            if queued_ns > self.scfg.ingest.max_queue_ns:
+                # waited too long in the socket buffer: dropping it (a loss, C1) costs nothing and lets serve catch
+                # up, where validating it would only find it stale and keep serve behind
+                self.stats.queue_expired += 1
+                self._drops_since["queue_expired"] += 1
+                continue
             accepted += self._datagram(raw, peer, arrival, truncated=bool(flags & socket.MSG_TRUNC))
         return accepted
 
-    def _count_os_drops(self, anc) -> None:
+    def _count_os_drops(self, anc) -> int:
+        """Count the socket's overflow and return how long the datagram waited in the socket buffer (ns; 0 if
+        unknown). The wait is measured on CLOCK_REALTIME, the kernel's stamp: a clock step forward can only make
+        datagrams look older (dropped, a loss), a step back younger (kept, then judged by the kernel as always)."""
+        queued = 0
         for level, kind, data in anc:
+            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
+                sec, nsec = struct.unpack("qq", data[:16])
+                queued = max(0, time.time_ns() - (sec * 1_000_000_000 + nsec))
             if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(data) >= 4:
                 total = struct.unpack("I", data[:4])[0]
                 if total > self._os_drops_seen:
                     self.stats.os_dropped += total - self._os_drops_seen
                     self._drops_since["os_dropped"] += total - self._os_drops_seen
                     self._os_drops_seen = total
+        return queued
 
     def _read_ctl(self) -> int:
         for _ in range(16):
@@ -395,6 +431,7 @@ class Serve:
                 "stats": {"received": self.stats.received, "accepted": self.stats.accepted,
                           "rejected": self.stats.rejected, "rate_limited": self.stats.rate_limited,
                           "peer_limited": self.stats.peer_limited, "os_dropped": self.stats.os_dropped,
+                          "queue_expired": self.stats.queue_expired,
                           "log_dropped": self.log.status.dropped, "late_cycles": self.stats.late_cycles},
                 "now_ns": send_ns}
 

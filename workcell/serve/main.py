@@ -48,7 +48,7 @@ def cmd_serve(ns) -> int:
     if ns.http:
         from workcell.serve.feed import start_view
         try:
-            feed = start_view(ns.http, cfg)
+            feed = start_view(ns.http, cfg, path.name)
         except (OSError, ValueError) as exc:
             _err(f"--http {ns.http}: {exc}")
             return 2

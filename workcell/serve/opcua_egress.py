@@ -154,6 +154,10 @@ def main(argv=None) -> int:
     for noisy in ("asyncua", "asyncua.server"):
         logging.getLogger(noisy).setLevel(logging.ERROR)
     try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))   # never inherit the arbiter's realtime policy
+    except (OSError, AttributeError):
+        pass
+    try:
         os.nice(5)          # below the arbiter's process: OPC UA never competes with the decide loop first
     except OSError:
         pass
