@@ -47,7 +47,7 @@ def cell_text(cycle_ms: int, hb_ports: list[int], ingest: str = "", realtime: bo
 
 
 # --- the sender process ---------------------------------------------------------------------------------------------
-def sender(port: int, rate: float, seconds: float, sources: int) -> None:
+def sender(port: int, rate: float, seconds: float, first: int, sources: int = 1) -> None:
     import hashlib
     import hmac as _hmac
     from kernel import wire
@@ -58,8 +58,10 @@ def sender(port: int, rate: float, seconds: float, sources: int) -> None:
     coverage = format_mask(cfg.grid.full_mask)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
-    seq = {s: 0 for s in SOURCES[:sources]}
+    names = SOURCES[first:first + sources]
+    seq = {s: 0 for s in names}
     start = time.monotonic()
+    start_ns = time.monotonic_ns()
     sent = 0
     while True:
         elapsed = time.monotonic() - start
@@ -67,7 +69,7 @@ def sender(port: int, rate: float, seconds: float, sources: int) -> None:
             break
         due = int(elapsed * rate) + 1
         while sent < due:
-            src = SOURCES[sent % sources]
+            src = names[sent % len(names)]
             seq[src] += 1
             claim = wire.objects_claim(src, 0, seq[src], time.monotonic_ns(), coverage, [])
             body = wire.canonical_bytes(claim)
@@ -78,7 +80,7 @@ def sender(port: int, rate: float, seconds: float, sources: int) -> None:
                 pass
             sent += 1
         time.sleep(0.0005)
-    print(sent, flush=True)
+    print(sent, start_ns, time.monotonic_ns(), flush=True)
 
 
 # --- measuring ------------------------------------------------------------------------------------------------------
@@ -134,9 +136,31 @@ def run_serve(cycle_ms: int, tmp: Path, ingest: str = "", realtime: bool = False
     return serve, dog, port, arrivals, stats
 
 
-def start_sender(port: int, rate: float, seconds: float, sources: int = 4):
-    return subprocess.Popen([sys.executable, __file__, "--sender", str(port), str(rate), str(seconds), str(sources)],
-                            stdout=subprocess.PIPE, text=True)
+class Senders:
+    """One sender process per source (4): the offered rate split evenly, each claim sealed when it is sent."""
+
+    def __init__(self, port: int, rate: float, seconds: float):
+        self.procs = [subprocess.Popen([sys.executable, __file__, "--sender", str(port), str(rate / len(SOURCES)),
+                                        str(seconds), str(k)], stdout=subprocess.PIPE, text=True)
+                      for k in range(len(SOURCES))]
+
+    def wait(self, timeout: float = 60) -> tuple[int, int, int]:
+        """(claims sent, first start, last end) on CLOCK_MONOTONIC, shared with serve and the watchdog."""
+        rows = [[int(x) for x in p.communicate(timeout=timeout)[0].split()] for p in self.procs]
+        return sum(r[0] for r in rows), min(r[1] for r in rows), max(r[2] for r in rows)
+
+    def running(self) -> bool:
+        return any(p.poll() is None for p in self.procs)
+
+
+def drain_while(stats, senders: Senders, extra_s: float = 0.5) -> None:
+    while senders.running():
+        stats.drain(0.2)
+    stats.drain(extra_s)
+
+
+def start_sender(port: int, rate: float, seconds: float) -> Senders:
+    return Senders(port, rate, seconds)
 
 
 def bench_jitter(cycle_ms: int, seconds: float, tmp: Path, realtime: bool) -> dict:
@@ -147,10 +171,9 @@ def bench_jitter(cycle_ms: int, seconds: float, tmp: Path, realtime: bool) -> di
         stats.drain(seconds)
         idle = jitter_of(arrivals, cycle_ms * MS, t0, time.monotonic_ns())
         snd = start_sender(port, 4 * 30.0, seconds)
-        t1 = time.monotonic_ns()
-        stats.drain(seconds)
-        loaded = jitter_of(arrivals, cycle_ms * MS, t1 + 200 * MS, time.monotonic_ns())
-        snd.wait(30)
+        drain_while(stats, snd)
+        _, t1, t2 = snd.wait()
+        loaded = jitter_of(arrivals, cycle_ms * MS, t1, t2)
         late = stats.samples[-1][1]["late_cycles"] if stats.samples else None
     finally:
         live.stop(serve)
@@ -168,23 +191,69 @@ def bench_ingest(rates, seconds: float, tmp: Path, realtime: bool) -> list[dict]
         for rate in rates:
             before = stats.samples[-1] if stats.samples else (time.monotonic_ns(), {"accepted": 0, "late_cycles": 0})
             snd = start_sender(port, rate, seconds)
-            t1 = time.monotonic_ns()
-            stats.drain(seconds + 0.5)
-            sent = int(snd.communicate(timeout=30)[0].strip() or 0)
+            drain_while(stats, snd, 1.0)
+            sent, t1, t2 = snd.wait()
             after = stats.samples[-1]
             window_s = (after[0] - before[0]) / 1e9
             accepted = after[1]["accepted"] - before[1]["accepted"]
-            out.append({"realtime": realtime, "offered_per_s": rate, "sent": sent, "accepted": accepted,
-                        "accepted_per_s": round(accepted / seconds), "window_s": round(window_s, 2),
+            out.append({"realtime": realtime, "offered_per_s": rate, "sent": sent, "sent_per_s": round(sent / seconds),
+                        "accepted": accepted, "accepted_per_s": round(accepted / seconds), "window_s": round(window_s, 2),
+                        "queue_expired": after[1].get("queue_expired", 0) - before[1].get("queue_expired", 0),
                         "rejected": after[1]["rejected"] - before[1]["rejected"],
                         "os_dropped": after[1]["os_dropped"] - before[1]["os_dropped"],
                         "late_cycles": after[1]["late_cycles"] - before[1]["late_cycles"],
-                        "jitter": jitter_of(arrivals, 25 * MS, t1, time.monotonic_ns())})
+                        "jitter": jitter_of(arrivals, 25 * MS, t1, t2)})
             stats.drain(1.0)
     finally:
         live.stop(serve)
         live.stop(dog)
     return out
+
+
+def bench_capacity(tmp: Path, n: int = 3000) -> dict:
+    """serve's own path for one sealed claim datagram, timed in-process on pre-made datagrams: the bounded parse,
+    the rate limits, the kernel's submit (validation and HMAC) and the hand-over to the log; and, separately, what
+    the writer thread spends encoding and writing that record. Capacity = ingest share of a cycle / cost."""
+    import hashlib
+    import hmac as _hmac
+    from kernel import wire
+    from models.grid import format_mask
+    from workcell.serve.config import load_cell
+    from workcell.serve.loop import Serve
+    cfg, scfg = load_cell(cell_text(25, [9], "[serve.ingest]\nrate_hz = 1000000.0\nburst = 100000\n"
+                                     "peer_rate_hz = 1000000.0\npeer_burst = 1000000\n"))
+    srv = Serve(cfg, scfg, tmp / "capacity-log")
+    key = bytes.fromhex(live.CAM_KEY)
+    coverage = format_mask(cfg.grid.full_mask)
+    t0 = time.monotonic_ns()
+    raws = []
+    for k in range(n):
+        claim = wire.objects_claim("cam1", 0, k + 1, t0 + k * 1000, coverage, [])
+        claim["hmac"] = _hmac.new(key, wire.canonical_bytes(claim), hashlib.sha256).hexdigest()
+        raws.append(json.dumps(claim, separators=(",", ":")).encode())
+    peer = ("127.0.0.1", 5)
+    costs = []
+    for k, raw in enumerate(raws):
+        start = time.perf_counter_ns()
+        srv._datagram(raw, peer, t0 + k * 1000 + 5000)        # arrival 5 us after sampling, on the kernel's clock
+        costs.append(time.perf_counter_ns() - start)
+    accepted = srv.stats.accepted
+    from workcell.audit import encode_record
+    import base64
+    rec = {"i": 1, "prev": "0" * 64, "type": "datagram", "now": 1, "channel": "udp", "peer": "127.0.0.1:5",
+           "kind": "claim", "raw": base64.b64encode(raws[0]).decode(), "verdict": {"accepted": True}}
+    start = time.perf_counter_ns()
+    for _ in range(n):
+        encode_record(rec)
+        hashlib.sha256(b"x" * 1300).hexdigest()
+    writer_us = (time.perf_counter_ns() - start) / n / 1000
+    srv.request_stop("benchmark")
+    srv.log.close()
+    p50 = statistics.median(costs) / 1000
+    share = scfg.ingest.max_ingest_fraction
+    return {"claims": n, "accepted": accepted, "serve_path_us_p50": round(p50, 1),
+            "serve_path_us_p99": round(_pct(costs, 0.99) / 1000, 1), "writer_us_per_record": round(writer_us, 1),
+            "capacity_per_s": round(share * 1e6 / (p50 + writer_us)), "ingest_share": share}
 
 
 def bench_fsync(tmp: Path, records: int = 20_000) -> list[dict]:
@@ -231,8 +300,11 @@ def main(argv=None) -> int:
         results["ingest"] = bench_ingest(rates, ns.seconds / 2, tmp, False) + bench_ingest(rates, ns.seconds / 2,
                                                                                              tmp, True)
         for r in results["ingest"]:
-            print(f"ingest{' SCHED_FIFO' if r['realtime'] else ''} offered {r['offered_per_s']}/s: accepted {r['accepted_per_s']}/s, os dropped "
+            print(f"ingest{' SCHED_FIFO' if r['realtime'] else ''} offered {r['offered_per_s']}/s, sent {r['sent_per_s']}/s: "
+                  f"accepted {r['accepted_per_s']}/s, queue expired {r['queue_expired']}, os dropped "
                   f"{r['os_dropped']}, late cycles {r['late_cycles']}, jitter {r['jitter']}", flush=True)
+        results["capacity"] = bench_capacity(tmp)
+        print(f"serve's path per sealed claim (in-process): {results['capacity']}", flush=True)
         results["fsync"] = bench_fsync(tmp)
         for r in results["fsync"]:
             print(f"audit log commit {r['commit_ms']} ms fsync {r['fsync']}: {r['records_per_s']} records/s, "

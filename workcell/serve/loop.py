@@ -106,6 +106,8 @@ class Serve:
         self._next_head_ns = 0
         self._last_drops_log = 0
         self._os_drops_seen = 0
+        self._ingest_used = 0
+        self._ingest_budget = int(self.cycle_ns * scfg.ingest.max_ingest_fraction)
         self.scheduling = self._schedule()
         self.sock = self._bind()
         self.hb_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -195,6 +197,7 @@ class Serve:
         cycles = 0
         self.notify.send("READY=1\nSTATUS=deciding every %d ms" % (self.cycle_ns // MS))
         readers = [self.sock, self._wake_r] + ([self.ctl] if self.ctl else [])
+        paused = [self._wake_r] + ([self.ctl] if self.ctl else [])
         while self._stop_signal is None and (max_cycles is None or cycles < max_cycles):
             now = time.monotonic_ns()
             if now >= next_deadline:
@@ -204,10 +207,13 @@ class Serve:
                 if missed:
                     self.stats.late_cycles += 1
                 next_deadline += (missed + 1) * self.cycle_ns
+                self._ingest_used = 0            # a new cycle, a new ingest budget
                 self._housekeeping(now)
                 continue
+            # with this cycle's ingest budget spent, the UDP socket waits (in its bounded buffer) for the decide
+            waiting_on = readers if self._ingest_used < self._ingest_budget else paused
             try:
-                ready, _, _ = select.select(readers, [], [], (next_deadline - now) / 1e9)
+                ready, _, _ = select.select(waiting_on, [], [], (next_deadline - now) / 1e9)
             except InterruptedError:
                 continue
             if not ready:
@@ -224,17 +230,21 @@ class Serve:
         return 0
 
     def _ingest(self, deadline: int, ready) -> int:
-        """Read what is ready until the deadline or this cycle's ingest budget; the rest waits in the socket buffer
-        (bounded; the OS counts what overflows it). Returns the number of claims the kernel accepted."""
-        budget_end = deadline - int(self.cycle_ns * (1.0 - self.scfg.ingest.max_ingest_fraction))
+        """Read what is ready until the deadline or until this cycle's ingest budget (max_ingest_fraction of the
+        cycle, in time spent here) is used up; the rest waits in the socket buffer (bounded; the OS counts what
+        overflows it) until after the next decide. Returns the number of claims the kernel accepted."""
         accepted = 0
         if self.ctl is not None and self.ctl in ready:
             accepted += self._read_ctl()
         if self.sock not in ready:
             return accepted
         bufsize = self.scfg.max_datagram_bytes + 1
+        started = time.monotonic_ns()
         while True:
-            if time.monotonic_ns() >= budget_end:
+            now = time.monotonic_ns()
+            if now >= deadline:
+                break
+            if self._ingest_used + (now - started) >= self._ingest_budget:
                 self.stats.deferred_cycles += 1
                 break
             try:
@@ -257,6 +267,7 @@ class Serve:
                 self._drops_since["queue_expired"] += 1
                 continue
             accepted += self._datagram(raw, peer, arrival, truncated=bool(flags & socket.MSG_TRUNC))
+        self._ingest_used += time.monotonic_ns() - started
         return accepted
 
     def _count_os_drops(self, anc) -> int:
