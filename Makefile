@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception bench-live mutation proofs table docs clean
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,9 @@ bench: $(STAMP)
 bench-live: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[live]"
 	$(PY) benchmarks/bench_live.py --json benchmarks/live.json
+
+crash-live: $(STAMP)
+	SERVE_CRASH_RUNS=20 $(PY) -m pytest tests/workcell/test_serve_crash.py -q
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py
