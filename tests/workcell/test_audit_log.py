@@ -237,3 +237,19 @@ def test_group_commit_updates_the_head_atomically_within_the_bound(tmp_path):
     assert head["records"] == 101 and verify_chain(path, head).ok
     assert not Path(str(path) + ".head.tmp").exists()
     log.close()
+
+
+def test_a_version_1_log_with_keys_still_replays_and_is_flagged(tmp_path):
+    """Logs written before keys were fingerprinted (version 1: the header holds key_hex) replay, with a warning."""
+    cfg = CellConfig.from_toml((ROOT / "workcell" / "cells" / "seed001.toml").read_text())
+    assert '"key_hex"' in json.dumps(cfg.raw)
+    arb = Arbiter(cfg)
+    records = [{"type": "header", "format": "safeconfirm.audit", "version": 1, "scenario": "old",
+                "config": cfg.raw, "config_hash": cfg.hash}]
+    for k in range(5):
+        records.append({"type": "decision", "now": k * 50_000_000, "decision": arb.decide(k * 50_000_000).canonical()})
+    path = tmp_path / "v1.audit.jsonl"
+    path.write_bytes(b"")
+    _rechain(path, lambda rs: rs.extend(records))
+    result = replay(path)
+    assert result.ok and result.decisions == 5 and "treat those keys as disclosed" in result.message
