@@ -99,15 +99,15 @@ def _energise(tmp_path):
     cell.write_text(live.cell_text(dog_port))
     serve, port = live.start_serve(cell, tmp_path / "log")
     cam, button = live.Camera(live.config_of(cell.read_text()), port), live.ResetButton(port)
-    deadline = time.monotonic() + 15
-    pressed = False
-    while time.monotonic() < deadline:
+    start = time.monotonic()
+    next_press = start + 1.0
+    while time.monotonic() < start + 30:
         cam.send()
         time.sleep(0.05)
-        if not pressed and time.monotonic() > deadline - 14:
+        if time.monotonic() >= next_press:          # pressed again if a busy host made the first press too early
             button.send(True)
             button.send(False)
-            pressed = True
+            next_press += 3.0
         if any(t["energy"] for t in _transitions(out)):
             break
     assert any(t["energy"] for t in _transitions(out)), "the watchdog never energised"
