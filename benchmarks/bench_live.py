@@ -47,7 +47,7 @@ def cell_text(cycle_ms: int, hb_ports: list[int], ingest: str = "", realtime: bo
 
 
 # --- the sender process ---------------------------------------------------------------------------------------------
-def sender(port: int, rate: float, seconds: float, first: int, sources: int = 1) -> None:
+def sender(port: int, rate: float, seconds: float, first: int, start_at_ns: int, sources: int = 1) -> None:
     import hashlib
     import hmac as _hmac
     from kernel import wire
@@ -60,6 +60,8 @@ def sender(port: int, rate: float, seconds: float, first: int, sources: int = 1)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
     names = SOURCES[first:first + sources]
     seq = {s: 0 for s in names}
+    while time.monotonic_ns() < start_at_ns:        # every sender starts at the same moment
+        time.sleep(0.001)
     start = time.monotonic()
     start_ns = time.monotonic_ns()
     sent = 0
@@ -71,7 +73,8 @@ def sender(port: int, rate: float, seconds: float, first: int, sources: int = 1)
         while sent < due:
             src = names[sent % len(names)]
             seq[src] += 1
-            claim = wire.objects_claim(src, 0, seq[src], time.monotonic_ns(), coverage, [])
+            # each run re-bases its sequence with a higher epoch (the same serve takes several runs)
+            claim = wire.objects_claim(src, start_at_ns // 1_000_000_000, seq[src], time.monotonic_ns(), coverage, [])
             body = wire.canonical_bytes(claim)
             claim["hmac"] = _hmac.new(key, body, hashlib.sha256).hexdigest()
             try:
@@ -139,9 +142,10 @@ def run_serve(cycle_ms: int, tmp: Path, ingest: str = "", realtime: bool = False
 class Senders:
     """One sender process per source (4): the offered rate split evenly, each claim sealed when it is sent."""
 
-    def __init__(self, port: int, rate: float, seconds: float):
+    def __init__(self, port: int, rate: float, seconds: float, lead_s: float = 8.0):
+        start_at = time.monotonic_ns() + int(lead_s * 1e9)     # room for the processes to start on a busy host
         self.procs = [subprocess.Popen([sys.executable, __file__, "--sender", str(port), str(rate / len(SOURCES)),
-                                        str(seconds), str(k)], stdout=subprocess.PIPE, text=True)
+                                        str(seconds), str(k), str(start_at)], stdout=subprocess.PIPE, text=True)
                       for k in range(len(SOURCES))]
 
     def wait(self, timeout: float = 60) -> tuple[int, int, int]:
@@ -281,31 +285,34 @@ def bench_fsync(tmp: Path, records: int = 20_000) -> list[dict]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
-    p.add_argument("--sender", nargs=4, help=argparse.SUPPRESS)
+    p.add_argument("--sender", nargs=5, help=argparse.SUPPRESS)
+    p.add_argument("--only", choices=("jitter", "ingest", "capacity", "fsync"), action="append")
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--rates", default="1000,3000,5000,8000")
     p.add_argument("--json", help="also write the figures here")
     ns = p.parse_args(argv)
     if ns.sender:
-        sender(int(ns.sender[0]), float(ns.sender[1]), float(ns.sender[2]), int(ns.sender[3]))
+        sender(int(ns.sender[0]), float(ns.sender[1]), float(ns.sender[2]), int(ns.sender[3]), int(ns.sender[4]))
         return 0
     results = {"machine": f"{os.cpu_count()} cores, shared; load average {os.getloadavg()[0]:.1f} at start"}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        results["jitter"] = [bench_jitter(c, ns.seconds, tmp, rt) for rt in (False, True) for c in (20, 25)]
+        only = set(ns.only or ("jitter", "ingest", "capacity", "fsync"))
+        results["jitter"] = [] if "jitter" not in only else [bench_jitter(c, ns.seconds, tmp, rt) for rt in (False, True) for c in (20, 25)]
         for r in results["jitter"]:
             print(f"cycle {r['cycle_ms']} ms{' SCHED_FIFO' if r['realtime'] else ''}: idle {r['idle']}; 4 sources at 30 Hz {r['four_sources_30hz']}; "
                   f"late cycles {r['late_cycles']}", flush=True)
         rates = [int(x) for x in ns.rates.split(",")]
-        results["ingest"] = bench_ingest(rates, ns.seconds / 2, tmp, False) + bench_ingest(rates, ns.seconds / 2,
-                                                                                             tmp, True)
+        results["ingest"] = [] if "ingest" not in only else (
+            bench_ingest(rates, ns.seconds / 2, tmp, False) + bench_ingest(rates, ns.seconds / 2, tmp, True))
         for r in results["ingest"]:
             print(f"ingest{' SCHED_FIFO' if r['realtime'] else ''} offered {r['offered_per_s']}/s, sent {r['sent_per_s']}/s: "
-                  f"accepted {r['accepted_per_s']}/s, queue expired {r['queue_expired']}, os dropped "
+                  f"accepted {r['accepted_per_s']}/s, rejected {r['rejected']}, queue expired {r['queue_expired']}, os dropped "
                   f"{r['os_dropped']}, late cycles {r['late_cycles']}, jitter {r['jitter']}", flush=True)
-        results["capacity"] = bench_capacity(tmp)
-        print(f"serve's path per sealed claim (in-process): {results['capacity']}", flush=True)
-        results["fsync"] = bench_fsync(tmp)
+        if "capacity" in only:
+            results["capacity"] = bench_capacity(tmp)
+            print(f"serve's path per sealed claim (in-process): {results['capacity']}", flush=True)
+        results["fsync"] = bench_fsync(tmp) if "fsync" in only else []
         for r in results["fsync"]:
             print(f"audit log commit {r['commit_ms']} ms fsync {r['fsync']}: {r['records_per_s']} records/s, "
                   f"{r['commits']} commits, commit time mean {r['commit_ms_mean']} ms, max {r['commit_ms_max']} ms",

@@ -293,3 +293,25 @@ def test_http_feed_is_read_only_and_follows_the_log(tmp_path):
         assert exc.value.code == 405
     finally:
         live.stop(proc)
+
+
+def test_decide_on_claim_decides_right_after_an_accepted_claim_and_replays(tmp_path):
+    hb = live.HeartbeatListener()
+    cell = tmp_path / "cell.toml"
+    cell.write_text(live.cell_text(hb.port, extra_serve='decide_on = "claim"\n'))
+    proc, port = live.start_serve(cell, tmp_path / "log")
+    try:
+        cam = live.Camera(live.config_of(cell.read_text()), port)
+        hb.read(0.5)
+        for _ in range(10):
+            cam.send()
+            time.sleep(0.03)
+        beats = hb.read(0.5)
+    finally:
+        live.stop(proc)
+    triggers = [h["trigger"] for h in beats]
+    assert triggers.count("claim") >= 8 and triggers.count("cycle") >= 10
+    counters = [h["counter"] for h in beats]
+    assert counters == sorted(counters) and len(set(counters)) == len(counters)
+    log = _log_of(tmp_path / "log")
+    assert _replay(log, cell).returncode == 0
