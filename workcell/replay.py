@@ -216,7 +216,7 @@ class _Replayer:
             raise Defect(rec["i"], "datagram", "field 'raw' is not base64") from None
         m, limit = self.messages, self.serve_cfg.max_datagram_bytes if self.serve_cfg else 65507
         if kind == "claim":
-            obj, why = m.parse_json(raw, limit)
+            obj, why = m.parse_claim(raw, limit)
             if obj is None:
                 raise Defect(rec["i"], "datagram", f"field 'raw' does not parse as the claim serve accepted ({why})")
             self._compare_verdict(rec, self.arb.submit(obj, now).to_json())
@@ -236,7 +236,7 @@ class _Replayer:
                 if not _int(rec.get("raw_len")) or rec["raw_len"] <= limit:
                     raise Defect(rec["i"], "datagram", "field 'raw_len' does not exceed the datagram bound")
                 return
-            obj, why = m.parse_json(raw, limit)
+            obj, why = m.parse_claim(raw, limit)
             if obj is not None or not why.startswith(str(verdict.get("reason"))):
                 raise Defect(rec["i"], "datagram", f"field 'verdict': logged {verdict.get('reason')}, replayed "
                              f"{why or 'parses'}")

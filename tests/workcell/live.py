@@ -26,6 +26,8 @@ def cell_text(hb_port: int | None = None, extra_serve: str = "", timing: str = "
               restart: str = 'mode = "automatic"\nautomatic_reason = "test cell: the envelope is fenced"') -> str:
     """DESIGN §7's cell, its camera sealed with hmac (a socket source), plus a [serve] section."""
     base = (ROOT / "workcell" / "cells" / "design7.toml").read_text()
+    # the camera's own withdrawal, where the bundled cell has one, is decided here by the test instead
+    base = "\n".join(line for line in base.splitlines() if not line.startswith("masquerade_withdrawn_reason")) + "\n"
     base = base.replace('integrity = "crc32"', f'integrity = "{cam_integrity}"'
                         + (f'\nkey_hex = "{CAM_KEY}"' if cam_integrity == "hmac" else ""))
     if timing:

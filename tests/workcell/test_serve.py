@@ -121,7 +121,7 @@ def test_hostile_datagrams_are_logged_as_received_and_never_stop_serve(running):
     log = _log_of(running["tmp"] / "log")
     datagrams = [r for r in _records(log) if r["type"] == "datagram"]
     reasons = [r["verdict"]["reason"] for r in datagrams]
-    assert reasons.count("NOT_JSON") >= 4 and "TOO_LARGE" in reasons and "HMAC_MISMATCH" in reasons
+    assert sum(r in ("NOT_JSON", "NOT_WIRE") for r in reasons) >= 4 and "TOO_LARGE" in reasons and "HMAC_MISMATCH" in reasons
     assert "SEQ_REPEATED" in reasons and "ACCEPTED" in reasons
     raws = {base64.b64decode(r["raw"]) for r in datagrams}
     assert hostile[0] in raws and hostile[1] in raws                                    # hostile bytes as received
@@ -201,7 +201,12 @@ def test_crc32_socket_source_needs_an_explicit_withdrawal(tmp_path):
     r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--max-cycles", "1", "--log-dir",
                         str(tmp_path / "l")], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "sources[0].integrity" in r.stderr and "hmac" in r.stderr
-    cell.write_text(live.cell_text(None, cam_integrity="crc32", extra_serve='masquerade_withdrawn = ["cam1"]\n'))
+    text = live.cell_text(None, cam_integrity="crc32", extra_serve='masquerade_withdrawn = ["cam1"]\n')
+    from kernel.config import Source
+    if "masquerade_withdrawn_reason" in getattr(Source, "__dataclass_fields__", {}):
+        # a kernel that refuses crc32 itself without a per-source withdrawal: give it one as well
+        text = text.replace('integrity = "crc32"', 'integrity = "crc32"\nmasquerade_withdrawn_reason = "test: loopback"', 1)
+    cell.write_text(text)
     r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--max-cycles", "3", "--log-dir",
                         str(tmp_path / "l")], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

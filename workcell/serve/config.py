@@ -258,7 +258,8 @@ def check_socket_integrity(cfg: CellConfig, withdrawn: tuple[str, ...]) -> None:
     'clear' is the most relaxing claim there is. A cell keeps crc32/none for a socket source only by withdrawing
     masquerade detection for it explicitly in serve.masquerade_withdrawn (shown as a withdrawn guarantee)."""
     for i, s in enumerate(cfg.sources):
-        if s.integrity != "hmac" and s.id not in withdrawn:
+        # the kernel's own per-source withdrawal (sources[].masquerade_withdrawn_reason), where it has one, counts
+        if s.integrity != "hmac" and s.id not in withdrawn and not getattr(s, "masquerade_withdrawn_reason", ""):
             raise ConfigError(f"sources[{i}].integrity", f"source {s.id!r} arrives over a UDP socket and must use "
                               "'hmac' (C3 masquerade), or be listed in serve.masquerade_withdrawn")
 

@@ -318,7 +318,7 @@ class Serve:
         if truncated or len(raw) > self.scfg.max_datagram_bytes:
             self._reject(arrival, peer_text, raw, "TOO_LARGE", f"more than {self.scfg.max_datagram_bytes} bytes")
             return 0
-        obj, why = messages.parse_json(raw, self.scfg.max_datagram_bytes)
+        obj, why = messages.parse_claim(raw, self.scfg.max_datagram_bytes)
         if obj is None:
             code, _, detail = why.partition(": ")
             self._reject(arrival, peer_text, raw, code, detail)

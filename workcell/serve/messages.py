@@ -58,6 +58,24 @@ def verify(obj: dict, key: bytes) -> bool:
     return _hmac.compare_digest(mac, want)
 
 
+def parse_claim(raw: bytes, max_bytes: int) -> tuple[Any, str]:
+    """A claim datagram -> (dict, "") or (None, reason). Uses the kernel's strict wire parser
+    (``kernel.wire.parse_datagram``: UTF-8, no NaN, no duplicate fields, bounded numbers) where the kernel has one,
+    else the bounded JSON parse above. Replay calls the same function, so a verdict replays exactly."""
+    from kernel import wire
+    parse = getattr(wire, "parse_datagram", None)
+    if parse is None:
+        return parse_json(raw, max_bytes)
+    if len(raw) > max_bytes:
+        return None, f"TOO_LARGE: {len(raw)} bytes > {max_bytes}"
+    try:
+        return parse(raw, max_bytes), ""
+    except RecursionError:
+        return None, "NOT_JSON: nested too deep"
+    except ValueError as exc:          # kernel.wire.WireError is a ValueError
+        return None, f"NOT_WIRE: {str(exc)[:120]}"
+
+
 # --- the reset input: the PLC forwarding the operator's button ------------------------------------------------------
 def reset_datagram(source: str, epoch: int, seq: int, pressed: bool, key: bytes) -> bytes:
     return seal({"schema": RESET_SCHEMA, "version": VERSION, "source": source, "epoch": epoch, "seq": seq,
