@@ -320,3 +320,39 @@ def test_decide_on_claim_decides_right_after_an_accepted_claim_and_replays(tmp_p
     assert counters == sorted(counters) and len(set(counters)) == len(counters)
     log = _log_of(tmp_path / "log")
     assert _replay(log, cell).returncode == 0
+
+
+def test_a_log_writer_that_falls_behind_withholds_energy(tmp_path):
+    """The writer's file descriptor is turned into a pipe nobody reads (a hung disk, as the OS shows it): the
+    writer blocks in write(2), the commit lag passes max_lag_ms and every output names LOG_BEHIND; the decide loop
+    itself goes on. Serve-level rule, outside the proven kernel."""
+    import os
+    import threading
+    from workcell.serve.config import load_cell
+    from workcell.serve.loop import Serve
+    hb = live.HeartbeatListener()
+    text = live.cell_text(hb.port, extra_serve="[serve.log]\ncommit_ms = 50\nmax_lag_ms = 200\n")
+    cfg, scfg = load_cell(text)
+    srv = Serve(cfg, scfg, tmp_path / "log")
+    r, w = os.pipe()
+    os.dup2(w, srv.log._fd)             # the log's descriptor now leads into a pipe of 64 KiB that nobody reads
+    os.close(w)
+    loop = threading.Thread(target=srv.run, kwargs={"max_cycles": 120}, daemon=True)
+    loop.start()
+    behind = hb.until(lambda h: "LOG_BEHIND" in h["serve_reasons"], 8)
+    assert behind is not None and behind["energy"] is False
+    later = hb.read(0.3)
+    assert later and all("LOG_BEHIND" in h["serve_reasons"] for h in later)     # still deciding, still withheld
+    counters = [h["counter"] for h in later]
+    assert counters == sorted(counters) and len(counters) >= 5
+    drained = []
+
+    def drain():
+        while True:
+            chunk = os.read(r, 1 << 16)
+            if not chunk:
+                return
+            drained.append(len(chunk))
+    threading.Thread(target=drain, daemon=True).start()
+    loop.join(20)
+    assert not loop.is_alive() and sum(drained) > 0
