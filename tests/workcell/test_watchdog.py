@@ -176,4 +176,6 @@ def test_watchdog_process_refuses_forged_heartbeats_over_udp(tmp_path):
     on = [t for t in transitions if t["energy"]]
     assert len(on) == 1                                   # the one genuine heartbeat, 40 ms of energy
     off_after = [t for t in transitions if not t["energy"] and t["t_ns"] > on[0]["t_ns"]]
-    assert off_after and off_after[0]["t_ns"] - on[0]["t_ns"] <= 45 * MS
+    # the replays (for 0.6 s after it) never extended it: off 40 ms after the genuine one, plus the watchdog's own
+    # wake-up on a busy host (the tight bound, valid_for_ms + one cycle, is the kill -9 test's)
+    assert off_after and off_after[0]["t_ns"] - on[0]["t_ns"] <= 100 * MS
