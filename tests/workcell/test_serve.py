@@ -356,3 +356,29 @@ def test_a_log_writer_that_falls_behind_withholds_energy(tmp_path):
     threading.Thread(target=drain, daemon=True).start()
     loop.join(20)
     assert not loop.is_alive() and sum(drained) > 0
+
+
+def test_the_head_published_in_the_heartbeat_catches_a_rechained_edit(running):
+    """A witness keeps a log_head from the heartbeats; after an edit re-chained to the end and a rewritten head
+    file, replay still passes with the head file, and fails against the witness's head (issue 15 part 3)."""
+    import hashlib
+    hb, cam = running["hb"], running["cam"]
+    published = _run_until(hb, cam, lambda h: (h["log_head"] or {}).get("records", 0) >= 20, 10)
+    assert published is not None
+    witness = published["log_head"]
+    live.stop(running["proc"])
+    log = _log_of(running["tmp"] / "log")
+    records = _records(log)
+    n = next(i for i, r in enumerate(records) if r["type"] == "datagram" and 0 < i < witness["records"])
+    records.insert(n, {"type": "note", "now": records[n]["now"], "text": "an inserted line"})
+    prev, lines = "0" * 64, []
+    for i, rec in enumerate(records):
+        rec["i"], rec["prev"] = i, prev
+        line = json.dumps(rec, sort_keys=True, separators=(",", ":"), ensure_ascii=True).encode()
+        lines.append(line)
+        prev = hashlib.sha256(line).hexdigest()
+    log.write_bytes(b"\n".join(lines) + b"\n")
+    Path(str(log) + ".head").write_text(json.dumps({"records": len(lines), "head": prev}))
+    assert _replay(log, running["cell"]).returncode == 0          # the forger's own head file agrees
+    r = _replay(log, running["cell"], "--head", witness["head"], "--records", str(witness["records"]))
+    assert r.returncode == 1 and "re-chained" in r.stdout, r.stdout
