@@ -35,7 +35,7 @@ SOURCES = ("cam1", "cam2", "cam3", "cam4")
 
 
 def cell_text(cycle_ms: int, hb_ports: list[int], ingest: str = "", realtime: bool = False) -> str:
-    base = live.cell_text(None, timing=f"cycle_ms = {cycle_ms}")
+    base = live.cell_text(None, timing=f"cycle_ms = {cycle_ms}", ingest="")
     extra_sources = "".join(f'\n[[sources]]\nid = "{s}"\nrole = "depth"\nintegrity = "hmac"\n'
                             f'key_hex = "{live.CAM_KEY}"\n' for s in SOURCES[1:])
     head, serve = base.split("\n[serve]\n", 1)

@@ -23,7 +23,10 @@ HB_KEY = "7e" * 32
 
 
 def cell_text(hb_port: int | None = None, extra_serve: str = "", timing: str = "", cam_integrity: str = "hmac",
-              restart: str = 'mode = "automatic"\nautomatic_reason = "test cell: the envelope is fenced"') -> str:
+              restart: str = 'mode = "automatic"\nautomatic_reason = "test cell: the envelope is fenced"',
+              ingest: str = "max_queue_ms = 2000\n") -> str:
+    """``ingest``: the [serve.ingest] table's lines. By default datagrams may wait 2 s in the socket buffer, so
+    that a heavily loaded test machine does not shed the very datagrams a test is about."""
     """DESIGN §7's cell, its camera sealed with hmac (a socket source), plus a [serve] section."""
     base = (ROOT / "workcell" / "cells" / "design7.toml").read_text()
     # the camera's own withdrawal, where the bundled cell has one, is decided here by the test instead
@@ -35,6 +38,8 @@ def cell_text(hb_port: int | None = None, extra_serve: str = "", timing: str = "
     if restart and "[restart]" not in base:
         base += f"\n[restart]\n{restart}\n"
     serve = '\n[serve]\nlisten = "127.0.0.1:0"\nmax_datagram_bytes = 16384\n' + extra_serve + "\n"
+    if ingest:
+        serve += "[serve.ingest]\n" + ingest + "\n"
     serve += f'[serve.reset]\nsource = "plc"\nkey_hex = "{RESET_KEY}"\n'
     if hb_port is not None:
         serve += f'[serve.heartbeat]\nsend_to = ["127.0.0.1:{hb_port}"]\nkey_hex = "{HB_KEY}"\nhead_period_ms = 200\n'

@@ -160,7 +160,7 @@ def test_forged_replayed_and_unconfigured_resets_never_reset(running):
 def test_flood_from_one_source_is_rate_limited_counted_and_logged(tmp_path):
     hb = live.HeartbeatListener()
     cell = tmp_path / "cell.toml"
-    cell.write_text(live.cell_text(hb.port, extra_serve="[serve.ingest]\nrate_hz = 50.0\nburst = 5\n"))
+    cell.write_text(live.cell_text(hb.port, ingest="rate_hz = 50.0\nburst = 5\nmax_queue_ms = 2000\n"))
     proc, port = live.start_serve(cell, tmp_path / "log")
     try:
         cam = live.Camera(live.config_of(cell.read_text()), port)
@@ -183,7 +183,7 @@ def test_flood_from_one_source_is_rate_limited_counted_and_logged(tmp_path):
 
 @pytest.mark.parametrize("serve_text, key, rule", [
     ('bogus = 1\n', "serve.bogus", "unknown key"),
-    ('[serve.ingest]\nrate_hz = 0\n', "serve.ingest.rate_hz", "0 never means unlimited"),
+    ('[serve.log]\nrotate_bytes = 10\n', "serve.log.rotate_bytes", "must be 65536"),
     ('[serve.log]\ncommit_ms = 0\n', "serve.log.commit_ms", "0 never means disabled"),
 ])
 def test_serve_section_refusals_name_key_and_rule(tmp_path, serve_text, key, rule):
@@ -382,3 +382,11 @@ def test_the_head_published_in_the_heartbeat_catches_a_rechained_edit(running):
     assert _replay(log, running["cell"]).returncode == 0          # the forger's own head file agrees
     r = _replay(log, running["cell"], "--head", witness["head"], "--records", str(witness["records"]))
     assert r.returncode == 1 and "re-chained" in r.stdout, r.stdout
+
+
+def test_a_zero_rate_is_refused_never_unlimited(tmp_path):
+    cell = tmp_path / "cell.toml"
+    cell.write_text(live.cell_text(None, ingest="rate_hz = 0\n"))
+    r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--log-dir", str(tmp_path / "l"),
+                        "--max-cycles", "1"], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "serve.ingest.rate_hz" in r.stderr and "0 never means unlimited" in r.stderr
