@@ -302,6 +302,7 @@ class DepthChangeAdapter:
         self._z_min, self._z_max = MIN_RANGE_M, float(self.max_change_m)
         self._ref: _Reference | None = None
         self._empty_since_ns: int | None = None
+        self.refresh_blocked = False      # set by perception_adapters.diagnostics while the camera is unfit
         self.hiding_disc_px, self._hiding_block, self._hiding_reach = self._hiding_geometry()
         parallel = intrinsics.width * intrinsics.height >= self.config.parallel_min_px
         self._bands = _RowBands(intrinsics.height, self.config.workers if parallel else 1)
@@ -810,8 +811,9 @@ class DepthChangeAdapter:
         return out
 
     def _maybe_refresh(self, xyz, masks, t_ns: int, anything_reported: bool) -> bool:
-        """Seed 001 §4 reference refresh: only after ``refresh_after_empty_ns`` with nothing reported."""
-        if anything_reported:
+        """Seed 001 §4 reference refresh: only after ``refresh_after_empty_ns`` with nothing reported, and never
+        while a diagnostic finds the camera unfit (a moved camera must not learn its new view as empty)."""
+        if anything_reported or self.refresh_blocked:
             self._empty_since_ns = None
             return False
         if self._empty_since_ns is None or t_ns < self._empty_since_ns:

@@ -33,10 +33,14 @@ def _overlap(a, b) -> bool:
 class HogOnRenders:
     def __init__(self, source: str, cfg, depth, mode: str = "gated", min_person_px: float = 110.0,
                  seed: int = 0):
+        from perception_adapters.diagnostics import DiagnosedPersonDetector, FrozenStream
         from perception_adapters.person_evidence import PersonDetectorAdapter
         self.source, self.cfg, self.depth = source, cfg, depth
-        self.adapter = PersonDetectorAdapter(source, cfg.grid, depth.intrinsics, depth.pose, mode=mode,
-                                             min_person_px=min_person_px)
+        detector = PersonDetectorAdapter(source, cfg.grid, depth.intrinsics, depth.pose, mode=mode,
+                                         min_person_px=min_person_px)
+        # frozen and blinded images leave the detector's coverage (H3), docs/RELIABILITY.md
+        self.adapter = DiagnosedPersonDetector(detector, frozen=FrozenStream(window=3, min_noise=0.25))
+        self._frozen_image = None
         self.rng = np.random.default_rng(seed)
         self.adapter_name = f"opencv-hog-{mode} (person_evidence), min_person_px={min_person_px:g}"
         self.stats = {"frames": 0, "persons_visible": 0, "persons_detected": 0, "false_alarms": 0,
@@ -61,7 +65,23 @@ class HogOnRenders:
         for _, box in people:
             rgb_people.draw_person(image, rgb_people.PersonSprite(box[0] + box[2] / 2, box[1] + box[3],
                                                                   box[3]), self.rng)
-        return image, people
+        # sensor noise over everything drawn: a real image sensor never delivers a noise-free region
+        noisy = image.astype(np.int16) + np.rint(self.rng.normal(0, 1.5, image.shape[:2])).astype(np.int16)[..., None]
+        image = np.clip(noisy, 0, 255).astype(np.uint8)
+        return self._faulty(image), people
+
+    def _faulty(self, image):
+        """The RGB side of the depth camera's sensor fault (a ZED delivers both images, registered)."""
+        fault = getattr(self.depth, "fault", None)
+        if fault != "freeze":
+            self._frozen_image = None
+        if fault == "freeze":
+            if self._frozen_image is None:
+                self._frozen_image = image
+            return self._frozen_image
+        if fault == "cover":                  # a covered lens: black, with the sensor's dark noise
+            return self.rng.integers(0, 3, image.shape, dtype=np.uint8)
+        return image
 
     def detect(self, frame, names, bodies, t_ms: int, depth_snapshot):
         """-> the adapter's snapshot (boxes for the depth claim, its own claim)."""

@@ -100,6 +100,30 @@ def _replaying(scen: Scenario, source: str, t: int):
     return None
 
 
+def _sensor_fault(scen: Scenario, source: str, t: int):
+    """The camera fault active at t (freeze, cover, bump), as the depth sensor takes it; None when healthy."""
+    for f in scen.faults:
+        if f["kind"] in ("freeze", "cover", "bump") and f["source"] == source \
+                and f["from_ms"] <= t < f.get("to_ms", 1 << 62):
+            return ("bump", float(f["yaw_deg"]), float(f["pitch_deg"])) if f["kind"] == "bump" else f["kind"]
+    return None
+
+
+def _stuck_tags(scen: Scenario, source: str, t: int) -> set:
+    return {f["tag"] for f in scen.faults if f["kind"] == "tag_stuck" and f["source"] == source
+            and f["from_ms"] <= t < f.get("to_ms", 1 << 62)}
+
+
+def _diagnostic_notes(sensors: dict, seen: dict, t: int, writer) -> None:
+    """Each change of an adapter's diagnostic verdict goes to the audit log as a note (why coverage or a tag
+    reading was withdrawn): perception_adapters/diagnostics.py."""
+    for name, why in sensors.items():
+        if why != seen.get(name, ""):
+            seen[name] = why
+            if writer:
+                writer.note(t * MS, f"diagnostic {name}: {why or 'healthy'}")
+
+
 def _gate_extra(scen: Scenario, t: int) -> int:
     return sum(int(f.get("count", 1)) for f in scen.faults
                if f["kind"] == "gate_extra" and f["from_ms"] <= t < f.get("to_ms", 1 << 62))
@@ -193,6 +217,7 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
     notes = {f["from_ms"]: f for f in scen.faults}
     total = scen.duration_ms
     next_progress = 0.0
+    diagnosis: dict[str, str] = {}
 
     def submit_all(t: int):
         nonlocal pending
@@ -237,6 +262,7 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
                     claim = history[k]
             elif name in depth:
                 sensor = depth[name]
+                sensor.fault = _sensor_fault(scen, name, t)
                 seen_bodies = bodies + ([_AgvBody(agv)] if agv is not None else [])
                 frame, names = sensor.render(seen_bodies, t)
                 boxes = []
@@ -256,6 +282,10 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
                                             detector.claim(t * MS, detector_seq, floor_pts)))
                             order += 1
                     claim = sensor.claim(frame, t * MS, boxes)
+                found = {name: "; ".join(f.why for f in sensor.findings())}
+                if detector is not None and detector.depth is sensor and hasattr(detector, "adapter"):
+                    found[detector.source] = "; ".join(f.why for f in detector.adapter.findings if not f.healthy)
+                _diagnostic_notes(found, diagnosis, t, writer)
             elif name in stereo:
                 sensor = stereo[name]
                 shapes = [(b.footprint(t), b.size[2]) for b in bodies]
@@ -265,9 +295,12 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
                 claim = sensor.claim(sensor.boxes_of(shapes), t * MS, src.seq)
             elif rtls is not None and name == rtls.source:
                 src.seq += 1
+                rtls.stuck_fault = _stuck_tags(scen, name, t)
                 readings = rtls.readings(bodies, t)
-                last_tags = readings
                 claim = rtls.claim(t * MS, src.seq, readings)
+                last_tags = [r for r in readings if r[0] not in rtls.stuck_tags]
+                _diagnostic_notes({name: ", ".join(f"tag {tag} stuck" for tag in rtls.stuck_tags)},
+                                  diagnosis, t, writer)
             elif gate is not None and name == gate.source:
                 src.seq += 1
                 inside = sum(1 for b in bodies if b.kind == "person")

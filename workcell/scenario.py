@@ -70,6 +70,37 @@ class Scenario:
     raw: dict = field(repr=False, default_factory=dict)
 
 
+# [[faults]] kinds and the keys each takes besides from_ms / to_ms (docs/SCENARIOS.md "Faults")
+FAULT_KINDS = {
+    "silence": {"source"},                 # the source produces nothing
+    "replay": {"source"},                  # a tag stream re-sends old claims
+    "gate_extra": {"count"},               # the gate counts people who are not there
+    "freeze": {"source"},                  # a depth camera (and its RGB image) re-sends its last frame, re-stamped
+    "cover": {"source"},                   # the lens is covered: no depth, a black image
+    "bump": {"source", "yaw_deg", "pitch_deg"},  # the camera is knocked out of its commissioned pose
+    "tag_stuck": {"source", "tag"},        # an RTLS tag's reading stops moving
+}
+
+
+def _check_faults(fname: str, faults) -> None:
+    """Every fault names a known kind and only the keys it takes: a typo never silently injects nothing."""
+    if not isinstance(faults, list):
+        raise ScenarioError(fname, "faults", "must be a list of [[faults]]")
+    for i, f in enumerate(faults):
+        kind = f.get("kind") if isinstance(f, dict) else None
+        if kind not in FAULT_KINDS:
+            raise ScenarioError(fname, f"faults[{i}].kind", f"must be one of {sorted(FAULT_KINDS)}")
+        allowed = FAULT_KINDS[kind] | {"kind", "from_ms", "to_ms"}
+        unknown = sorted(set(f) - allowed)
+        if unknown:
+            raise ScenarioError(fname, f"faults[{i}].{unknown[0]}", f"unknown key for a {kind!r} fault")
+        if not isinstance(f.get("from_ms"), int):
+            raise ScenarioError(fname, f"faults[{i}].from_ms", "is required (integer ms)")
+        for key in FAULT_KINDS[kind] - {"count"}:
+            if key not in f:
+                raise ScenarioError(fname, f"faults[{i}].{key}", "is required")
+
+
 def _merge(base: dict, over: dict) -> dict:
     out = copy.deepcopy(base)
     for k, v in over.items():
@@ -150,6 +181,7 @@ def load(path: Path | str) -> Scenario:
             raise ScenarioError(fname, f"expect[{i}].op", "must be '==', '>=' or '<='")
         expects.append(Expectation(str(e["from"]), str(e["to"]), state, op, bool(e.get("all", True)),
                                    e.get("reason"), e.get("why", ""), tuple(e.get("never_touch", ()))))
+    _check_faults(fname, data.get("faults", []))
     seq = data.get("expect_sequence", {}).get("states")
     scen = Scenario(path, sc["name"], sc.get("title", sc["name"]), sc.get("reference", ""), cell_file, cell_dict,
                     config, int(sc["duration_ms"]), int(sc.get("seed", 0)), int(clock.get("decide_ms", 50)),

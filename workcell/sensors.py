@@ -17,6 +17,7 @@ position), exactly as the real devices report it.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -83,17 +84,54 @@ class DepthSensor:
         self.room = room
         self.rng = np.random.default_rng(seed)
         mx, my = cfg.machine_position
-        self.adapter = DepthChangeAdapter(source, cfg.grid, self.intrinsics, self.pose, robot_centre=(mx, my, 0.0))
+        from perception_adapters.diagnostics import DiagnosedDepth, FrozenStream
+        adapter = DepthChangeAdapter(source, cfg.grid, self.intrinsics, self.pose, robot_centre=(mx, my, 0.0))
         reference = [self.camera.render(room, [], rng=self.rng).xyz for _ in range(3)]
-        self.adapter.record_reference(reference)
+        adapter.record_reference(reference)
+        # the sensor-fault stages (frozen, moved, blinded) every depth claim goes through (FMEA, docs/RELIABILITY.md)
+        self.adapter = DiagnosedDepth(adapter, frozen=FrozenStream(window=3))
+        self.mount = mount
+        self.fault = None                 # "freeze" | "cover" | ("bump", yaw_deg, pitch_deg), set by the pipeline
+        self._frozen_frame = None
+        self._bumped_camera = None
         self.last_frame = None
         self.last_names: list[str] = []
 
     def render(self, bodies, t_ms: float):
         scene, names = _scene_of(bodies, t_ms, self.sim)
-        frame = self.camera.render(self.room, scene, rng=self.rng)
+        frame = self._faulty_camera().render(self.room, scene, rng=self.rng)
+        frame = self._faulty_frame(frame)
         self.last_frame, self.last_names = frame, names
         return frame, names
+
+    # --- sensor faults the black channel cannot see (scenario [[faults]]: freeze, cover, bump) ------------------
+    def _faulty_camera(self):
+        if not (isinstance(self.fault, tuple) and self.fault[0] == "bump"):
+            self._bumped_camera = None
+            return self.camera
+        if self._bumped_camera is None:
+            from perception_adapters.camera_pose import CameraPose
+            m = self.mount
+            pose = CameraPose.looking((m.x, m.y, m.height), math.radians(m.yaw_deg + self.fault[1]),
+                                      math.radians(m.pitch_deg + self.fault[2]))
+            self._bumped_camera = self.sim.DepthCamera(self.intrinsics, pose, self.noise)
+        return self._bumped_camera
+
+    def _faulty_frame(self, frame):
+        if self.fault != "freeze":
+            self._frozen_frame = None
+        if self.fault == "freeze":            # a stuck pipeline re-sends its last frame with fresh times
+            if self._frozen_frame is None:
+                self._frozen_frame = frame
+            return self._frozen_frame
+        if self.fault == "cover":             # the lens covered: nothing measured
+            xyz = np.full_like(frame.xyz, np.nan)
+            return dataclasses.replace(frame, xyz=xyz)
+        return frame
+
+    def findings(self) -> list:
+        from perception_adapters.diagnostics import unhealthy
+        return unhealthy(self.adapter.findings)
 
     def claim(self, frame, t_ns: int, human_boxes=()) -> dict:
         snap = self.adapter.process(frame.xyz, t_ns, human_boxes)
@@ -222,6 +260,11 @@ class RtlsSensor:
         self.period_ms = 1000.0 / self.rate_hz
         self.origin = tuple(rtls_origin)
         self.rng = np.random.default_rng(seed)
+        from perception_adapters.diagnostics import StuckTag
+        self.stuck = StuckTag(window=5)       # a tag whose readings repeat exactly is dropped (docs/RELIABILITY.md)
+        self.stuck_tags: list[str] = []
+        self.stuck_fault: set[str] = set()    # tags the scenario freezes (fault "tag_stuck")
+        self._held: dict[str, tuple] = {}
 
     def readings(self, bodies, t_ms: float):
         out = []
@@ -245,6 +288,11 @@ class RtlsSensor:
         return out
 
     def claim(self, t_ns: int, seq: int, readings) -> dict:
+        readings = [self._held.setdefault(r[0], r) if r[0] in self.stuck_fault else r for r in readings]
+        for tag in list(self._held):
+            if tag not in self.stuck_fault:
+                del self._held[tag]
+        readings, self.stuck_tags = self.stuck.filter(readings)
         grid = self.cfg.grid
         clipped = [(tag, min(max(x, grid.xmin), grid.xmax), min(max(y, grid.ymin), grid.ymax), d)
                    for tag, x, y, d in readings]
