@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean
+.PHONY: demo test bench bench-perception bench-diagnostics mutation proofs table docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,9 @@ bench: $(STAMP)
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py
+
+bench-diagnostics: $(STAMP)
+	$(PY) benchmarks/bench_diagnostics.py
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"

@@ -24,7 +24,8 @@ Stages, each small and tested on its own (tests/perception_adapters/test_diagnos
 * ``StuckTag``: an RTLS tag whose readings repeat exactly over a window: dropped until it moves again (UWB readings
   always scatter, seed 001 Table 3).
 
-``DiagnosedDepth`` and ``DiagnosedPersonDetector`` wrap the seed 001 adapters with these stages; every adapter the
+``DiagnosedDepth`` and ``DiagnosedPersonDetector`` wrap the seed 001 adapters with these stages,
+``withdraw_from_claim`` applies them to a finished claim (the stereo head); every adapter the
 workcell runs goes through them, and their ``findings`` say which stage withdrew what and why (the simulator writes
 them to the audit log as notes; a live adapter process prints them).
 """
@@ -33,12 +34,13 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from models.grid import format_mask
 
 __all__ = ["Finding", "FrozenStream", "StaticStructure", "InvalidFraction", "BlindedImage", "StuckTag",
-           "DiagnosedDepth", "DiagnosedPersonDetector", "person_boxes", "unhealthy"]
+           "DiagnosedDepth", "DiagnosedPersonDetector", "person_boxes", "unhealthy", "withdraw_from_claim"]
 
 
 @dataclass(frozen=True)
@@ -207,8 +209,9 @@ def person_boxes(grid, intrinsics, pose, height_m: float = 1.5, radius_m: float 
 
 class BlindedImage:
     """RGB: blocks of ``block`` x ``block`` pixels too dark (mean < ``dark``), too bright (mean > ``bright``) or
-    without texture (standard deviation < ``min_texture``: below any real sensor's noise) are blind; a cell whose person box is more than
-    ``max_blind_fraction`` blind leaves the detector's coverage."""
+    without texture (standard deviation < ``min_texture``: below any real sensor's noise) are blind; a cell whose
+    person box is more than ``max_blind_fraction`` blind leaves the detector's coverage. Boxes are widened to whole
+    blocks, so a block only partly in a box counts wholly: more blind area, never less."""
 
     def __init__(self, boxes: np.ndarray, block: int = 8, dark: float = 12.0, bright: float = 243.0,
                  min_texture: float = 1.0, max_blind_fraction: float = 0.5, name: str = "blinded") -> None:
@@ -217,33 +220,42 @@ class BlindedImage:
         self.boxes = np.asarray(boxes, dtype=np.int64)
         self.block, self.dark, self.bright = int(block), float(dark), float(bright)
         self.min_texture, self.max_blind_fraction, self.name = float(min_texture), float(max_blind_fraction), name
+        b = self.block
+        u0, v0, u1, v1 = self.boxes.T
+        self._block_boxes = np.column_stack([u0 // b, v0 // b, -(-u1 // b), -(-v1 // b)])
+        self._has_box = (u1 > u0) & (v1 > v0)
 
-    def blind_pixels(self, image: np.ndarray) -> np.ndarray:
-        gray = np.asarray(image, dtype=np.float32)
+    def blind_blocks(self, image: np.ndarray) -> np.ndarray:
+        """Per block (rows x cols of blocks), True where it is blind."""
+        gray = np.asarray(image)
         if gray.ndim == 3:
-            gray = gray.mean(axis=2)
+            gray = gray.mean(axis=2, dtype=np.float32)
+        gray = gray.astype(np.float32, copy=False)
         h, w = gray.shape
         b = self.block
         hb, wb = -(-h // b), -(-w // b)
-        padded = np.pad(gray, ((0, hb * b - h), (0, wb * b - w)), mode="edge").reshape(hb, b, wb, b)
-        mean, std = padded.mean(axis=(1, 3)), padded.std(axis=(1, 3))
-        blind = (mean < self.dark) | (mean > self.bright) | (std < self.min_texture)
-        return np.repeat(np.repeat(blind, b, axis=0), b, axis=1)[:h, :w]
+        if (hb * b, wb * b) != (h, w):
+            gray = np.pad(gray, ((0, hb * b - h), (0, wb * b - w)), mode="edge")
+        # block means by area averaging (an exact b x b mean, the image being padded to whole blocks)
+        mean = cv2.resize(gray, (wb, hb), interpolation=cv2.INTER_AREA)
+        mean_sq = cv2.resize(gray * gray, (wb, hb), interpolation=cv2.INTER_AREA)
+        std = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0))
+        return (mean < self.dark) | (mean > self.bright) | (std < self.min_texture)
 
     def observe(self, image: np.ndarray) -> Finding:
-        blind = self.blind_pixels(image)
+        blind = self.blind_blocks(image)
         integral = np.pad(blind.astype(np.int64).cumsum(0).cumsum(1), ((1, 0), (1, 0)))
-        u0, v0, u1, v1 = self.boxes.T
-        area = (u1 - u0) * (v1 - v0)
-        count = integral[v1, u1] - integral[v0, u1] - integral[v1, u0] + integral[v0, u0]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            lost = (area > 0) & (count > self.max_blind_fraction * area)
+        hb, wb = blind.shape
+        c0, r0, c1, r1 = self._block_boxes.T
+        c1, r1 = np.minimum(c1, wb), np.minimum(r1, hb)
+        area = np.maximum(c1 - c0, 0) * np.maximum(r1 - r0, 0)
+        count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+        lost = self._has_box & (area > 0) & (count > self.max_blind_fraction * area)
         if not lost.any():
             return _healthy(self.name)
         mask = int.from_bytes(np.packbits(lost.astype(np.uint8), bitorder="little").tobytes(), "little")
-        share = float(blind.mean())
-        return Finding(self.name, False, f"blinded: {share:.0%} of the image too dark, too bright or without "
-                                         f"texture; {int(lost.sum())} cells withdrawn", lost_cells=mask)
+        return Finding(self.name, False, f"blinded: {float(blind.mean()):.0%} of the image too dark, too bright or "
+                                         f"without texture; {int(lost.sum())} cells withdrawn", lost_cells=mask)
 
 
 # --- a stuck RTLS tag ---------------------------------------------------------------------------------------------
@@ -285,6 +297,19 @@ def _apply(coverage: int, findings) -> int:
 
 def unhealthy(findings) -> list[Finding]:
     return [f for f in findings if not f.healthy]
+
+
+def withdraw_from_claim(claim: dict, findings, grid) -> dict:
+    """An ``objects`` claim with the coverage the findings withdraw removed (and, when all of it goes, its objects
+    too: see ``DiagnosedDepth``). For adapters whose claim is built in one step (stereo, omni)."""
+    bad = unhealthy(findings)
+    if not bad:
+        return claim
+    body = claim["body"]
+    body["coverage"] = format_mask(_apply(grid.parse_mask(body["coverage"]), bad))
+    if any(f.all_lost for f in bad):
+        body["objects"] = []
+    return claim
 
 
 class DiagnosedDepth:

@@ -336,12 +336,17 @@ class StereoSensor:
         self.frame = 0
         refs = [stereo_scene.render_pair(self.rig, [], seed=seed, noise_seed=seed + 1000 + i) for i in range(2)]
         self.monitor.capture_reference([(r.left, r.right) for r in refs])
+        from perception_adapters.diagnostics import FrozenStream
+        self.frozen = FrozenStream(window=3, min_noise=0.25)   # a stuck stereo head claims nothing (RELIABILITY.md)
+        self.findings: tuple = ()
 
     def claim(self, boxes, t_ns: int, seq: int) -> dict:
+        from perception_adapters.diagnostics import withdraw_from_claim
         self.frame += 1
         pair = self.sim.render_pair(self.rig, boxes, seed=self.seed, noise_seed=self.seed + 7 + self.frame)
+        self.findings = (self.frozen.observe(pair.left),)
         result = self.monitor.process(pair.left, pair.right, t_ns, seq)
-        return _seal(self.cfg, result.claim)
+        return _seal(self.cfg, withdraw_from_claim(result.claim, self.findings, self.cfg.grid))
 
     def boxes_of(self, footprints_heights):
         out = []

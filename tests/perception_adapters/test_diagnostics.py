@@ -147,6 +147,7 @@ def test_a_half_covered_image_withdraws_the_cells_seen_through_the_covered_half(
         u0, v0, u1, v1 = boxes[cell_index]
         if u1 <= u0 or v1 <= v0:
             continue
+        u0, u1 = (u0 // 8) * 8, -(-u1 // 8) * 8       # boxes count in whole 8 px blocks (documented)
         covered_share = max(0, min(u1, edge) - u0) / (u1 - u0)
         if covered_share > 0.6:
             assert (lost >> cell_index) & 1, cell_index
@@ -274,3 +275,19 @@ def test_without_the_stage_a_frozen_empty_frame_would_claim_the_whole_view_clear
         diagnosed_claim = diagnosed.process(empty, t).claim
     assert cell.grid.parse_mask(bare_claim["body"]["coverage"]) != 0 and bare_claim["body"]["objects"] == []
     assert cell.grid.parse_mask(diagnosed_claim["body"]["coverage"]) == 0
+
+
+def test_withdraw_from_claim_removes_only_what_the_findings_withdraw(cell):
+    from kernel import wire
+    from perception_adapters.diagnostics import Finding, withdraw_from_claim
+    g = cell.grid
+    full = g.full_mask
+    entry = wire.object_entry("o1", [[0.0, 2.0], [0.4, 2.0], [0.4, 2.4]], "unknown")
+    claim = wire.objects_claim("st1", 0, 1, 100, g.format_mask(full) if hasattr(g, "format_mask") else
+                               __import__("models.grid", fromlist=["format_mask"]).format_mask(full), [entry])
+    healthy = withdraw_from_claim(dict(claim, body=dict(claim["body"])), [Finding("frozen", True)], g)
+    assert g.parse_mask(healthy["body"]["coverage"]) == full and healthy["body"]["objects"] == [entry]
+    part = withdraw_from_claim(dict(claim, body=dict(claim["body"])), [Finding("blinded", False, "x", lost_cells=0b1011)], g)
+    assert g.parse_mask(part["body"]["coverage"]) == full & ~0b1011 and part["body"]["objects"] == [entry]
+    gone = withdraw_from_claim(dict(claim, body=dict(claim["body"])), [Finding("frozen", False, "x", all_lost=True)], g)
+    assert g.parse_mask(gone["body"]["coverage"]) == 0 and gone["body"]["objects"] == []
