@@ -76,6 +76,8 @@ class FrozenStream:
     seen the stream is unproven, and unproven is not healthy.
     """
 
+    SUBSAMPLE_ABOVE_PX = 100_000
+
     def __init__(self, window: int = 5, min_noise: float = 1e-4, name: str = "frozen") -> None:
         if not isinstance(window, int) or isinstance(window, bool) or window < 2:
             raise ValueError("window must be an integer >= 2 frames")
@@ -86,12 +88,15 @@ class FrozenStream:
         self._changes: deque = deque(maxlen=window - 1)
 
     def observe(self, frame: np.ndarray) -> Finding:
-        current = np.asarray(frame, dtype=np.float32)
+        current = np.asarray(frame)
+        if current.size > self.SUBSAMPLE_ABOVE_PX:   # every second row and column: the mean is as telling
+            current = current[::2, ::2]
+        current = current.astype(np.float32)        # always a copy: the caller may reuse its buffer
         if self._previous is not None and self._previous.shape == current.shape:
             self._changes.append(self._mean_change(self._previous, current))
         elif self._previous is not None:
             self._changes.clear()                  # a new frame size starts a new stream
-        self._previous = current.copy()
+        self._previous = current
         if len(self._changes) < self.window - 1:
             return _withdraw_all(self.name, f"unproven: {len(self._changes) + 1} of {self.window} frames seen")
         noisiest = max(self._changes)
