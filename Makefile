@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -42,6 +42,9 @@ crash-live: $(STAMP)
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py
+
+bench-diagnostics: $(STAMP)
+	$(PY) benchmarks/bench_diagnostics.py
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
