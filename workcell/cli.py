@@ -206,6 +206,33 @@ def cmd_check_config(ns) -> int:
     return 0
 
 
+# --- live cell: adapters as processes, recordings, the simulated RTLS and its OPC UA bridge ------------------------
+def cmd_record(ns) -> int:
+    from workcell import scenario
+    from workcell.record import RecordError, describe, record, size_bytes
+    try:
+        index = record(ns.scenario, ns.out)
+    except (RecordError, scenario.ScenarioError) as exc:
+        _err(str(exc))
+        return 2
+    print(f"{describe(index)}; {size_bytes(Path(ns.out)) / 1e6:.1f} MB in {Path(ns.out).resolve()}")
+    return 0
+
+
+def _add_live_parsers(sub) -> None:
+    from workcell.adapters_live import main as adapters_main
+    adapters_main.add_parser(sub)
+    rec = sub.add_parser("record", help="write a bundled scenario's sensor renders as a recording for adapters")
+    rec.add_argument("scenario")
+    rec.add_argument("--out", required=True, help="a new directory (an existing recording is never overwritten)")
+    rec.set_defaults(fn=cmd_record)
+    try:
+        from workcell import rtls_opcua
+    except ImportError:
+        return
+    rtls_opcua.add_parsers(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="safeconfirm", description="safety-confirmation arbiter: simulated cells, "
                                 "audit logs, replay, proofs")
@@ -236,6 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check-config", help="validate a cell configuration and print its ISO 13855 zone sizing")
     c.add_argument("config")
     c.set_defaults(fn=cmd_check_config)
+    _add_live_parsers(sub)
     return p
 
 

@@ -1,0 +1,279 @@
+"""One small loop per adapter kind: take a frame, stamp it with the host clock, let the (untrusted) perception adapter
+make its claim, seal it, send it. Nothing here judges anything; every value is checked again by the kernel.
+
+Every loop is bounded by its input (the recording's frames, ``--frames`` for a camera) and every wait by a timeout.
+A frame that cannot be read is counted and skipped (the source's silence then reads as danger in the kernel); a
+claim that cannot be sent is counted (the kernel sees the gap).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+
+from workcell.adapters_live import snapshots as snapshot_channel
+from workcell.adapters_live.recording import (Pacer, Recording, RecordingError, VideoFrames, intrinsics_of,
+                                              load_depth, load_image, pose_of)
+from workcell.adapters_live.transport import ClaimStamper, UdpSender, new_epoch
+
+now_ns = time.monotonic_ns          # DESIGN §8 "One clock": the host's monotonic clock, as serve's
+
+
+@dataclass
+class LoopStats:
+    frames: int = 0
+    sent: int = 0
+    unreadable: int = 0
+    errors: list = field(default_factory=list)
+
+    def fail(self, text: str) -> None:
+        self.unreadable += 1
+        if len(self.errors) < 20:
+            self.errors.append(text)
+        sys.stderr.write(f"safeconfirm adapter: {text}\n")
+
+
+@dataclass
+class Context:
+    """What every loop gets: the cell configuration, its source id, the destination, pacing and limits."""
+
+    cfg: object
+    source: str
+    sender: UdpSender
+    rate: str = "native"
+    max_frames: int | None = None
+    epoch: int | None = None
+    log: object = None                # a callable(str) for progress lines, or None
+    on_claim: object = None           # a callable(frame_index, sealed_claim) (benchmarks, tests)
+
+    def stamper(self, kind: str) -> ClaimStamper:
+        epoch = self.epoch if self.epoch is not None else new_epoch()
+        st = ClaimStamper(self.cfg, self.source, epoch, kind)
+        if st.withdrawn:
+            sys.stderr.write(f"safeconfirm adapter: warning: {st.withdrawn}\n")
+        if self.log:
+            self.log(f"{self.source}: epoch {epoch}, integrity {st.source.integrity}, sending to "
+                     f"{self.sender.address}")
+        return st
+
+    def send(self, stamper: ClaimStamper, claim: dict, stats: LoopStats, index: int) -> None:
+        sealed = stamper.stamp(claim)
+        if self.sender.send(sealed):
+            stats.sent += 1
+        if self.on_claim:
+            self.on_claim(index, sealed)
+
+
+def _limit(frames, max_frames):
+    return frames if max_frames is None else frames[:max_frames]
+
+
+# --- depth change (seed 001 §3.2) ------------------------------------------------------------------------------------
+def depth_adapter(rec: Recording, stream_name: str, cfg, source: str):
+    from perception_adapters.depth_change import DepthChangeAdapter
+    stream = rec.stream(stream_name)
+    intr, pose = intrinsics_of(stream, rec.where), pose_of(stream, rec.where)
+    robot = tuple(stream.get("robot_centre", (*cfg.machine_position, 0.0)))
+    adapter = DepthChangeAdapter(source, cfg.grid, intr, pose, robot_centre=robot)
+    refs = stream.get("reference") or []
+    if not refs:
+        raise RecordingError(rec.where, f"streams.{stream_name}.reference", "a depth stream needs its empty-room "
+                                                                           "reference frames")
+    adapter.record_reference([intr.xyz_from_depth(load_depth(rec.path(r), intr.width, intr.height)) for r in refs])
+    return adapter, intr
+
+
+def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None) -> LoopStats:
+    """Depth frames -> ``objects`` claims; optionally each snapshot to a gated person detector process."""
+    adapter, intr = depth_adapter(rec, stream_name, ctx.cfg, ctx.source)
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), Pacer(ctx.rate)
+    side = UdpSender(snapshots_to) if snapshots_to else None
+    for frame in _limit(rec.frames(stream_name), ctx.max_frames):
+        pacer.wait_for(frame.t_ms)
+        t_ns = now_ns()                                   # sampling: the frame is taken now
+        try:
+            depth = load_depth(rec.path(frame.entry["file"]), intr.width, intr.height)
+        except (ValueError, KeyError) as exc:
+            stats.fail(str(exc))
+            continue
+        stats.frames += 1
+        snap = adapter.analyse(intr.xyz_from_depth(depth), t_ns)
+        if side is not None:                             # the person detector starts while we seal and send
+            side.send_bytes(snapshot_channel.encode(frame.index, snap))
+        ctx.send(stamper, adapter.claim(snap), stats, frame.index)
+    return stats
+
+
+# --- HOG person evidence (seed 001 §3.3, Algorithm 2) ----------------------------------------------------------------
+def _person_adapter(cfg, source: str, stream: dict, intr, pose, mode: str | None, min_person_px: float | None):
+    from perception_adapters.person_evidence import PersonDetectorAdapter
+    return PersonDetectorAdapter(source, cfg.grid, intr, pose, mode=mode or stream.get("hog_mode", "gated"),
+                                 min_person_px=float(min_person_px or stream.get("min_person_px", 110)))
+
+
+def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, mode=None, min_person_px=None,
+                      idle_timeout_s: float = 10.0) -> LoopStats:
+    """RGB frames of a recording, driven by the depth process's snapshots: each snapshot names its frame, whose RGB
+    image (the same capture) is searched around its blobs; the claim carries the frame's sampling time."""
+    stream = rec.stream(stream_name)
+    camera = rec.stream(stream["camera"])
+    intr, pose = intrinsics_of(camera, rec.where), pose_of(camera, rec.where)
+    adapter = _person_adapter(ctx.cfg, ctx.source, stream, intr, pose, mode, min_person_px)
+    by_depth_frame = {f.entry.get("depth_frame", f.index): f for f in rec.frames(stream_name)}
+    last = max(by_depth_frame) if by_depth_frame else -1
+    if ctx.max_frames is not None:
+        last = min(last, ctx.max_frames - 1)
+    stamper, stats = ctx.stamper("objects"), LoopStats()
+    for _ in range(len(by_depth_frame) * 4 + 10):        # bounded: at most a few datagrams per frame
+        view = receiver.receive(idle_timeout_s)
+        if view is None:
+            break                                         # the depth process ended (or is silent): stop
+        frame = by_depth_frame.get(view.frame)
+        if frame is None:
+            continue
+        try:
+            image = load_image(rec.path(frame.entry["file"]), intr.width, intr.height)
+        except (ValueError, KeyError) as exc:
+            stats.fail(str(exc))
+            continue
+        stats.frames += 1
+        psnap = adapter.process(image, view.t_ns, view)
+        ctx.send(stamper, psnap.claim, stats, view.frame)
+        if view.frame >= last:
+            break
+    return stats
+
+
+def run_hog_capture(ctx: Context, video: VideoFrames, cfg_stream: dict, camera: dict, receiver=None, mode=None,
+                    min_person_px=None, max_snapshot_age_ms: int = 100, max_frames: int = 100_000) -> LoopStats:
+    """RGB frames from OpenCV VideoCapture (a camera with ``--device N``, or a video file), stamped when read.
+    Gating uses the newest depth snapshot no older than ``max_snapshot_age_ms``; without one the adapter searches
+    nothing it cannot bound and claims no coverage (stricter)."""
+    intr, pose = intrinsics_of(camera), pose_of(camera)
+    adapter = _person_adapter(ctx.cfg, ctx.source, cfg_stream, intr, pose, mode, min_person_px)
+    stamper, stats = ctx.stamper("objects"), LoopStats()
+    newest = None
+    limit = min(ctx.max_frames or max_frames, max_frames)
+    for index in range(limit):
+        image = video.read()
+        t_ns = now_ns()
+        if image is None:
+            break
+        stats.frames += 1
+        if receiver is not None:
+            newest = receiver.newest() or newest
+        depth = newest if newest is not None and t_ns - newest.t_ns <= max_snapshot_age_ms * 1_000_000 else None
+        psnap = adapter.process(image, t_ns, depth)
+        ctx.send(stamper, psnap.claim, stats, index)
+    return stats
+
+
+# --- entry/exit gate (seed 000 §3.4) ---------------------------------------------------------------------------------
+def run_gate(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
+    """Gate events of a recording; a people-count claim every ``period_ms`` (hmac, from the cell's key)."""
+    from perception_adapters.people_gate import GateCountError, GateEvent, PeopleGate
+    stream = rec.stream(stream_name)
+    src = ctx.cfg.source(ctx.source)
+    if src is None or src.key is None:
+        raise RecordingError(rec.where, "feeds", f"gate source {ctx.source!r} needs an hmac key in the cell file")
+    gate = PeopleGate(ctx.source, src.key, max_people=ctx.cfg.limits.max_people)
+    events = rec.frames(stream_name)
+    period, phase = int(stream.get("period_ms", 100)), int(stream.get("phase_ms", 0))
+    end_ms = int(rec.data.get("duration_ms", 0))
+    stamper, stats, pacer = ctx.stamper("people_count"), LoopStats(), Pacer(ctx.rate)
+    k, ticks = 0, range(phase, end_ms + 1, period)
+    for index, tick in enumerate(_limit(list(ticks), ctx.max_frames)):
+        pacer.wait_for(tick)
+        t_ns = now_ns()
+        while k < len(events) and events[k].t_ms <= tick:
+            e = events[k].entry["event"]
+            gate.record(GateEvent(t_ns, e["direction"], e.get("tag")))
+            k += 1
+        try:
+            claim = gate.claim(t_ns)
+        except GateCountError as exc:            # an undefined count: no claim (the kernel reads silence, C2)
+            stats.fail(f"gate count undefined: {exc}")
+            continue
+        stats.frames += 1
+        ctx.send(stamper, claim, stats, index)
+    return stats
+
+
+# --- RTLS tag readings -> cell frame (seed 001 §3.4) -----------------------------------------------------------------
+def run_rtls(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
+    """RTLS-frame readings of a recording (``readings.jsonl``), each batch taken at its time, converted to the cell
+    frame and filtered by ``perception_adapters.rtls``; one ``tags`` claim per batch."""
+    from perception_adapters.rtls import RtlsAdapter, RtlsConfig, RtlsToCell
+    stream = rec.stream(stream_name)
+    tc = stream.get("to_cell", {})
+    adapter = RtlsAdapter(ctx.source, RtlsToCell(float(tc.get("yaw_rad", 0.0)), float(tc.get("tx", 0.0)),
+                                                 float(tc.get("ty", 0.0))),
+                          RtlsConfig(dispersion_m=float(stream.get("dispersion_m", 0.2))), grid=ctx.cfg.grid)
+    batches = _reading_batches(rec, stream)
+    stamper, stats, pacer = ctx.stamper("tags"), LoopStats(), Pacer(ctx.rate)
+    for index, (t_ms, readings) in enumerate(_limit(batches, ctx.max_frames)):
+        pacer.wait_for(t_ms)
+        t_ns = now_ns()
+        for r in readings:
+            adapter.add(r["tag"], t_ns, float(r["x"]), float(r["y"]))
+        stats.frames += 1
+        ctx.send(stamper, adapter.snapshot(t_ns), stats, index)
+    return stats
+
+
+def _reading_batches(rec: Recording, stream: dict) -> list[tuple[int, list[dict]]]:
+    path = rec.path(stream.get("readings", ""), "readings")
+    batches: dict[int, list[dict]] = {}
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise RecordingError(str(path), "<file>", f"cannot read tag readings: {exc.strerror}") from None
+    for n, line in enumerate(lines[:1_000_000]):
+        try:
+            r = json.loads(line)
+            t = int(r["t_ms"])
+            float(r["x"]), float(r["y"]), str(r["tag"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise RecordingError(str(path), f"line {n + 1}", f"needs t_ms, tag, x, y ({exc})") from None
+        batches.setdefault(t, []).append(r)
+    return sorted(batches.items())
+
+
+# --- ceiling stereo head (seed 000 §3) -------------------------------------------------------------------------------
+def run_stereo(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
+    """Left/right image pairs -> ``perception_adapters.stereo.StereoMonitor`` claims. The stream gives the rectified
+    head (``focal_px``, ``baseline_m``, ``width``, ``height``, ``pose``: position, target or rotation) and the
+    empty-scene reference pairs; each frame entry has ``file`` (left) and ``right``."""
+    from models.stereo_geometry import StereoPose
+    from perception_adapters import stereo
+    stream = rec.stream(stream_name)
+    try:
+        p = stream["pose"]
+        pose = StereoPose(tuple(tuple(float(v) for v in row) for row in p["rotation"]),
+                          tuple(float(v) for v in p["position"]))
+        camera = stereo.StereoCamera(float(stream["focal_px"]), float(stream["baseline_m"]), int(stream["width"]),
+                                     int(stream["height"]), pose)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise RecordingError(rec.where, f"streams.{stream_name}", f"a stereo stream needs focal_px, baseline_m, "
+                                                                 f"width, height, pose ({exc})") from None
+    monitor = stereo.StereoMonitor(camera, ctx.cfg.grid, ctx.source,
+                                   matcher=stereo.MatcherSettings(num_disparities=int(stream.get("num_disparities",
+                                                                                                 32))))
+    w, h = camera.width, camera.height
+    monitor.capture_reference([(load_image(rec.path(a), w, h), load_image(rec.path(b), w, h))
+                               for a, b in stream.get("reference", [])])
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), Pacer(ctx.rate)
+    for frame in _limit(rec.frames(stream_name), ctx.max_frames):
+        pacer.wait_for(frame.t_ms)
+        t_ns = now_ns()
+        try:
+            left = load_image(rec.path(frame.entry["file"]), w, h)
+            right = load_image(rec.path(frame.entry["right"], "right"), w, h)
+        except (ValueError, KeyError) as exc:
+            stats.fail(str(exc))
+            continue
+        stats.frames += 1
+        result = monitor.process(left, right, t_ns, stamper.seq)
+        ctx.send(stamper, result.claim, stats, frame.index)
+    return stats
