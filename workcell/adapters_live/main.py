@@ -47,11 +47,17 @@ def _err(text: str) -> int:
 
 
 def _load_cell(path: str):
+    """The kernel's configuration of a cell file (its [serve] section, if any, is serve's: DESIGN §8)."""
+    import tomllib
     from kernel import CellConfig, ConfigError
+    from workcell.serve.config import split_cell
     try:
-        return CellConfig.from_toml(Path(path).read_text())
+        data = tomllib.loads(Path(path).read_text())
+        return CellConfig.from_dict(split_cell(data)[0])
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
     except ConfigError as exc:
         raise ValueError(f"{path}: {exc.key}: {exc.rule}") from None
 
