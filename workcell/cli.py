@@ -219,6 +219,33 @@ def cmd_record(ns) -> int:
     return 0
 
 
+def cmd_press_reset(ns) -> int:
+    """The operator's reset button as the PLC forwards it (DESIGN §8): a sealed reset datagram pressed, then
+    released after --hold-ms, with the cell's [serve.reset] source and key and a new epoch per invocation."""
+    import socket
+    from workcell.adapters_live.transport import TransportError, new_epoch, parse_udp
+    from workcell.serve.config import load_cell
+    from workcell.serve.messages import reset_datagram
+    try:
+        _, scfg = load_cell(Path(ns.cell).read_text())
+        address = parse_udp(ns.send)
+    except (OSError, ConfigError, TransportError) as exc:
+        _err(f"press-reset: {exc}")
+        return 2
+    if scfg.reset is None:
+        _err(f"press-reset: {ns.cell} has no [serve.reset] input")
+        return 2
+    epoch = new_epoch()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for seq, pressed in ((0, True), (1, False)):
+            s.sendto(reset_datagram(scfg.reset.source, epoch, seq, pressed, scfg.reset.key),
+                     (address.host, address.port))
+            if pressed:
+                time.sleep(ns.hold_ms / 1000)
+    print(f"reset pressed and released ({scfg.reset.source}, epoch {epoch}) -> {address}")
+    return 0
+
+
 def _add_live_parsers(sub) -> None:
     from workcell.adapters_live import main as adapters_main
     adapters_main.add_parser(sub)
@@ -226,6 +253,11 @@ def _add_live_parsers(sub) -> None:
     rec.add_argument("scenario")
     rec.add_argument("--out", required=True, help="a new directory (an existing recording is never overwritten)")
     rec.set_defaults(fn=cmd_record)
+    pr = sub.add_parser("press-reset", help="send the operator's reset (pressed, then released) to serve")
+    pr.add_argument("--cell", required=True, help="the cell file with the [serve.reset] source and key")
+    pr.add_argument("--send", default="udp://127.0.0.1:47100", help="serve's udp://HOST:PORT")
+    pr.add_argument("--hold-ms", type=int, default=200)
+    pr.set_defaults(fn=cmd_press_reset)
     try:
         from workcell import rtls_opcua
     except ImportError:

@@ -162,10 +162,25 @@ def record(scenario, out: Path | str, progress=None) -> Path:
              "cell": scen.cell_file.name, "cell_overrides": scen.raw.get("cell_overrides", {}),
              "duration_ms": scen.duration_ms, "decide_ms": scen.decide_ms, "resets_ms": scen.resets,
              "streams": streams, "frames": frames}
+    _write_live_cell(scen, out)
     tmp = out / (INDEX + ".tmp")
     tmp.write_text(json.dumps(index, indent=1))
     os.replace(tmp, out / INDEX)            # the index appears only once every frame is written
     return out / INDEX
+
+
+def _write_live_cell(scen, out: Path) -> None:
+    """cell.toml: the scenario's cell (its overrides applied), every source hmac with fresh keys, and a [serve]
+    section; heartbeat.key: the watchdog's key. Serve and every adapter of the recording read the same cell file."""
+    from workcell.adapters_live.livecell import live_cell, toml_text
+    cell, hb_key = live_cell(scen.cell_dict)
+    header = (f"Live cell for the recording of {scen.name} ({scen.title}), written by safeconfirm record.\n"
+              f"The kernel part is {scen.cell_file.name} with the scenario's cell_overrides; every source is sealed\n"
+              f"with hmac (fresh keys: keep this file private) and [serve] wires the live arbiter (docs/SERVE.md).")
+    (out / "cell.toml").write_text(toml_text(cell, header))
+    (out / "heartbeat.key").write_text(hb_key + "\n")
+    os.chmod(out / "cell.toml", 0o600)
+    os.chmod(out / "heartbeat.key", 0o600)
 
 
 def _write_depth_and_rgb(scen, out: Path, cameras: dict, detector, frames: list, progress) -> None:

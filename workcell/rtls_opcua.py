@@ -77,7 +77,7 @@ def scenario_tag_timeline(scenario) -> tuple[list[tuple[int, str, list[float]]],
 
 
 async def serve_tags(endpoint: str, events, tags, *, cert: Path | None, key: Path | None, insecure: bool,
-                     rate: str = "native", hold_s: float = 3600.0, ready=None) -> None:
+                     rate: str = "native", hold_s: float = 3600.0, ready=None, start_ns: int | None = None) -> None:
     """Serve ``tags`` and play ``events`` at their times, then keep serving the last values for ``hold_s``."""
     from asyncua import Server, ua
     server = Server()
@@ -100,7 +100,7 @@ async def serve_tags(endpoint: str, events, tags, *, cert: Path | None, key: Pat
     async with server:
         if ready:
             ready()
-        start = time.monotonic()
+        start = time.monotonic() if start_ns is None else start_ns / 1e9     # monotonic_ns and monotonic: one clock
         for t_ms, tag, value in events:
             if rate == "native":
                 delay = start + t_ms / 1000 - time.monotonic()
@@ -414,6 +414,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--insecure", action="store_true", help="no security (a withdrawn guarantee)")
     s.add_argument("--rate", default="native", choices=("native", "max"))
     s.add_argument("--hold-s", type=float, default=3600.0, help="keep serving the last values this long")
+    s.add_argument("--start-at", type=int, help="monotonic ns at which scenario time 0 begins")
     s.set_defaults(fn=cmd_sim_rtls)
     b = sub.add_parser("rtls-bridge", help="RTLS OPC UA ingress: subscribe to tag nodes, send tags claims over UDP")
     b.add_argument("--cell", required=True)
@@ -468,7 +469,7 @@ def cmd_sim_rtls(ns) -> int:
                              f" ({'no security' if ns.insecure else 'Basic256Sha256 SignAndEncrypt'})\n")
             sys.stderr.flush()
         await serve_tags(ns.endpoint, events, tags, cert=cert, key=key, insecure=ns.insecure, rate=ns.rate,
-                         hold_s=ns.hold_s, ready=ready)
+                         hold_s=ns.hold_s, ready=ready, start_ns=ns.start_at)
     try:
         asyncio.run(main())
     except ValueError as exc:

@@ -44,8 +44,18 @@ class Context:
     rate: str = "native"
     max_frames: int | None = None
     epoch: int | None = None
+    start_ns: object = None           # --start-at: scenario time 0 on the monotonic clock (int), or "stdin"
     log: object = None                # a callable(str) for progress lines, or None
     on_claim: object = None           # a callable(frame_index, sealed_claim) (benchmarks, tests)
+
+    def pacer(self) -> Pacer:
+        start = self.start_ns
+        if start == "stdin":                # a launcher sends the common start once every process is ready
+            line = sys.stdin.readline().strip()
+            if not line.isdigit():
+                raise ValueError(f"--start-at stdin: expected a monotonic time in ns on stdin, got {line[:40]!r}")
+            start = int(line)
+        return Pacer(self.rate, start_ns=start)
 
     def stamper(self, kind: str) -> ClaimStamper:
         epoch = self.epoch if self.epoch is not None else new_epoch()
@@ -87,10 +97,11 @@ def depth_adapter(rec: Recording, stream_name: str, cfg, source: str):
 def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None) -> LoopStats:
     """Depth frames -> ``objects`` claims; optionally each snapshot to a gated person detector process."""
     adapter, intr = depth_adapter(rec, stream_name, ctx.cfg, ctx.source)
-    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), Pacer(ctx.rate)
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), ctx.pacer()
     side = UdpSender(snapshots_to) if snapshots_to else None
     for frame in _limit(rec.frames(stream_name), ctx.max_frames):
-        pacer.wait_for(frame.t_ms)
+        if not pacer.wait_for(frame.t_ms):
+            continue
         t_ns = now_ns()                                   # sampling: the frame is taken now
         try:
             depth = load_depth(rec.path(frame.entry["file"]), intr.width, intr.height)
@@ -181,15 +192,17 @@ def run_gate(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
     events = rec.frames(stream_name)
     period, phase = int(stream.get("period_ms", 100)), int(stream.get("phase_ms", 0))
     end_ms = int(rec.data.get("duration_ms", 0))
-    stamper, stats, pacer = ctx.stamper("people_count"), LoopStats(), Pacer(ctx.rate)
+    stamper, stats, pacer = ctx.stamper("people_count"), LoopStats(), ctx.pacer()
     k, ticks = 0, range(phase, end_ms + 1, period)
     for index, tick in enumerate(_limit(list(ticks), ctx.max_frames)):
-        pacer.wait_for(tick)
+        taken = pacer.wait_for(tick)
         t_ns = now_ns()
         while k < len(events) and events[k].t_ms <= tick:
             e = events[k].entry["event"]
             gate.record(GateEvent(t_ns, e["direction"], e.get("tag")))
             k += 1
+        if not taken:
+            continue
         try:
             claim = gate.claim(t_ns)
         except GateCountError as exc:            # an undefined count: no claim (the kernel reads silence, C2)
@@ -211,9 +224,10 @@ def run_rtls(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
                                                  float(tc.get("ty", 0.0))),
                           RtlsConfig(dispersion_m=float(stream.get("dispersion_m", 0.2))), grid=ctx.cfg.grid)
     batches = _reading_batches(rec, stream)
-    stamper, stats, pacer = ctx.stamper("tags"), LoopStats(), Pacer(ctx.rate)
+    stamper, stats, pacer = ctx.stamper("tags"), LoopStats(), ctx.pacer()
     for index, (t_ms, readings) in enumerate(_limit(batches, ctx.max_frames)):
-        pacer.wait_for(t_ms)
+        if not pacer.wait_for(t_ms):
+            continue
         t_ns = now_ns()
         for r in readings:
             adapter.add(r["tag"], t_ns, float(r["x"]), float(r["y"]))
@@ -263,9 +277,10 @@ def run_stereo(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
     w, h = camera.width, camera.height
     monitor.capture_reference([(load_image(rec.path(a), w, h), load_image(rec.path(b), w, h))
                                for a, b in stream.get("reference", [])])
-    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), Pacer(ctx.rate)
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), ctx.pacer()
     for frame in _limit(rec.frames(stream_name), ctx.max_frames):
-        pacer.wait_for(frame.t_ms)
+        if not pacer.wait_for(frame.t_ms):
+            continue
         t_ns = now_ns()
         try:
             left = load_image(rec.path(frame.entry["file"]), w, h)

@@ -37,8 +37,19 @@ def add_parser(sub) -> None:
     a.add_argument("--snapshots-to", help="depth: send each snapshot to a gated person detector (loopback udp://)")
     a.add_argument("--snapshots-from", help="hog: receive the depth process's snapshots (loopback udp://)")
     a.add_argument("--frames", type=int, help="stop after this many frames")
+    a.add_argument("--start-at", type=_start_at,
+                   help="monotonic ns at which scenario time 0 begins (shared by several processes; frames already "
+                        "past are skipped), or 'stdin': read it from standard input once the adapter is ready")
     a.add_argument("--quiet", action="store_true")
     a.set_defaults(fn=cmd_adapter)
+
+
+def _start_at(text: str):
+    if text == "stdin":
+        return text
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError("must be a monotonic time in ns or 'stdin'")
+    return int(text)
 
 
 def _err(text: str) -> int:
@@ -74,7 +85,7 @@ def cmd_adapter(ns) -> int:
                         f"(known: {', '.join(s.id for s in cfg.sources)})")
         sender = UdpSender(parse_udp(ns.send, "--send"))
         log = None if ns.quiet else (lambda text: sys.stderr.write(f"safeconfirm adapter: {text}\n"))
-        ctx = kinds.Context(cfg, ns.source, sender, ns.rate, ns.frames, log=log)
+        ctx = kinds.Context(cfg, ns.source, sender, ns.rate, ns.frames, start_ns=ns.start_at, log=log)
         if ns.kind == "hog" and (ns.device is not None or (ns.input and not Path(ns.input).is_dir())):
             stats = _hog_capture(ns, ctx, kinds, snapshots, parse_udp, VideoFrames)
         else:

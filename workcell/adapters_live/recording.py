@@ -199,28 +199,40 @@ class VideoFrames:
 # --- pacing --------------------------------------------------------------------------------------------------------
 class Pacer:
     """Plays frames at their recorded times (``native``: frame k is taken at start + t_ms(k)) or as fast as the
-    adapter takes them (``max``). A frame whose time has long passed is still taken (never skipped silently: a slow
-    adapter shows as late claims, which the kernel judges)."""
+    adapter takes them (``max``). Without ``start_ns`` the first frame starts the clock; with it (``--start-at``,
+    a time on the host's monotonic clock shared by several processes) scenario time 0 is ``start_ns`` and a frame
+    whose time passed more than ``late_ms`` ago is skipped, as a camera switched on late delivers the current
+    frame, not a backlog (``wait_for`` returns False for it). A slow adapter is never hidden: its frames are late,
+    and the kernel judges late claims."""
 
-    def __init__(self, rate: str, clock=time.monotonic_ns, sleep=time.sleep):
+    def __init__(self, rate: str, clock=time.monotonic_ns, sleep=time.sleep, start_ns: int | None = None,
+                 late_ms: int = 50):
         if rate not in ("native", "max"):
             raise ValueError(f"--rate must be 'native' or 'max', not {rate!r}")
         self.rate, self.clock, self.sleep = rate, clock, sleep
-        self.start_ns: int | None = None
-        self.t0_ms = 0
+        self.start_ns, self.t0_ms = start_ns, 0
+        self.skip_late = start_ns is not None
+        self.late_ns = late_ms * 1_000_000
+        self.skipped = 0
 
-    def wait_for(self, t_ms: int) -> None:
+    def wait_for(self, t_ms: int) -> bool:
         if self.start_ns is None:
             self.start_ns, self.t0_ms = self.clock(), t_ms
-            return
-        if self.rate == "max":
-            return
+            return True
+        if self.rate == "max" and not self.skip_late:
+            return True
         due = self.start_ns + (t_ms - self.t0_ms) * 1_000_000
-        for _ in range(100_000):                     # bounded; at most 20 ms per sleep
+        if self.skip_late and self.clock() - due > self.late_ns:
+            self.skipped += 1
+            return False
+        if self.rate == "max":
+            return True
+        for _ in range(1_000_000):                   # bounded; at most 20 ms per sleep
             remaining = due - self.clock()
             if remaining <= 0:
-                return
+                return True
             self.sleep(min(remaining / 1e9, 0.02))
+        return True
 
 
 def intrinsics_of(stream: dict, where: str = "stream"):
