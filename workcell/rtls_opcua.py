@@ -77,7 +77,7 @@ def scenario_tag_timeline(scenario) -> tuple[list[tuple[int, str, list[float]]],
 
 
 async def serve_tags(endpoint: str, events, tags, *, cert: Path | None, key: Path | None, insecure: bool,
-                     rate: str = "native", hold_s: float = 3600.0, ready=None, start_ns: int | None = None) -> None:
+                     rate: str = "native", hold_s: float = 3600.0, ready=None, start_ns=None) -> None:
     """Serve ``tags`` and play ``events`` at their times, then keep serving the last values for ``hold_s``."""
     from asyncua import Server, ua
     server = Server()
@@ -100,6 +100,11 @@ async def serve_tags(endpoint: str, events, tags, *, cert: Path | None, key: Pat
     async with server:
         if ready:
             ready()
+        if start_ns == "stdin":            # a launcher sends scenario time 0 once every process is ready
+            line = await asyncio.get_running_loop().run_in_executor(None, sys.stdin.readline)
+            if not line.strip().isdigit():
+                raise ValueError(f"--start-at stdin: expected a monotonic time in ns, got {line.strip()[:40]!r}")
+            start_ns = int(line)
         start = time.monotonic() if start_ns is None else start_ns / 1e9     # monotonic_ns and monotonic: one clock
         for t_ms, tag, value in events:
             if rate == "native":
@@ -414,7 +419,8 @@ def add_parsers(sub) -> None:
     s.add_argument("--insecure", action="store_true", help="no security (a withdrawn guarantee)")
     s.add_argument("--rate", default="native", choices=("native", "max"))
     s.add_argument("--hold-s", type=float, default=3600.0, help="keep serving the last values this long")
-    s.add_argument("--start-at", type=int, help="monotonic ns at which scenario time 0 begins")
+    s.add_argument("--start-at", help="monotonic ns at which scenario time 0 begins, or 'stdin' (read it once "
+                                      "the server is up)")
     s.set_defaults(fn=cmd_sim_rtls)
     b = sub.add_parser("rtls-bridge", help="RTLS OPC UA ingress: subscribe to tag nodes, send tags claims over UDP")
     b.add_argument("--cell", required=True)
@@ -448,6 +454,10 @@ def cmd_sim_rtls(ns) -> int:
     from workcell.record import RecordError
     if not ns.endpoint.startswith("opc.tcp://"):
         return _err("sim-rtls", f"--endpoint {ns.endpoint!r} must be opc.tcp://HOST:PORT")
+    if ns.start_at is not None and ns.start_at != "stdin":
+        if not ns.start_at.isdigit():
+            return _err("sim-rtls", "--start-at must be a monotonic time in ns or 'stdin'")
+        ns.start_at = int(ns.start_at)
     try:
         events, tags, _ = scenario_tag_timeline(ns.scenario)
     except (scenario_mod.ScenarioError, RecordError) as exc:

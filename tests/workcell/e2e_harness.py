@@ -77,7 +77,7 @@ class LiveCell:
                                    "--source", source, "--send", f"udp://127.0.0.1:{port}", "--input",
                                    str(self.rec), *extra])
 
-    def wait_ready(self, names, deadline_ns: int) -> None:
+    def wait_ready(self, names, deadline_ns: int, marker: bytes = b": epoch ") -> None:
         """Each adapter prints its epoch once its adapter is built (reference loaded) and its epoch has begun."""
         for name in names:
             p, seen = self.procs[name], b""
@@ -86,7 +86,7 @@ class LiveCell:
                 if ready:
                     line = p.stderr.readline()
                     seen += line
-                    if b": epoch " in line:
+                    if marker in line:
                         break
                 if p.poll() is not None:
                     raise AssertionError(f"{name} exited: {seen.decode(errors='replace')}")
@@ -101,28 +101,32 @@ class LiveCell:
         extra = ["--snapshots-to", f"udp://127.0.0.1:{side}"] if with_hog else []
         self.adapter(name, "depth", "cam1", *extra, "--rate", rate, "--start-at", start, send_port=send_port)
 
-    def go(self, names, lead_ms: int = 300) -> int:
-        """Once every named adapter is ready: scenario time 0 = now + lead, sent to each on stdin."""
+    def go(self, names, lead_ms: int = 300, also=()) -> int:
+        """Once every named adapter is ready: scenario time 0 = now + lead, sent to each (and to ``also``, already
+        waited for) on stdin."""
         self.wait_ready(names, time.monotonic_ns() + 120_000_000_000)
         t0 = time.monotonic_ns() + lead_ms * MS
-        for name in names:
+        for name in list(names) + list(also):
             p = self.procs[name]
             if "--start-at" in p.args and p.args[p.args.index("--start-at") + 1] == "stdin":
                 p.stdin.write(f"{t0}\n".encode())
                 p.stdin.flush()
         return t0
 
-    def rtls(self, scenario: str, start_ns: int, certs: dict) -> None:
+    def rtls(self, scenario: str, certs: dict) -> None:
+        """sim-rtls (waiting for the common start on stdin) and the bridge, both up and subscribed."""
         port = free_tcp_port()
         ep = f"opc.tcp://127.0.0.1:{port}"
         self.procs["sim-rtls"] = _start([sys.executable, "-m", "workcell", "sim-rtls", scenario, "--endpoint", ep,
-                                         "--cert-dir", str(certs["dir"]), "--start-at", str(start_ns)])
-        time.sleep(1.0)
+                                         "--cert-dir", str(certs["dir"]), "--start-at", "stdin"])
+        deadline = time.monotonic_ns() + 120_000 * MS
+        self.wait_ready(["sim-rtls"], deadline, b"serving ")
         self.procs["bridge"] = _start([sys.executable, "-m", "workcell", "rtls-bridge", "--cell", str(self.cell),
                                        "--source", "rtls1", "--endpoint", ep, "--send",
                                        f"udp://127.0.0.1:{self.serve_port}", "--latency-ms", "60",
                                        "--cert", str(certs["cert"]), "--key", str(certs["key"]),
                                        "--server-cert", str(certs["server_cert"]), "--scenario", scenario])
+        self.wait_ready(["bridge"], deadline, b"resync read")
 
     def press_reset(self, hold_ms: int = 200) -> None:
         from workcell.serve.messages import reset_datagram
