@@ -95,10 +95,17 @@ def depth_adapter(rec: Recording, stream_name: str, cfg, source: str):
 
 
 def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None) -> LoopStats:
-    """Depth frames -> ``objects`` claims; optionally each snapshot to a gated person detector process."""
+    """Depth frames -> ``objects`` claims; optionally each snapshot to a gated person detector process.
+
+    With ``--rate max`` and a person detector, the claim of frame k is sent only once the detector has sent its
+    claim of frame k - 1 (its acknowledgement, bounded wait): the recording is played as fast as *both* adapters
+    take it, so every frame can be decided on its own pair of claims, while the depth analysis of frame k still
+    overlaps the detector's work on frame k - 1."""
     adapter, intr = depth_adapter(rec, stream_name, ctx.cfg, ctx.source)
     stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), ctx.pacer()
-    side = UdpSender(snapshots_to) if snapshots_to else None
+    side = snapshot_channel.SnapshotSender(snapshots_to) if snapshots_to else None
+    paced_by_detector = side is not None and ctx.rate == "max"
+    previous = None
     for frame in _limit(rec.frames(stream_name), ctx.max_frames):
         if not pacer.wait_for(frame.t_ms):
             continue
@@ -111,8 +118,11 @@ def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None)
         stats.frames += 1
         snap = adapter.analyse(intr.xyz_from_depth(depth), t_ns)
         if side is not None:                             # the person detector starts while we seal and send
-            side.send_bytes(snapshot_channel.encode(frame.index, snap))
+            side.send(snapshot_channel.encode(frame.index, snap))
+        if paced_by_detector and previous is not None:
+            side.wait_ack(previous, timeout_s=2.0)
         ctx.send(stamper, adapter.claim(snap), stats, frame.index)
+        previous = frame.index
     return stats
 
 
@@ -151,6 +161,7 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
         stats.frames += 1
         psnap = adapter.process(image, view.t_ns, view)
         ctx.send(stamper, psnap.claim, stats, view.frame)
+        receiver.ack(view.frame)
         if view.frame >= last:
             break
     return stats

@@ -67,18 +67,27 @@ class SnapshotReceiver:
         self.sock.bind((address.host, address.port))
         self.sock.setblocking(False)
         self.malformed = 0
+        self.peer = None
 
     def receive(self, timeout_s: float) -> SnapshotView | None:
         """The next snapshot within ``timeout_s``, or None."""
         ready, _, _ = select.select([self.sock], [], [], max(timeout_s, 0.0))
         if not ready:
             return None
-        data = self.sock.recv(MAX_DATAGRAM_BYTES + 1)
+        data, self.peer = self.sock.recvfrom(MAX_DATAGRAM_BYTES + 1)
         try:
             return decode(data)
         except ValueError:
             self.malformed += 1
             return None
+
+    def ack(self, frame: int) -> None:
+        """Tell the depth process this frame's person-evidence claim is sent (it paces ``--rate max`` by it)."""
+        if self.peer is not None:
+            try:
+                self.sock.sendto(json.dumps({"ack": int(frame)}).encode(), self.peer)
+            except OSError:
+                pass
 
     def newest(self) -> SnapshotView | None:
         """Drain what is queued and keep the newest (a camera-driven detector uses the latest depth view)."""
@@ -92,3 +101,36 @@ class SnapshotReceiver:
 
     def close(self) -> None:
         self.sock.close()
+
+
+class SnapshotSender:
+    """The depth side: sends snapshots and, when asked, waits (bounded) for the person detector's acknowledgement."""
+
+    def __init__(self, address: UdpAddress):
+        self.address = address
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.acked = -1
+
+    def send(self, data: bytes) -> None:
+        try:
+            self.sock.sendto(data, (self.address.host, self.address.port))
+        except OSError:
+            pass
+
+    def wait_ack(self, frame: int, timeout_s: float) -> bool:
+        """True once ``frame`` (or a later one) is acknowledged; False after ``timeout_s``."""
+        import time
+        deadline = time.monotonic() + timeout_s
+        while self.acked < frame:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            ready, _, _ = select.select([self.sock], [], [], remaining)
+            if ready:
+                try:
+                    msg = json.loads(self.sock.recv(256))
+                    self.acked = max(self.acked, int(msg["ack"]))
+                except (ValueError, KeyError, TypeError, OSError):
+                    continue
+        return True
