@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean
+.PHONY: demo test bench bench-perception mutation proofs table docs clean recordings bench-live-frames
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -42,3 +42,12 @@ mutation: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info mutants out .hypothesis .pytest_cache
+
+# Live cell: recordings of seed 001 scenarios 1a and 2a for the adapter processes (about 110 MB, generated, not
+# bundled), and the frame-to-decision benchmark with real processes (README "Running a live cell").
+recordings: $(STAMP)
+	@for s in s001_1a_trolley_exception s001_2a_person_in_out; do \
+	  test -f build/recordings/$$s/recording.json || $(PY) -m workcell record $$s --out build/recordings/$$s; done
+
+bench-live-frames: $(STAMP)
+	$(PY) benchmarks/bench_frames.py

@@ -143,6 +143,41 @@ def analyse(lc, frames: int) -> dict:
             "rate_fps": (len(decided) - 1) / span if len(decided) > 1 and span > 0 else float("nan")}
 
 
+def in_process_baseline(rec: Path, frames: int) -> list[float]:
+    """The same frames, adapters and kernel in one process, no sockets: read -> depth analyse -> gated HOG ->
+    submit both -> decide, per frame (ms). The compute floor the live figure is compared with."""
+    import time as _t
+    from kernel import Arbiter
+    from workcell.adapters_live import kinds
+    from workcell.adapters_live.main import _load_cell
+    from workcell.adapters_live.recording import Recording, intrinsics_of, load_depth, load_image, pose_of
+    from perception_adapters.person_evidence import PersonDetectorAdapter
+    recording = Recording(rec)
+    cfg = _load_cell(str(rec / "cell.toml"))
+    depth, intr = kinds.depth_adapter(recording, "cam1", cfg, "cam1")
+    cam = recording.stream("cam1")
+    rgb = recording.stream("cam1-rgb")
+    hog = PersonDetectorAdapter("hog1", cfg.grid, intr, pose_of(cam), mode="gated",
+                                min_person_px=float(rgb["min_person_px"]))
+    arb = Arbiter(cfg)
+    from kernel import wire
+    images = {f.entry["depth_frame"]: f for f in recording.frames("cam1-rgb")}
+    out = []
+    for f in recording.frames("cam1")[:frames]:
+        t0 = _t.monotonic_ns()
+        z = load_depth(recording.path(f.entry["file"]), intr.width, intr.height)
+        snap = depth.analyse(intr.xyz_from_depth(z), t0)
+        dclaim = depth.claim(snap)
+        image = load_image(recording.path(images[f.index].entry["file"]), intr.width, intr.height)
+        pclaim = hog.process(image, t0, snap).claim
+        for c in (dclaim, pclaim):
+            src = cfg.source(c["source"])
+            arb.submit(wire.seal(c, src.integrity, src.key), _t.monotonic_ns())
+        arb.decide(_t.monotonic_ns())
+        out.append((_t.monotonic_ns() - t0) / 1e6)
+    return out
+
+
 def danger_radius_mm(perception_s: float) -> tuple[float, float]:
     """The seed 001 cell's ΣT with ``perception_s`` as the perception delay -> (ΣT s, danger radius mm)."""
     from kernel import CellConfig
@@ -170,6 +205,11 @@ def main(argv=None) -> int:
     results = {}
     for (w, h), n, period in (((672, 376), ns.frames, 100), ((1920, 1080), ns.frames_hd, 400)):
         rec = make_recording(root, w, h, n, period)
+        base = in_process_baseline(rec, n)
+        results[(w, h, "baseline")] = {"latencies_ms": base}
+        print(f"{w}x{h} baseline (one process, no sockets): read -> depth -> gated HOG -> kernel p50 "
+              f"{statistics.median(base):.1f} ms, p99 {percentile(base, 99):.1f} ms (load {os.getloadavg()[0]:.1f})",
+              flush=True)
         for rate in ("native", "max"):
             r = measure(rec, root / f"run_{w}x{h}_{rate}", rate, n)
             results[(w, h, rate)] = r
