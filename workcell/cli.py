@@ -216,6 +216,10 @@ def cmd_record(ns) -> int:
         _err(str(exc))
         return 2
     print(f"{describe(index)}; {size_bytes(Path(ns.out)) / 1e6:.1f} MB in {Path(ns.out).resolve()}")
+    from workcell.serve.config import load_cell
+    cfg, scfg = load_cell((Path(ns.out) / "cell.toml").read_text())
+    print(f"live cell {Path(ns.out) / 'cell.toml'}: config hash {cfg.hash}; serve listens on udp://{scfg.listen}, "
+          f"heartbeats to {', '.join(str(a) for a in scfg.heartbeat.send_to)} (key in {Path(ns.out) / 'heartbeat.key'})")
     return 0
 
 

@@ -433,6 +433,8 @@ def add_parsers(sub) -> None:
     b.add_argument("--cert", help="the bridge's certificate (DER)")
     b.add_argument("--key", help="the bridge's private key (PEM)")
     b.add_argument("--server-cert", help="the server's certificate (DER), pinned")
+    b.add_argument("--cert-dir", help="instead of --cert/--key/--server-cert: DIR/bridge.der and bridge.pem (made if "
+                                      "absent) and the server's DIR/server.der (as sim-rtls --cert-dir writes it)")
     b.add_argument("--insecure", action="store_true", help="no security (a withdrawn guarantee, printed)")
     b.add_argument("--publishing-ms", type=float, default=20.0)
     b.add_argument("--keepalive-count", type=int, default=3)
@@ -504,6 +506,13 @@ def cmd_rtls_bridge(ns) -> int:
             _, transform = tag_readings(scenario_mod.load(ns.scenario))
             yaw_deg, tx, ty = math.degrees(transform["yaw_rad"]), transform["tx"], transform["ty"]
             dispersion = transform["dispersion_m"]
+        if ns.cert_dir and not ns.insecure:
+            d = Path(ns.cert_dir)
+            if not (d / "server.der").exists():
+                raise ValueError(f"{d / 'server.der'}: the server's certificate is needed (sim-rtls --cert-dir "
+                                 f"writes it; for a real server, copy its certificate there)")
+            ns.cert, ns.key = (str(p) for p in asyncio.run(ensure_certificate(d, "bridge", CLIENT_URI, False)))
+            ns.server_cert = str(d / "server.der")
         settings = BridgeSettings(ns.latency_ms * 1_000_000, ns.publishing_ms, ns.keepalive_count, ns.rate_hz,
                                   dispersion, math.radians(yaw_deg), tx, ty, ns.insecure)
         log = lambda text: sys.stderr.write(f"safeconfirm rtls-bridge: {text}\n")   # noqa: E731
