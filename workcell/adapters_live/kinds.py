@@ -303,3 +303,54 @@ def run_stereo(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
         result = monitor.process(left, right, t_ns, stamper.seq)
         ctx.send(stamper, result.claim, stats, frame.index)
     return stats
+
+
+# --- omni-directional presence (seed 000 §2.2) -----------------------------------------------------------------------
+def omni_adapter(rec: Recording, stream_name: str, cfg, source: str):
+    """The stream gives the monitored region and each cone-mirror camera (pose, panorama, image shape, range,
+    blind sectors, its empty-area reference image)."""
+    import cv2
+    from models.omni_geometry import AzimuthZone, CameraPose as OmniPose, PanoramaGeometry
+    from perception_adapters.omni import OmniCamera, OmniPresenceAdapter
+    stream = rec.stream(stream_name)
+    try:
+        cams = [OmniCamera(str(c["id"]), OmniPose(**c["pose"]), PanoramaGeometry(**c["panorama"]),
+                           tuple(int(v) for v in c["image_shape"]), float(c["range_m"]),
+                           tuple(AzimuthZone(float(a), float(b)) for a, b in c.get("blind_sectors", [])))
+                for c in stream["cameras"]]
+        adapter = OmniPresenceAdapter(source, cfg.grid, [tuple(p) for p in stream["region"]], cams)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RecordingError(rec.where, f"streams.{stream_name}", f"an omni stream needs region and cameras (id, "
+                                                                 f"pose, panorama, image_shape, range_m): {exc}") from None
+    for c in stream["cameras"]:
+        image = cv2.imread(str(rec.path(c["reference"], "reference")), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise RecordingError(rec.where, f"streams.{stream_name}.cameras", f"cannot read {c['reference']}")
+        adapter.set_reference(str(c["id"]), image)
+    return adapter
+
+
+def run_omni(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
+    """One synchronised set of omni images per frame (``files``: camera id -> image); a camera whose image is
+    missing or unreadable contributes nothing (the adapter then claims less)."""
+    import cv2
+    adapter = omni_adapter(rec, stream_name, ctx.cfg, ctx.source)
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), ctx.pacer()
+    for frame in _limit(rec.frames(stream_name), ctx.max_frames):
+        if not pacer.wait_for(frame.t_ms):
+            continue
+        t_ns = now_ns()
+        images = {}
+        for cam_id, rel in dict(frame.entry.get("files", {})).items():
+            image = cv2.imread(str(rec.path(rel, "files")), cv2.IMREAD_UNCHANGED)
+            if image is None:
+                stats.fail(f"{rel}: not a readable image")
+            images[str(cam_id)] = image
+        stats.frames += 1
+        try:
+            claim = adapter.snapshot(images, t_ns)
+        except ValueError as exc:                    # a frame of the wrong shape: no claim (silence reads as danger)
+            stats.fail(f"frame {frame.index}: {exc}")
+            continue
+        ctx.send(stamper, claim, stats, frame.index)
+    return stats
