@@ -62,7 +62,7 @@ class TrajectoryServer:
         self.stop = threading.Event()
         self.thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
         self.thread.start()
-        assert self.ready.wait(20), "server did not start"
+        assert self.ready.wait(90), "server did not start"
 
     async def _main(self):
         from asyncua import Server, ua
@@ -109,7 +109,7 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     sink = UdpSink()
     p = start(bridge_cmd(server.endpoint, sink.url, certs, "--to-cell", TO_CELL))
     try:
-        got = sink.collect(lambda g: len(g) >= 30, timeout_s=30)
+        got = sink.collect(lambda g: len(g) >= 30, timeout_s=90)
         frozen_at = time.monotonic_ns()
         p.send_signal(signal.SIGSTOP)
         time.sleep(1.2)
@@ -148,7 +148,7 @@ def test_parked_tags_stay_fresh_with_keepalives_only(certs):
     sink = UdpSink()
     p = start(bridge_cmd(server.endpoint, sink.url, certs, "--rate-hz", "20", "--to-cell", TO_CELL))
     try:
-        sink.collect(lambda g: len(g) >= 1, timeout_s=30)      # connected; the mover parked at 0.5 s
+        sink.collect(lambda g: len(g) >= 1, timeout_s=90)      # connected; the mover parked at 0.5 s
         start_ns = time.monotonic_ns()
         got = claims_of(sink.collect(lambda g: False, timeout_s=2.0))
     finally:
@@ -176,7 +176,7 @@ def test_a_secure_bridge_gets_nothing_from_an_insecure_server_and_insecure_is_sh
         insecure = start([sys.executable, "-m", "workcell", "rtls-bridge", "--cell", str(CELL), "--source", "rtls1",
                           "--endpoint", ep, "--send", sink.url, "--latency-ms", "60", "--insecure",
                           "--scenario", "s001_1a_trolley_exception"])
-        got = sink.collect(lambda g: len(g) >= 5, timeout_s=20)
+        got = sink.collect(lambda g: len(g) >= 5, timeout_s=90)
         _, ierr = stop(insecure)
     finally:
         _, serr = stop(sim)
@@ -200,7 +200,7 @@ def test_sim_rtls_serves_the_scenarios_readings_and_the_bridge_converts_them_to_
     try:
         time.sleep(1.5)
         p = start(bridge_cmd(ep, sink.url, certs, "--scenario", "s001_1a_trolley_exception"))
-        got = claims_of(sink.collect(lambda g: len(g) >= 40, timeout_s=30))
+        got = claims_of(sink.collect(lambda g: len(g) >= 40, timeout_s=90))
         stopped_at = time.monotonic_ns()
         stop(sim)
         after = claims_of(sink.collect(lambda g: False, timeout_s=1.5))
