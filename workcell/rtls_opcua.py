@@ -20,8 +20,8 @@ with the same monotonic host clock and sends sealed ``tags`` claims over UDP lik
   queue size other than 1 is refused); the publish sequence is checked (a data message must carry the next sequence
   number, a keep-alive the one after the last data message: a gap means a lost change); the gap between publish
   responses must stay below keep-alive count x publishing interval + latency (a stall); a message that arrives later
-  than the latency bound relative to the fastest message seen (arrival minus the server's PublishTime, against its
-  running minimum) is refused: that is the burst of queued old values after a stall. Any of these drops every
+  than the latency bound relative to the fastest message of the last 10 s (arrival minus the server's PublishTime,
+  against its windowed minimum: the clocks' slow drift is not delay) is refused: that is the burst of queued old values after a stall. Any of these drops every
   reading (no claims: the kernel's TTL withdraws the exception, H2) until a fresh Read of all tags, whose round trip
   must itself fit the latency bound, re-synchronises the bridge.
 - **Security.** SignAndEncrypt (Basic256Sha256) with the bridge's certificate and key and the server's certificate
@@ -34,6 +34,7 @@ import asyncio
 import math
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -151,8 +152,9 @@ class BridgeState:
     confirmed_ns: int | None = None                   # newest confirmation: arrival - latency
     last_arrival: int | None = None
     next_seq: int | None = None                       # the sequence number the next data message must carry
-    min_offset_ns: int | None = None                  # min over messages of arrival - PublishTime (relative)
+    offsets: deque = field(default_factory=lambda: deque(maxlen=4096))   # (arrival, arrival - PublishTime)
     losses: dict = field(default_factory=dict)        # reason -> count
+    OFFSET_WINDOW_NS = 10_000_000_000                 # the baseline is the fastest message of the last 10 s
 
     def lose(self, reason: str) -> None:
         """Any doubt drops every reading until a fresh read re-synchronises (never 'keep the old ones')."""
@@ -181,10 +183,13 @@ class BridgeState:
         self.check_stall(arrival)
         late = False
         if publish_time_ns is not None:
+            # relative use of the server's clock only: how much later than the fastest recent message did this one
+            # arrive? A window (not the all-time minimum) so that the two clocks' slow drift is not read as delay.
             offset = arrival - publish_time_ns
-            if self.min_offset_ns is None or offset < self.min_offset_ns:
-                self.min_offset_ns = offset
-            late = offset - self.min_offset_ns > self.settings.latency_ns
+            while self.offsets and self.offsets[0][0] < arrival - self.OFFSET_WINDOW_NS:
+                self.offsets.popleft()
+            self.offsets.append((arrival, offset))
+            late = offset - min(o for _, o in self.offsets) > self.settings.latency_ns
         expected = self.next_seq
         if changes is not None:
             self.next_seq = seq + 1

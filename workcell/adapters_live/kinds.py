@@ -134,7 +134,7 @@ def _person_adapter(cfg, source: str, stream: dict, intr, pose, mode: str | None
 
 
 def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, mode=None, min_person_px=None,
-                      idle_timeout_s: float = 10.0) -> LoopStats:
+                      idle_timeout_s: float = 10.0, first_timeout_s: float = 600.0) -> LoopStats:
     """RGB frames of a recording, driven by the depth process's snapshots: each snapshot names its frame, whose RGB
     image (the same capture) is searched around its blobs; the claim carries the frame's sampling time."""
     stream = rec.stream(stream_name)
@@ -147,7 +147,7 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
         last = min(last, ctx.max_frames - 1)
     stamper, stats = ctx.stamper("objects"), LoopStats()
     for _ in range(len(by_depth_frame) * 4 + 10):        # bounded: at most a few datagrams per frame
-        view = receiver.receive(idle_timeout_s)
+        view = receiver.receive(idle_timeout_s if stats.frames else first_timeout_s)
         if view is None:
             break                                         # the depth process ended (or is silent): stop
         frame = by_depth_frame.get(view.frame)
