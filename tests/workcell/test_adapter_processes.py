@@ -141,6 +141,43 @@ def test_hog_from_a_video_file_through_videocapture(tmp_path, rec2a, cfg):
     assert all(c["body"]["coverage"] == "0" for _, c in got)
 
 
+def test_a_recordings_rgb_stream_as_one_video_file(tmp_path, rec2a, cfg):
+    """The recording's RGB stream as a video file (OpenCV VideoCapture) instead of PNG frames: frame k of the video
+    is depth frame k; the detector's claims carry the depth frames' sampling times and the kernel accepts them."""
+    import shutil
+    index = json.loads((rec2a / "recording.json").read_text())
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    for name in ("cam1", "cell.toml", "heartbeat.key"):
+        src = rec2a / name
+        (shutil.copytree if src.is_dir() else shutil.copy)(src, rec / name)
+    cam = index["streams"]["cam1"]
+    writer = cv2.VideoWriter(str(rec / "rgb.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10, (cam["width"], cam["height"]))
+    rgb = [f for f in index["frames"] if f["stream"] == "cam1-rgb"]
+    for f in rgb:
+        writer.write(cv2.imread(str(rec2a / f["file"])))
+    writer.release()
+    index["streams"]["cam1-rgb"]["video"] = "rgb.avi"
+    index["frames"] = [f for f in index["frames"] if f["stream"] != "cam1-rgb"]
+    (rec / "recording.json").write_text(json.dumps(index))
+    sink, side = UdpSink(), free_udp_port()
+    hog = start(adapter_cmd("hog", "hog1", sink.url, "--input", str(rec), "--snapshots-from",
+                            f"udp://127.0.0.1:{side}", "--frames", "8"))
+    time.sleep(1.0)
+    depth = start(adapter_cmd("depth", "cam1", sink.url, "--input", str(rec), "--snapshots-to",
+                              f"udp://127.0.0.1:{side}", "--frames", "8", "--rate", "max"))
+    try:
+        got = claims_of(sink.collect(lambda g: len(g) >= 16, timeout_s=120))
+    finally:
+        stop(depth)
+        _, err = stop(hog)
+    hog_claims = [c for _, c in got if c["source"] == "hog1"]
+    assert len(hog_claims) == 8, err
+    assert {c["t_ns"] for c in hog_claims} == {c["t_ns"] for _, c in got if c["source"] == "cam1"}
+    arb = Arbiter(cfg)
+    assert all(arb.submit(c, c["t_ns"] + 1).accepted for _, c in sorted(got, key=lambda x: x[1]["t_ns"]))
+
+
 @pytest.mark.parametrize("broken, needle", [
     ({"format": "something-else"}, "format"),
     ({"frames": [{"t_ms": 0, "stream": "cam1", "file": "../../etc/passwd"}]}, "inside the recording"),

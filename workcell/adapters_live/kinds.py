@@ -145,16 +145,29 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
     last = max(by_depth_frame) if by_depth_frame else -1
     if ctx.max_frames is not None:
         last = min(last, ctx.max_frames - 1)
+    video = VideoFrames(str(rec.path(stream["video"], "video")), intr.width, intr.height) \
+        if stream.get("video") else None              # one video file for the stream: frame k is depth frame k
+    if video is not None:
+        by_depth_frame = {k: None for k in range(len(rec.frames(stream["camera"])))}
+        last = len(by_depth_frame) - 1 if ctx.max_frames is None else min(len(by_depth_frame), ctx.max_frames) - 1
+    position = 0
     stamper, stats = ctx.stamper("objects"), LoopStats()
     for _ in range(len(by_depth_frame) * 4 + 10):        # bounded: at most a few datagrams per frame
         view = receiver.receive(idle_timeout_s if stats.frames else first_timeout_s)
         if view is None:
             break                                         # the depth process ended (or is silent): stop
-        frame = by_depth_frame.get(view.frame)
-        if frame is None:
+        if view.frame not in by_depth_frame:
             continue
         try:
-            image = load_image(rec.path(frame.entry["file"]), intr.width, intr.height)
+            if video is None:
+                image = load_image(rec.path(by_depth_frame[view.frame].entry["file"]), intr.width, intr.height)
+            else:
+                image = None
+                while position <= view.frame:             # a video is read in order; frames the depth skipped too
+                    image = video.read()
+                    position += 1
+                if image is None:
+                    raise ValueError(f"{stream['video']}: no frame {view.frame}")
         except (ValueError, KeyError) as exc:
             stats.fail(str(exc))
             continue
