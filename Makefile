@@ -4,7 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean recordings bench-live-frames
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean recordings \
+        bench-live-frames
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +33,13 @@ docs: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_kernel.py
+
+bench-live: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[live]"
+	$(PY) benchmarks/bench_live.py --json benchmarks/live.json
+
+crash-live: $(STAMP)
+	SERVE_CRASH_RUNS=20 $(PY) -m pytest tests/workcell/test_serve_crash.py -q
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py

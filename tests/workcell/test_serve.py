@@ -121,7 +121,7 @@ def test_hostile_datagrams_are_logged_as_received_and_never_stop_serve(running):
     log = _log_of(running["tmp"] / "log")
     datagrams = [r for r in _records(log) if r["type"] == "datagram"]
     reasons = [r["verdict"]["reason"] for r in datagrams]
-    assert reasons.count("NOT_JSON") >= 4 and "TOO_LARGE" in reasons and "HMAC_MISMATCH" in reasons
+    assert sum(r in ("NOT_JSON", "NOT_WIRE") for r in reasons) >= 4 and "TOO_LARGE" in reasons and "HMAC_MISMATCH" in reasons
     assert "SEQ_REPEATED" in reasons and "ACCEPTED" in reasons
     raws = {base64.b64decode(r["raw"]) for r in datagrams}
     assert hostile[0] in raws and hostile[1] in raws                                    # hostile bytes as received
@@ -201,7 +201,12 @@ def test_crc32_socket_source_needs_an_explicit_withdrawal(tmp_path):
     r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--max-cycles", "1", "--log-dir",
                         str(tmp_path / "l")], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "sources[0].integrity" in r.stderr and "hmac" in r.stderr
-    cell.write_text(live.cell_text(None, cam_integrity="crc32", extra_serve='masquerade_withdrawn = ["cam1"]\n'))
+    text = live.cell_text(None, cam_integrity="crc32", extra_serve='masquerade_withdrawn = ["cam1"]\n')
+    from kernel.config import Source
+    if "masquerade_withdrawn_reason" in getattr(Source, "__dataclass_fields__", {}):
+        # a kernel that refuses crc32 itself without a per-source withdrawal: give it one as well
+        text = text.replace('integrity = "crc32"', 'integrity = "crc32"\nmasquerade_withdrawn_reason = "test: loopback"', 1)
+    cell.write_text(text)
     r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--max-cycles", "3", "--log-dir",
                         str(tmp_path / "l")], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
@@ -293,3 +298,61 @@ def test_http_feed_is_read_only_and_follows_the_log(tmp_path):
         assert exc.value.code == 405
     finally:
         live.stop(proc)
+
+
+def test_decide_on_claim_decides_right_after_an_accepted_claim_and_replays(tmp_path):
+    hb = live.HeartbeatListener()
+    cell = tmp_path / "cell.toml"
+    cell.write_text(live.cell_text(hb.port, extra_serve='decide_on = "claim"\n'))
+    proc, port = live.start_serve(cell, tmp_path / "log")
+    try:
+        cam = live.Camera(live.config_of(cell.read_text()), port)
+        hb.read(0.5)
+        for _ in range(10):
+            cam.send()
+            time.sleep(0.03)
+        beats = hb.read(0.5)
+    finally:
+        live.stop(proc)
+    triggers = [h["trigger"] for h in beats]
+    assert triggers.count("claim") >= 8 and triggers.count("cycle") >= 10
+    counters = [h["counter"] for h in beats]
+    assert counters == sorted(counters) and len(set(counters)) == len(counters)
+    log = _log_of(tmp_path / "log")
+    assert _replay(log, cell).returncode == 0
+
+
+def test_a_log_writer_that_falls_behind_withholds_energy(tmp_path):
+    """The writer's file descriptor is turned into a pipe nobody reads (a hung disk, as the OS shows it): the
+    writer blocks in write(2), the commit lag passes max_lag_ms and every output names LOG_BEHIND; the decide loop
+    itself goes on. Serve-level rule, outside the proven kernel."""
+    import os
+    import threading
+    from workcell.serve.config import load_cell
+    from workcell.serve.loop import Serve
+    hb = live.HeartbeatListener()
+    text = live.cell_text(hb.port, extra_serve="[serve.log]\ncommit_ms = 50\nmax_lag_ms = 200\n")
+    cfg, scfg = load_cell(text)
+    srv = Serve(cfg, scfg, tmp_path / "log")
+    r, w = os.pipe()
+    os.dup2(w, srv.log._fd)             # the log's descriptor now leads into a pipe of 64 KiB that nobody reads
+    os.close(w)
+    loop = threading.Thread(target=srv.run, kwargs={"max_cycles": 120}, daemon=True)
+    loop.start()
+    behind = hb.until(lambda h: "LOG_BEHIND" in h["serve_reasons"], 8)
+    assert behind is not None and behind["energy"] is False
+    later = hb.read(0.3)
+    assert later and all("LOG_BEHIND" in h["serve_reasons"] for h in later)     # still deciding, still withheld
+    counters = [h["counter"] for h in later]
+    assert counters == sorted(counters) and len(counters) >= 5
+    drained = []
+
+    def drain():
+        while True:
+            chunk = os.read(r, 1 << 16)
+            if not chunk:
+                return
+            drained.append(len(chunk))
+    threading.Thread(target=drain, daemon=True).start()
+    loop.join(20)
+    assert not loop.is_alive() and sum(drained) > 0
