@@ -110,11 +110,40 @@ def test_omni_process_matches_the_adapter_in_process(tmp_path):
     assert math.isfinite(got[1][0])
 
 
-@pytest.mark.parametrize("kind", ["keypoint"])
-def test_kinds_without_a_recording_player_say_so(tmp_path, kind):
-    import subprocess
-    from tests.workcell.live_helpers import ROOT
-    _index(tmp_path, {"k": {"kind": "keypoints", "feeds": "cam1"}}, [])
-    out = subprocess.run(adapter_cmd(kind, "cam1", "udp://127.0.0.1:9", "--input", str(tmp_path)), cwd=ROOT,
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "no recording player" in out.stderr
+def test_keypoint_process_matches_the_adapter_in_process(tmp_path):
+    """Seed 002's keypoint fusion as a process: a person walking towards the robot, keypoints and depth maps rendered
+    by workcell.sim.keypoint_tracks; the claims equal the in-process adapter's on the same files."""
+    import numpy as np
+    from models.stereo_geometry import StereoPose
+    from perception_adapters.keypoint_fusion import KeypointFusionAdapter, PersonKeypoints, StereoRig
+    from workcell.sim.keypoint_tracks import StereoHead, render_track, straight
+    cfg = CellConfig.from_toml(CELL.read_text())
+    head = StereoHead(pose=StereoPose.looking_at((0.0, -0.3, 1.6), (0.0, 5.0, 0.4)))
+    track = render_track(straight((0.5, 4.5), (0.5, 2.5), 1.0), 6, fps=10.0, head=head, seed=3)
+    frames = []
+    for k, f in enumerate(track):
+        np.save(tmp_path / f"{k}.npy", f.depth.astype(np.float32))
+        rows = lambda a: None if a is None else [None if np.isnan(p).any() else [float(p[0]), float(p[1])]  # noqa
+                                                 for p in a]
+        frames.append({"t_ms": 100 * k, "stream": "kp", "file": f"{k}.npy",
+                       "persons": [{"id": "p", "left": rows(f.left), "right": rows(f.right)}]})
+    pose = {"rotation": [list(r) for r in head.pose.rotation], "position": list(head.pose.position)}
+    rig = {"focal_px": head.focal_px, "cx": head.cx, "cy": head.cy, "baseline_m": head.baseline_m,
+           "width": head.width, "height": head.height, "pose": pose}
+    _index(tmp_path, {"kp": {"kind": "keypoints", "feeds": "cam1", "rig": rig}}, frames)
+    got, err = _run("keypoint", "cam1", tmp_path, len(frames))
+    assert len(got) == len(frames), err
+    adapter = KeypointFusionAdapter("cam1", cfg.grid, StereoRig(head.focal_px, head.cx, head.cy, head.baseline_m,
+                                                                head.width, head.height, head.pose))
+    want = []
+    for f in frames:
+        persons = [PersonKeypoints("p", np.array([[np.nan, np.nan] if r is None else r for r in p["left"]], float),
+                                   None if p["right"] is None else
+                                   np.array([[np.nan, np.nan] if r is None else r for r in p["right"]], float))
+                   for p in f["persons"]]
+        want.append(adapter.snapshot(persons, np.load(tmp_path / f["file"]), 1)["body"])
+    assert [c["body"] for _, c in got] == want
+    assert all(c["body"]["objects"] for _, c in got)
+    arb = Arbiter(cfg)
+    verdicts = [arb.submit(c, c["t_ns"] + 1).to_json() for _, c in got]
+    assert all(v["accepted"] for v in verdicts), verdicts

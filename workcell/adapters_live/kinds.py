@@ -367,3 +367,55 @@ def run_omni(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
             continue
         ctx.send(stamper, claim, stats, frame.index)
     return stats
+
+
+# --- keypoint depth fusion (seed 002 §3-5) ---------------------------------------------------------------------------
+def _keypoints(rows, what: str):
+    """[[x, y] or null, ...] -> (K, 2) float array, NaN for a keypoint the pose model did not find."""
+    import numpy as np
+    if rows is None:
+        return None
+    try:
+        return np.array([[np.nan, np.nan] if r is None else [float(r[0]), float(r[1])] for r in rows], dtype=float)
+    except (TypeError, ValueError, IndexError) as exc:
+        raise ValueError(f"{what}: keypoints must be [[x, y] or null, ...] ({exc})") from None
+
+
+def keypoint_adapter(rec: Recording, stream_name: str, cfg, source: str):
+    from models.stereo_geometry import StereoPose
+    from perception_adapters.keypoint_fusion import FusionSettings, KeypointFusionAdapter, StereoRig
+    stream = rec.stream(stream_name)
+    try:
+        r = stream["rig"]
+        pose = StereoPose(tuple(tuple(float(v) for v in row) for row in r["pose"]["rotation"]),
+                          tuple(float(v) for v in r["pose"]["position"]))
+        rig = StereoRig(float(r["focal_px"]), float(r["cx"]), float(r["cy"]), float(r["baseline_m"]),
+                        int(r["width"]), int(r["height"]), pose)
+        settings = FusionSettings(**stream.get("settings", {}))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RecordingError(rec.where, f"streams.{stream_name}.rig", f"a keypoint stream needs rig focal_px, cx, "
+                                                                     f"cy, baseline_m, width, height, pose ({exc})") from None
+    return KeypointFusionAdapter(source, cfg.grid, rig, settings), rig
+
+
+def run_keypoint(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
+    """Per frame: the pose model's keypoints of each person (left and right image, ``persons``) and the stereo
+    head's depth map (``file``, float32 metres) -> the seed 002 fusion adapter's human-evidence claim."""
+    from perception_adapters.keypoint_fusion import PersonKeypoints
+    adapter, rig = keypoint_adapter(rec, stream_name, ctx.cfg, ctx.source)
+    stamper, stats, pacer = ctx.stamper("objects"), LoopStats(), ctx.pacer()
+    for frame in _limit(rec.frames(stream_name), ctx.max_frames):
+        if not pacer.wait_for(frame.t_ms):
+            continue
+        t_ns = now_ns()
+        try:
+            depth = load_depth(rec.path(frame.entry["file"]), rig.width, rig.height)
+            persons = [PersonKeypoints(str(p["id"]), _keypoints(p["left"], "left"), _keypoints(p.get("right"), "right"))
+                       for p in frame.entry.get("persons", [])]
+            claim = adapter.snapshot(persons, depth, t_ns)
+        except (ValueError, KeyError, TypeError) as exc:
+            stats.fail(f"frame {frame.index}: {exc}")
+            continue
+        stats.frames += 1
+        ctx.send(stamper, claim, stats, frame.index)
+    return stats

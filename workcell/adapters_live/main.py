@@ -5,7 +5,7 @@
     safeconfirm adapter hog   --cell CELL.toml --source hog1 --send udp://127.0.0.1:5005 --input REC \
         --snapshots-from udp://127.0.0.1:5101            # RGB frames of the recording, gated by the depth process
     safeconfirm adapter hog   ... --device 0 --camera CAMERA.json   # a real camera (OpenCV VideoCapture)
-    safeconfirm adapter gate | rtls | stereo | omni ... --input REC
+    safeconfirm adapter gate | rtls | stereo | omni | keypoint ... --input REC
 
 Exit codes: 0 done (the input ended), 1 frames were unreadable, 2 a usage, configuration or input error.
 """
@@ -120,6 +120,8 @@ def _run_recording(ns, ctx, rec, stream, kinds, snapshots, parse_udp):
         return kinds.run_stereo(ctx, rec, stream)
     if ns.kind == "omni":
         return kinds.run_omni(ctx, rec, stream)
+    if ns.kind == "keypoint":
+        return kinds.run_keypoint(ctx, rec, stream)
     raise ValueError(f"adapter kind {ns.kind!r} has no recording player yet (see README 'Running a live cell')")
 
 
