@@ -134,12 +134,16 @@ def _compare(sim: list[tuple[int, str]], live: list[tuple[float, str]], cycle_ms
     return problems[:10]
 
 
-def _degradation(lc: LiveCell) -> list[str]:
-    """What machine load did to this run, from the log: late decide cycles (W1) and claims stale on arrival."""
+def _degradation(lc: LiveCell, t0: int, until_ms: float) -> list[str]:
+    """What machine load did to the compared window [t0, t0 + until_ms), from the log: late decide cycles (W1) and
+    claims stale on arrival."""
     out = []
-    if "CYCLE_GAP" in _reasons(lc):
+    end = t0 + int(until_ms * MS)
+    inside = [r for r in lc.records() if t0 <= r.get("now", -1) < end]
+    if any(x["reason"] == "CYCLE_GAP" for r in inside if r.get("type") == "decision"
+           for x in json.loads(r["decision"])["reasons"]):
         out.append("serve decided late (CYCLE_GAP)")
-    delayed = sum(1 for r in lc.records() if r.get("type") == "datagram" and r["verdict"].get("reason") == "DELAYED")
+    delayed = sum(1 for r in inside if r.get("type") == "datagram" and r["verdict"].get("reason") == "DELAYED")
     if delayed:
         out.append(f"{delayed} claims arrived older than the TTL (DELAYED)")
     return out
@@ -150,7 +154,7 @@ def _check_timeline(name: str, lc: LiveCell, t0: int, until_ms: float) -> list[s
     the live output must still never be laxer than the simulator's, and the degradation is reported."""
     sim = _simulated(name)
     live = _live_states(lc, t0)
-    degraded = _degradation(lc)
+    degraded = _degradation(lc, t0, until_ms)
     problems = _compare(sim, live, 50.0, until_ms, strict=False)
     assert not problems, (problems, state_changes(live)[:20], state_changes(sim))
     if not degraded:
@@ -244,6 +248,9 @@ def test_scenario_1a_live_equals_the_simulator_until_sim_rtls_stops_then_the_exc
     withdrawn = [n for n, d in after if d["state"] in ("STOP", "INTERLOCK")
                  and not any(r["reason"] == "EXCEPTION_GRANTED" for r in d["reasons"])]
     assert withdrawn and withdrawn[0] <= bound, ((withdrawn[:1], bound), errs["bridge"][-800:])
+    # the exception was active just before sim-rtls stopped (so its disappearance is the withdrawal)
+    assert any(stopped - 1_000 * MS <= n < stopped and any(r["reason"] == "EXCEPTION_GRANTED" for r in d["reasons"])
+               for n, d, _ in decisions), errs["bridge"][-800:]
     assert all(not any(r["reason"] == "EXCEPTION_GRANTED" for r in d["reasons"]) for n, d in after if n > bound)
 
 
