@@ -141,7 +141,7 @@ def _degradation(lc: LiveCell, t0: int, until_ms: float) -> list[str]:
     end = t0 + int(until_ms * MS)
     inside = [r for r in lc.records() if t0 <= r.get("now", -1) < end]
     if any(x["reason"] == "CYCLE_GAP" for r in inside if r.get("type") == "decision"
-           for x in json.loads(r["decision"])["reasons"]):
+           for x in (json.loads(r["decision"]) if isinstance(r["decision"], str) else r["decision"])["reasons"]):
         out.append("serve decided late (CYCLE_GAP)")
     delayed = sum(1 for r in inside if r.get("type") == "datagram" and r["verdict"].get("reason") == "DELAYED")
     if delayed:
@@ -150,19 +150,19 @@ def _degradation(lc: LiveCell, t0: int, until_ms: float) -> list[str]:
 
 
 def _check_timeline(name: str, lc: LiveCell, t0: int, until_ms: float) -> list[str]:
-    """Strict comparison on a clean run; on a run the machine's load degraded (which the simulator does not model),
-    the live output must still never be laxer than the simulator's, and the degradation is reported."""
+    """Equal within one cycle (strict), and never laxer than the simulator. A run the machine's load degraded (late
+    cycles, stale claims: the simulator models neither) may differ in the strict sense only, and says so."""
     sim = _simulated(name)
     live = _live_states(lc, t0)
     degraded = _degradation(lc, t0, until_ms)
     problems = _compare(sim, live, 50.0, until_ms, strict=False)
     assert not problems, (problems, state_changes(live)[:20], state_changes(sim))
-    if not degraded:
-        problems = _compare(sim, live, 50.0, until_ms, strict=True)
-        assert not problems, (problems, state_changes(live)[:20], state_changes(sim))
-    else:
-        warnings.warn(f"{name}: machine load ({'; '.join(degraded)}): the timeline was compared in the safe "
-                      f"direction only; live {state_changes(live)[:12]}, simulator {state_changes(sim)}")
+    strict = _compare(sim, live, 50.0, until_ms, strict=True)
+    assert not strict or degraded, (strict, state_changes(live)[:20], state_changes(sim))
+    if strict:
+        warnings.warn(f"{name}: machine load ({'; '.join(degraded)}): the timeline differs from the simulator's "
+                      f"beyond one cycle ({strict[0]}) and was compared in the safe direction only; live "
+                      f"{state_changes(live)[:12]}, simulator {state_changes(sim)}")
     return degraded
 
 
