@@ -123,7 +123,7 @@ class LiveCell:
         self.wait_ready(["sim-rtls"], deadline, b"serving ")
         self.procs["bridge"] = _start([sys.executable, "-m", "workcell", "rtls-bridge", "--cell", str(self.cell),
                                        "--source", "rtls1", "--endpoint", ep, "--send",
-                                       f"udp://127.0.0.1:{self.serve_port}", "--latency-ms", "60",
+                                       f"udp://127.0.0.1:{self.serve_port}", "--latency-ms", "60", "--rate-hz", "50",
                                        "--cert", str(certs["cert"]), "--key", str(certs["key"]),
                                        "--server-cert", str(certs["server_cert"]), "--scenario", scenario])
         self.wait_ready(["bridge"], deadline, b"resync read")

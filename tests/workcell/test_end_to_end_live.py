@@ -111,14 +111,35 @@ def _reasons(lc: LiveCell) -> set[str]:
     return {r["reason"] for _, d, _ in lc.decisions() for r in d["reasons"]}
 
 
+def _without_blips(live: list[tuple[float, str]], cycle_ms: float) -> list[tuple[float, str]]:
+    """The live decisions without the states that lasted less than one cycle (e.g. a WARN while the RTLS reading,
+    which travels over OPC UA, is a serve cycle behind the camera's claim): such a state is within one cycle."""
+    changes = state_changes(live)
+    short = set()
+    for (t, s), (t_next, _) in zip(changes, changes[1:]):
+        if t_next - t < cycle_ms:
+            short.add(t)
+    keep, current_short = [], False
+    starts = {t for t, _ in changes}
+    for t, s in live:
+        if t in starts:
+            current_short = t in short
+        if not current_short:
+            keep.append((t, s))
+    return keep
+
+
 def _compare(sim: list[tuple[int, str]], live: list[tuple[float, str]], cycle_ms: float, until_ms: float,
              strict: bool) -> list[str]:
     """Problems comparing the live timeline with the simulator's on [0, until_ms). Strict: at every simulator
-    decision the live state equals it at some time within one cycle, and the other way round. Not strict: the live
-    state is never less severe than the simulator's within one cycle."""
+    decision the live state equals it at some time within one cycle, and the other way round (a live state shorter
+    than one cycle is within one cycle). Not strict: the live state is never less severe than the simulator's within
+    one cycle."""
     problems = []
     sim = [(t, s) for t, s in sim if t < until_ms]
     live = [(t, s) for t, s in live if 0 <= t < until_ms]
+    if strict:
+        live = _without_blips(live, cycle_ms)
     for t, s in sim:
         window = [x for u, x in live if t - cycle_ms <= u <= t + cycle_ms] + [_state_at(live, t - cycle_ms)]
         window = [x for x in window if x is not None]
