@@ -160,7 +160,7 @@ def test_forged_replayed_and_unconfigured_resets_never_reset(running):
 def test_flood_from_one_source_is_rate_limited_counted_and_logged(tmp_path):
     hb = live.HeartbeatListener()
     cell = tmp_path / "cell.toml"
-    cell.write_text(live.cell_text(hb.port, extra_serve="[serve.ingest]\nrate_hz = 50.0\nburst = 5\n"))
+    cell.write_text(live.cell_text(hb.port, ingest="rate_hz = 50.0\nburst = 5\nmax_queue_ms = 2000\n"))
     proc, port = live.start_serve(cell, tmp_path / "log")
     try:
         cam = live.Camera(live.config_of(cell.read_text()), port)
@@ -183,7 +183,7 @@ def test_flood_from_one_source_is_rate_limited_counted_and_logged(tmp_path):
 
 @pytest.mark.parametrize("serve_text, key, rule", [
     ('bogus = 1\n', "serve.bogus", "unknown key"),
-    ('[serve.ingest]\nrate_hz = 0\n', "serve.ingest.rate_hz", "0 never means unlimited"),
+    ('[serve.log]\nrotate_bytes = 10\n', "serve.log.rotate_bytes", "must be 65536"),
     ('[serve.log]\ncommit_ms = 0\n', "serve.log.commit_ms", "0 never means disabled"),
 ])
 def test_serve_section_refusals_name_key_and_rule(tmp_path, serve_text, key, rule):
@@ -356,3 +356,37 @@ def test_a_log_writer_that_falls_behind_withholds_energy(tmp_path):
     threading.Thread(target=drain, daemon=True).start()
     loop.join(20)
     assert not loop.is_alive() and sum(drained) > 0
+
+
+def test_the_head_published_in_the_heartbeat_catches_a_rechained_edit(running):
+    """A witness keeps a log_head from the heartbeats; after an edit re-chained to the end and a rewritten head
+    file, replay still passes with the head file, and fails against the witness's head (issue 15 part 3)."""
+    import hashlib
+    hb, cam = running["hb"], running["cam"]
+    published = _run_until(hb, cam, lambda h: (h["log_head"] or {}).get("records", 0) >= 20, 10)
+    assert published is not None
+    witness = published["log_head"]
+    live.stop(running["proc"])
+    log = _log_of(running["tmp"] / "log")
+    records = _records(log)
+    n = next(i for i, r in enumerate(records) if r["type"] == "datagram" and 0 < i < witness["records"])
+    records.insert(n, {"type": "note", "now": records[n]["now"], "text": "an inserted line"})
+    prev, lines = "0" * 64, []
+    for i, rec in enumerate(records):
+        rec["i"], rec["prev"] = i, prev
+        line = json.dumps(rec, sort_keys=True, separators=(",", ":"), ensure_ascii=True).encode()
+        lines.append(line)
+        prev = hashlib.sha256(line).hexdigest()
+    log.write_bytes(b"\n".join(lines) + b"\n")
+    Path(str(log) + ".head").write_text(json.dumps({"records": len(lines), "head": prev}))
+    assert _replay(log, running["cell"]).returncode == 0          # the forger's own head file agrees
+    r = _replay(log, running["cell"], "--head", witness["head"], "--records", str(witness["records"]))
+    assert r.returncode == 1 and "re-chained" in r.stdout, r.stdout
+
+
+def test_a_zero_rate_is_refused_never_unlimited(tmp_path):
+    cell = tmp_path / "cell.toml"
+    cell.write_text(live.cell_text(None, ingest="rate_hz = 0\n"))
+    r = subprocess.run([sys.executable, "-m", "workcell", "serve", str(cell), "--log-dir", str(tmp_path / "l"),
+                        "--max-cycles", "1"], cwd=live.ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "serve.ingest.rate_hz" in r.stderr and "0 never means unlimited" in r.stderr
