@@ -164,6 +164,9 @@ def _degradation(lc: LiveCell, t0: int, until_ms: float) -> list[str]:
     if any(x["reason"] == "CYCLE_GAP" for r in inside if r.get("type") == "decision"
            for x in (json.loads(r["decision"]) if isinstance(r["decision"], str) else r["decision"])["reasons"]):
         out.append("serve decided late (CYCLE_GAP)")
+    dropped = sum(sum(r.get("counts", {}).values()) for r in inside if r.get("type") == "drops")
+    if dropped:
+        out.append(f"serve shed {dropped} datagrams it could not read in time (queue_expired, socket overflow)")
     delayed = sum(1 for r in inside if r.get("type") == "datagram" and r["verdict"].get("reason") == "DELAYED")
     if delayed:
         out.append(f"{delayed} claims arrived older than the TTL (DELAYED)")
