@@ -333,3 +333,35 @@ def contains(outer: Shape, inner: Shape) -> bool:
             if _cross(a, b, v) / length < need - CONTAIN_TOL:
                 return False
     return True
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# how far one shape reaches beyond another (T3, H4)
+
+
+def _signed_core_distance(core: tuple[Point, ...], p: Point) -> float:
+    """Signed distance from p to a convex core: the distance outside, minus the distance to the boundary inside.
+
+    Inside a convex polygon the distance to the boundary is the least distance to an edge *line*: the largest disc
+    around p inside the polygon is bounded by the half-planes of its edges. A point or a segment has no inside."""
+    if len(core) >= 3 and _inside_polygon(core, p):
+        return -min(_cross(a, b, p) / math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in _edges(core))
+    return _core_point_distance(core, p)
+
+
+def excess_distance(area: Shape, shape: Shape) -> float:
+    """The largest distance from a point of ``shape`` to ``area``: 0.0 when shape lies inside area (T3, H4).
+
+    The kernel compares it with the self tolerance: a detection's visible part reaching further beyond the
+    machine's own area than the band is a merge with something else (seed 000 §2.4), never "the machine itself".
+
+    Exact: with area = Ca + D(ra) and shape = Cs + D(rs), dist(p, area) = max(0, sd(p, Ca) - ra), where sd is the
+    signed distance to the convex core Ca, sd(p) = max over unit n of (n.p - support of Ca in n). Over the disc
+    around a point v of Cs, sup sd(v + w) = sd(v) + rs (take w = rs n for the maximising n), and sd is convex (a
+    maximum of affine functions), so its maximum over the convex core Cs is at a vertex. Hence
+    excess = max(0, max over vertices v of Cs of sd(v, Ca) + rs - ra).
+    """
+    if not isinstance(area, Shape) or not isinstance(shape, Shape):
+        raise ValueError("excess_distance needs two Shapes")
+    worst = max(_signed_core_distance(area.core, v) for v in shape.core)
+    return max(0.0, worst + shape.radius - area.radius)
