@@ -224,31 +224,29 @@ def simulated_stops(seed: int, x, y, heading, v, yaw, permitted, permitted_yaw, 
                     lead_s: float = 0.0, runs: int = 30, steps: int = 40) -> np.ndarray:
     """Body points of simulated machines from the report until standstill: the speed stays under the envelope
     (max speed for ``lead_s`` + reaction, then braking at the deceleration), the yaw rate within its bound, the
-    velocity's direction fixed in the floor frame or turning with the body."""
+    velocity's direction fixed in the floor frame or turning with the body. All runs at once (numpy)."""
     rng = np.random.default_rng(seed)
     t_r, a = AGV["reaction_time_s"] + lead_s, AGV["deceleration_mps2"]
     v_max = max(math.hypot(*v), permitted)
     w_max = max(abs(yaw), permitted_yaw)
-    horizon = t_r + v_max / a
-    h = horizon / steps
-    moving = math.hypot(*v) > 0
-    pts = []
-    for _ in range(runs):
-        direction = math.atan2(v[1], v[0]) if moving else rng.uniform(-math.pi, math.pi)
-        px, py, phi = x, y, heading
-        frac = rng.uniform(0.5, 1.0)
-        w = rng.uniform(-w_max, w_max)
-        for k in range(steps):
-            t = (k + 0.5) * h
-            envelope = v_max if t <= t_r else max(0.0, v_max - a * (t - t_r))
-            speed = envelope * frac
-            px += speed * math.cos(direction) * h
-            py += speed * math.sin(direction) * h
-            phi += w * h
-            if not holonomic_frame:
-                direction += w * h
-            pts.append(body_points(px, py, phi, n=5))
-    return np.concatenate(pts)
+    h = (t_r + v_max / a) / steps
+    t = (np.arange(steps) + 0.5) * h
+    envelope = np.where(t <= t_r, v_max, np.maximum(0.0, v_max - a * (t - t_r)))
+    speed = envelope[None, :] * rng.uniform(0.5, 1.0, size=(runs, 1))                  # (runs, steps)
+    w = rng.uniform(-w_max, w_max, size=(runs, 1)) * np.ones((1, steps))
+    w[0], w[1] = w_max, -w_max                                                         # the extremes
+    phi = heading + np.cumsum(w * h, axis=1)
+    start = math.atan2(v[1], v[0]) if math.hypot(*v) > 0 else None
+    direction = (rng.uniform(-math.pi, math.pi, size=(runs, 1)) if start is None else np.full((runs, 1), start))
+    direction = direction + (0.0 if holonomic_frame else (phi - heading))
+    px = x + np.cumsum(speed * np.cos(direction) * h, axis=1)
+    py = y + np.cumsum(speed * np.sin(direction) * h, axis=1)
+    s = np.linspace(-0.5, 0.5, 5)
+    la, wb = (g.ravel() for g in np.meshgrid(s * L, s * W))                              # body-frame points
+    c, si = np.cos(phi)[..., None], np.sin(phi)[..., None]
+    bx = px[..., None] + la * c - wb * si
+    by = py[..., None] + la * si + wb * c
+    return np.stack([bx.ravel(), by.ravel()], axis=1)
 
 
 @settings(max_examples=30, deadline=None)
