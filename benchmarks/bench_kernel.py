@@ -106,7 +106,7 @@ def run(text: str, n_objects: int, blockade: bool) -> list[float]:
             arb.submit(wire.seal(wire.objects_claim(src, 0, seqs[src], t, cover, objs), "crc32"), t)
         if blockade:
             seqs["agv"] += 1
-            arb.submit(wire.seal(wire.machine_state_claim("agv", 0, seqs["agv"], t, 3.0, 3.0, 0.0, 0.5), "crc32"), t)
+            arb.submit(wire.seal(wire.machine_state_claim("agv", 0, seqs["agv"], t, 3.0, 3.0, 0.0, (0.5, 0.0)), "crc32"), t)
         if cycle == 2:
             arb.set_reset_input(True, t)
         start = time.perf_counter_ns()

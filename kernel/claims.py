@@ -4,6 +4,7 @@ Every instance here has passed every check; nothing else constructs them from un
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from models.geometry import Shape
@@ -17,6 +18,7 @@ class DetectedObject:
     cls: str                          # human | vehicle | machine | unknown
     human_evidence: bool
     cells: int                        # grid cells attributed to it (footprint and shadow), 0 when not given
+    visible: Shape | None = None      # the part of the footprint the sensor saw directly (H4), None when not given
 
 
 @dataclass(frozen=True)
@@ -48,8 +50,13 @@ class PeopleCount:
 class MachineReport:
     x: float
     y: float
-    heading_rad: float
-    speed_mps: float
+    heading_rad: float                # the body's orientation, counter-clockwise from +x
+    velocity: tuple[float, float]     # cell frame (m/s): a holonomic machine may move away from its heading
+    yaw_rate_rps: float               # counter-clockwise positive
+
+    @property
+    def speed_mps(self) -> float:
+        return math.hypot(*self.velocity)
 
 
 @dataclass(frozen=True)

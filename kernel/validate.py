@@ -17,7 +17,7 @@ from kernel.claims import (Claim, DetectedObject, MachineReport, ObjectSnapshot,
                            TagSnapshot)
 from kernel.config import CellConfig
 from kernel.severity import Reason
-from models.geometry import Shape
+from models.geometry import Shape, contains
 
 ENVELOPE_KEYS = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body", "meta"}
 MAX_EPOCH = 2**31 - 1
@@ -213,7 +213,7 @@ def _meta(value: Any) -> int | None:
 
 
 # --- bodies ---------------------------------------------------------------------------------------------------
-OBJECT_KEYS = {"id", "footprint", "radius", "velocity", "class", "human_evidence", "cells"}
+OBJECT_KEYS = {"id", "footprint", "radius", "velocity", "class", "human_evidence", "cells", "visible"}
 
 
 def _objects_body(body: Mapping, cfg: CellConfig) -> ObjectSnapshot:
@@ -249,7 +249,18 @@ def _object(entry: Any, path: str, cfg: CellConfig, coverage: int) -> DetectedOb
     cells = _mask(o["cells"], f"{path}.cells", cfg) if "cells" in o else 0
     if cells & ~coverage:
         raise _Reject(Reason.BOUNDS, f"{path}.cells must lie inside body.coverage")
-    return DetectedObject(ident, Shape.hull(points, radius), velocity, cls, human, cells)
+    body = Shape.hull(points, radius)
+    visible = _visible(o["visible"], f"{path}.visible", cfg, body) if "visible" in o else None
+    return DetectedObject(ident, body, velocity, cls, human, cells, visible)
+
+
+def _visible(value: Any, path: str, cfg: CellConfig, body: Shape) -> Shape:
+    """H4: the surface the sensor saw directly; the footprint may extend it by hidden depth, never the reverse."""
+    points = [_point(p, f"{path}[{j}]", cfg) for j, p in enumerate(_list(value, path, cfg.limits.max_points, 1))]
+    visible = Shape.hull(points)
+    if not contains(body, visible):
+        raise _Reject(Reason.BOUNDS, f"{path} must lie within the footprint")
+    return visible
 
 
 def _tags_body(body: Mapping, cfg: CellConfig) -> TagSnapshot:
@@ -272,12 +283,44 @@ def _count_body(body: Mapping, cfg: CellConfig) -> PeopleCount:
                        _bool(body.get("rezero", False), "body.rezero"))
 
 
+MACHINE_KEYS = {"position", "heading_rad", "velocity", "yaw_rate_rps"}
+# A non-holonomic machine moves along its heading, forwards or backwards; wheel slip and the controller's own
+# estimation make the reported direction differ by a little. Beyond this angle the report is kinematically
+# impossible for the configured machine and is refused (issue 11 item 10: the braking stretch follows the velocity).
+NONHOLONOMIC_ANGLE_TOL_RAD = 0.05   # about 2.9 degrees
+MAX_YAW_RATE_RPS = 10.0             # the bound when no [machine] is configured (config's own upper bound)
+
+
 def _machine_body(body: Mapping, cfg: CellConfig) -> MachineReport:
-    _table(body, "body", {"position", "heading_rad", "speed_mps"}, {"position", "heading_rad", "speed_mps"})
+    _table(body, "body", MACHINE_KEYS, MACHINE_KEYS)
     x, y = _point(body["position"], "body.position", cfg)
     heading = _num(body["heading_rad"], "body.heading_rad", -4 * math.pi, 4 * math.pi)
-    speed = _num(body["speed_mps"], "body.speed_mps", 0.0, cfg.limits.max_object_speed_mps)
-    return MachineReport(x, y, heading, speed)
+    limit = cfg.limits.max_object_speed_mps
+    vel = _list(body["velocity"], "body.velocity", 2, 2)
+    velocity = (_num(vel[0], "body.velocity[0]", -limit, limit), _num(vel[1], "body.velocity[1]", -limit, limit))
+    if math.hypot(*velocity) > limit:
+        raise _Reject(Reason.BOUNDS, f"body.velocity exceeds {limit} m/s")
+    spec = cfg.machine
+    max_yaw = spec.max_yaw_rate_rps if spec is not None else MAX_YAW_RATE_RPS
+    yaw_rate = _num(body["yaw_rate_rps"], "body.yaw_rate_rps", -max_yaw, max_yaw)
+    if spec is not None and not spec.holonomic:
+        _check_along_heading(velocity, heading, spec.standstill_tolerance_mps)
+    return MachineReport(x, y, heading, velocity, yaw_rate)
+
+
+def _check_along_heading(velocity: tuple[float, float], heading: float, standstill_mps: float) -> None:
+    """A non-holonomic machine's velocity lies along +-heading within NONHOLONOMIC_ANGLE_TOL_RAD.
+
+    Below the standstill tolerance the direction of a near-zero velocity is noise and is not judged.
+    """
+    along = velocity[0] * math.cos(heading) + velocity[1] * math.sin(heading)
+    across = -velocity[0] * math.sin(heading) + velocity[1] * math.cos(heading)
+    if math.hypot(along, across) <= standstill_mps:
+        return
+    if abs(across) > math.tan(NONHOLONOMIC_ANGLE_TOL_RAD) * abs(along):
+        raise _Reject(Reason.BOUNDS, f"body.velocity points {math.degrees(math.atan2(abs(across), abs(along))):.1f} "
+                      f"degrees away from +-heading; this machine is not holonomic (tolerance "
+                      f"{NONHOLONOMIC_ANGLE_TOL_RAD} rad)")
 
 
 _BODY = {"objects": _objects_body, "tags": _tags_body, "people_count": _count_body, "machine_state": _machine_body}

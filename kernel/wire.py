@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import hmac as _hmac
 import json
+import math
 import zlib
 from typing import Any, Iterable, Mapping
 
@@ -57,12 +58,15 @@ def envelope(kind: str, source: str, epoch: int, seq: int, t_ns: int, body: dict
 
 def object_entry(obj_id: str, footprint: Iterable[Iterable[float]], cls: str = "unknown", *,
                  radius: float = 0.0, velocity: Iterable[float] = (0.0, 0.0), human_evidence: bool = False,
-                 cells: str | None = None) -> dict[str, Any]:
+                 cells: str | None = None, visible: Iterable[Iterable[float]] | None = None) -> dict[str, Any]:
+    """visible: the part of the footprint the sensor saw directly (H4); the footprint may extend it."""
     entry: dict[str, Any] = {"id": obj_id, "footprint": [[float(x), float(y)] for x, y in footprint],
                              "class": cls, "radius": float(radius),
                              "velocity": [float(v) for v in velocity], "human_evidence": bool(human_evidence)}
     if cells is not None:
         entry["cells"] = cells
+    if visible is not None:
+        entry["visible"] = [[float(x), float(y)] for x, y in visible]
     return entry
 
 
@@ -86,6 +90,15 @@ def people_count_claim(source: str, epoch: int, seq: int, t_ns: int, count: int,
 
 
 def machine_state_claim(source: str, epoch: int, seq: int, t_ns: int, x: float, y: float, heading_rad: float,
-                        speed_mps: float, meta: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    body = {"position": [float(x), float(y)], "heading_rad": float(heading_rad), "speed_mps": float(speed_mps)}
+                        velocity: Iterable[float], yaw_rate_rps: float = 0.0,
+                        meta: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """velocity: (vx, vy) in the cell frame (m/s), beside the body's heading; yaw rate counter-clockwise."""
+    vx, vy = velocity
+    body = {"position": [float(x), float(y)], "heading_rad": float(heading_rad),
+            "velocity": [float(vx), float(vy)], "yaw_rate_rps": float(yaw_rate_rps)}
     return envelope("machine_state", source, epoch, seq, t_ns, body, meta)
+
+
+def along_heading(heading_rad: float, speed_mps: float) -> tuple[float, float]:
+    """The velocity of a machine moving at ``speed_mps`` along its heading (negative: backwards)."""
+    return (speed_mps * math.cos(heading_rad), speed_mps * math.sin(heading_rad))

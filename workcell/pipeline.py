@@ -323,7 +323,7 @@ def _snapshot(t, d, bodies, last_claims, last_tags, cfg, agv_fp) -> Snapshot:
     for claim in last_claims.values():
         if claim.get("kind") == "machine_state":
             b = claim["body"]
-            machine = (b["position"][0], b["position"][1], b["heading_rad"], b["speed_mps"])
+            machine = (b["position"][0], b["position"][1], b["heading_rad"], math.hypot(*b["velocity"]))
     return Snapshot(t, d.state.name, body_list, objects, list(last_tags), coverage, agv_fp, machine)
 
 

@@ -268,7 +268,8 @@ class MachineSensor:
     def claim(self, t_ns: int, seq: int, pose) -> dict:
         speed = min(max(pose.speed, 0.0), self.cfg.machine.max_speed_mps)
         return _seal(self.cfg, wire.machine_state_claim(self.source, 0, seq, t_ns, pose.x, pose.y, pose.heading,
-                                                        speed, meta={"adapter": "agv-controller"}))
+                                                        wire.along_heading(pose.heading, speed),
+                                                        meta={"adapter": "agv-controller"}))
 
 
 # --- the seed 000 ceiling stereo head ----------------------------------------------------------------------------------

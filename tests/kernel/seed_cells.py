@@ -271,7 +271,7 @@ class Cell:
             c = wire.people_count_claim(source, 0, dev.seq, t, self.count)
         else:
             x, y, heading, speed = self.agv
-            c = wire.machine_state_claim(source, 0, dev.seq, t, x, y, heading, speed)
+            c = wire.machine_state_claim(source, 0, dev.seq, t, x, y, heading, wire.along_heading(heading, speed))
         return wire.seal(c, dev.mode, dev.key)
 
     def send_all(self) -> None:

@@ -193,7 +193,7 @@ def names_field(detail: str, path: str) -> bool:
 
 
 def machine_claim(seq: int, t: int, **body):
-    base = {"position": [0.0, 0.0], "heading_rad": 0.0, "speed_mps": 0.0}
+    base = {"position": [0.0, 0.0], "heading_rad": 0.0, "velocity": [0.0, 0.0], "yaw_rate_rps": 0.0}
     base.update(body)
     for k in [k for k, v in base.items() if v is None]:
         del base[k]
@@ -203,13 +203,17 @@ def machine_claim(seq: int, t: int, **body):
 @pytest.mark.parametrize("body,reason,path", [
     ({"extra": 1}, Reason.SCHEMA, "body.extra"),
     ({"position": None}, Reason.SCHEMA, "body.position"),
-    ({"speed_mps": None}, Reason.SCHEMA, "body.speed_mps"),
+    ({"velocity": None}, Reason.SCHEMA, "body.velocity"),
+    ({"yaw_rate_rps": None}, Reason.SCHEMA, "body.yaw_rate_rps"),
     ({"position": [0.0, 99.0]}, Reason.BOUNDS, "body.position[1]"),
     ({"position": [0.0]}, Reason.BOUNDS, "body.position"),
     ({"heading_rad": "north"}, Reason.SCHEMA, "body.heading_rad"),
     ({"heading_rad": 1e6}, Reason.BOUNDS, "body.heading_rad"),
-    ({"speed_mps": -0.1}, Reason.BOUNDS, "body.speed_mps"),
-    ({"speed_mps": 99.0}, Reason.BOUNDS, "body.speed_mps"),
+    ({"velocity": [99.0, 0.0]}, Reason.BOUNDS, "body.velocity[0]"),
+    ({"velocity": [7.5, 7.5]}, Reason.BOUNDS, "body.velocity"),
+    ({"velocity": [0.0, 1.0]}, Reason.BOUNDS, "body.velocity"),      # sideways: not holonomic
+    ({"yaw_rate_rps": 1.5}, Reason.BOUNDS, "body.yaw_rate_rps"),     # max_yaw_rate_rps = 1.0
+    ({"yaw_rate_rps": -1.5}, Reason.BOUNDS, "body.yaw_rate_rps"),
 ])
 def test_a_bad_machine_state_is_rejected_with_its_reason_naming_the_field(body, reason, path):
     arb = Arbiter(blockade_cell())

@@ -221,7 +221,7 @@ def test_integrity_mismatches_and_non_canonical_claims_are_refused_saying_so():
 ])
 def test_a_machine_heading_is_within_two_turns_either_way(heading, accepted):
     """WIRE_FORMAT machine_state: heading_rad is in [-4 pi, 4 pi]; beyond, BOUNDS naming the field."""
-    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, 0.0), "crc32")
+    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, (0.0, 0.0)), "crc32")
     v = Arbiter(blockade_cell()).submit(claim, 0)
     assert v.accepted is accepted, v
     if not accepted:
@@ -333,7 +333,7 @@ def _gate_claim(body) -> dict:
 
 
 def _agv_claim(**body_changes) -> dict:
-    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, 0.0)
+    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, (0.0, 0.0))
     claim["body"].update(body_changes)
     return wire.seal(claim, "crc32")
 
@@ -385,7 +385,8 @@ DETAILS = [
     (lambda: _gate_claim({"rezero": False}), lambda: zones_cell(gate=True), Reason.SCHEMA,
      "missing field body.count"),
     # machine state
-    (lambda: _agv_claim(speed_mps=-0.1), blockade_cell, Reason.BOUNDS, "body.speed_mps = -0.1 outside 0.0..10.0"),
+    (lambda: _agv_claim(velocity=[-10.5, 0.0]), blockade_cell, Reason.BOUNDS,
+     "body.velocity[0] = -10.5 outside -10.0..10.0"),
     (lambda: _agv_claim(position=[0.0, 11.0]), blockade_cell, Reason.BOUNDS,
      "body.position[1] = 11.0 outside -10.0..10.0"),
     (lambda: _agv_claim(heading_rad="north"), blockade_cell, Reason.SCHEMA, "body.heading_rad must be a number"),

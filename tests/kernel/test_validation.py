@@ -442,7 +442,8 @@ def test_epoch_and_seq_out_of_range_are_refused(twin, epoch, seq):
 @pytest.mark.parametrize("source,kind,body", [
     ("cam1", "tags", {"tags": []}),
     ("cam1", "people_count", {"count": 3}),
-    ("cam1", "machine_state", {"position": [1.0, 0.0], "heading_rad": 0.0, "speed_mps": 0.0}),
+    ("cam1", "machine_state", {"position": [1.0, 0.0], "heading_rad": 0.0, "velocity": [0.0, 0.0],
+                                  "yaw_rate_rps": 0.0}),
     ("tag1", "objects", None),
     ("gate1", "objects", None),
     ("cam1", "bogus", None),

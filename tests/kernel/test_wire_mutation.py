@@ -26,7 +26,8 @@ def gate_claim(rezero: bool, meta=None) -> dict:
 
 
 def agv_claim(meta=None) -> dict:
-    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 1.0, -2.0, 0.5, 0.3, meta=meta), "crc32")
+    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 1.0, -2.0, 0.5, wire.along_heading(0.5, 0.3),
+                                              0.1, meta=meta), "crc32")
 
 
 @pytest.mark.parametrize("rezero", [True, False])
@@ -121,7 +122,7 @@ def test_a_claim_sealed_by_the_builders_is_accepted_and_a_changed_one_is_not():
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
 def test_a_claim_with_a_non_finite_number_cannot_be_sealed(value):
     """WIRE_FORMAT: numbers must be finite; NaN and Infinity have no canonical JSON, so there is nothing to seal."""
-    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, value, 0.0)
+    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, value, (0.0, 0.0))
     with pytest.raises(ValueError):
         wire.canonical_bytes(claim)
     with pytest.raises(ValueError):
