@@ -71,6 +71,7 @@ from models.geometry import Shape
 from models.grid import Grid, format_mask
 from perception_adapters._seed001_boxes import overlap_matrix
 from perception_adapters.camera_pose import CameraPose, Intrinsics
+from perception_adapters.visible_surface import visible_polygon
 
 ADAPTER_NAME = "depth_change/seed001"
 NOISE_GATE_M = 0.3   # seed 001 §3.2: "An experimentally minimum change value for a shift in one axis of 0.3 m"
@@ -186,6 +187,7 @@ class DepthChangeConfig:
     surface_step_m: float = NOISE_GATE_M      # silhouette pixels need a changed neighbour this close in depth
     footprint_margin_m: float = 0.05          # ``radius`` of each footprint (depth noise, pixel size)
     max_footprint_points: int = 16            # more hull points -> the hull's minimum-area rectangle (contains it)
+    report_visible: bool = True               # H4: each object's visible part (before hidden depth) as ``visible``
     max_objects: int = 32                     # more blobs -> the farthest are dropped and their cells uncovered
     refresh_after_empty_ns: int = 30_000_000_000
     binarize: str = "gate"                    # "gate" or "seed_otsu"
@@ -231,6 +233,7 @@ class DepthBlob:
     cells: int                                 # footprint cells | shadow cells (the view ends on the body)
     footprint_cells: int
     human_evidence: bool = False
+    visible: list[tuple[float, float]] | None = None   # the footprint's directly seen part (visible_surface.py)
 
 
 @dataclass
@@ -649,7 +652,7 @@ class DepthChangeAdapter:
             lone_cells = self._point_cells(np.stack([cx[lone], cy[lone]], axis=1).astype(np.float64))
             cx, cy, cz = cx[keep], cy[keep], cz[keep]
         (lo_x, hi_x), (lo_y, hi_y), (lo_z, hi_z) = (cv2.minMaxLoc(c)[:2] for c in (cx, cy, cz))
-        footprint = self._footprint(cx, cy, (lo_x, lo_y), (hi_x, hi_y))
+        footprint, visible = self._footprint(cx, cy, (lo_x, lo_y), (hi_x, hi_y))
         shadow = self._ref.cell_of_px[y:y + h, x:x + w][inside > 0]
         footprint_cells = self.grid.mask_of(Shape.hull(footprint, self.config.footprint_margin_m))
         cells = self._cells_mask(shadow[shadow >= 0]) | footprint_cells | lone_cells
@@ -657,7 +660,7 @@ class DepthChangeAdapter:
         floor_d = math.hypot(nearest[0] - self.robot_centre[0], nearest[1] - self.robot_centre[1])
         return DepthBlob(f"blob-{index}", (x, y, w, h), n_changed, len(shadow) - n_changed, mean_z,
                          tuple(float(v) for v in nearest), nearest_d, floor_d,
-                         tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells)
+                         tuple(float(v) for v in (*lo, *hi)), footprint, cells, footprint_cells, visible=visible)
 
     def _point_cells(self, xy: np.ndarray) -> int:
         """Floor cells within ``footprint_margin_m`` of each point (the square around it); off-floor parts ignored."""
@@ -671,7 +674,7 @@ class DepthChangeAdapter:
                     mask |= g.span_mask(row, c0, c1)
         return mask
 
-    def _footprint(self, px: np.ndarray, py: np.ndarray, lo, hi) -> list[tuple[float, float]]:
+    def _footprint(self, px: np.ndarray, py: np.ndarray, lo, hi):
         """Convex hull of the blob's floor projection, extended ``hidden_depth_m`` along the mean viewing direction
         (the unseen back of the body), clipped to the floor area in float64.
 
@@ -681,6 +684,7 @@ class DepthChangeAdapter:
         is a measured point moved by at most one raster cell or the hidden depth: the footprint is bounded by the camera's range, never by a ray reaching for the horizon.
         Over ``max_footprint_points`` vertices -> the clipped polygon's minimum-area rectangle, clipped again (and,
         should that still be too many, its axis-aligned box); all three contain the polygon they replace.
+        Returns (footprint, visible): visible is the part before the hidden-depth extension (visible_surface.py).
         """
         lo = np.array(lo, px.dtype)
         hi = np.array(hi, px.dtype)
@@ -721,7 +725,8 @@ class DepthChangeAdapter:
                 clipped = np.array([[poly[:, 0].min(), poly[:, 1].min()], [poly[:, 0].max(), poly[:, 1].min()],
                                     [poly[:, 0].max(), poly[:, 1].max()], [poly[:, 0].min(), poly[:, 1].max()]])
                 clipped = _dedupe(np.clip(clipped, (g.xmin, g.ymin), (g.xmax, g.ymax)))
-        return [(float(px), float(py)) for px, py in clipped]
+        footprint = [(float(px), float(py)) for px, py in clipped]
+        return footprint, visible_polygon(corners + lo, footprint, self.config.max_footprint_points)
 
     def _cells_mask(self, cells: np.ndarray) -> int:
         bits = np.zeros(self.grid.ncells, np.uint8)
@@ -837,7 +842,8 @@ class DepthChangeAdapter:
             for blob, evidence in zip(snap.blobs, hit):
                 blob.human_evidence = bool(evidence)
         objects = [object_entry(b.id, b.footprint, "unknown", radius=self.config.footprint_margin_m,
-                                human_evidence=b.human_evidence, cells=format_mask(b.cells)) for b in snap.blobs]
+                                human_evidence=b.human_evidence, cells=format_mask(b.cells),
+                                visible=b.visible if self.config.report_visible else None) for b in snap.blobs]
         snap.processing_ns += time.perf_counter_ns() - start
         meta = {"processing_ns": int(snap.processing_ns), "adapter": ADAPTER_NAME, "frame": self.frame}
         snap.claim = objects_claim(self.source, self.epoch, self.seq, snap.t_ns, format_mask(snap.coverage),
