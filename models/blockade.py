@@ -91,6 +91,10 @@ def machine_blockade(body: Shape, heading_rad: float, speed_mps: float, reaction
               whole braking path, a capsule-like layer containing every place the body can be before it stands
               still, and so the seed's ellipse drawn around that path;
     warning = stop.dilate(warning_margin).stretch(speed x warning_time along the heading): the earlier-action area.
+
+    A machine whose velocity may point away from its heading (sideways motion), or that turns, needs
+    ``models.motion.motion_blockade``: the same layers stretched along the velocity and swept for rotation, equal to
+    these when the velocity lies along the heading and nothing turns.
     """
     if not isinstance(body, Shape):
         raise ValueError("machine_blockade needs a Shape body")

@@ -8,30 +8,32 @@ chord's sagitta r (1 - cos(delta / 2)): every point of an arc between two sample
 sagitta of their chord, and the hull dilated by a disc is convex, so it contains the hull of the arcs too. A further
 ``ROUNDING_M`` (1 nm) absorbs floating-point rounding of the sampled points.
 
-How the kernel uses this (``kernel/abstract.py``, ``MachineLayers``), with ``r`` the machine's newest accepted state
-report (pose, velocity vector, yaw rate, sampled at ``r_t_ns``), ``spec = cfg.machine`` and
-``speed = max(reported speed, permitted speed, safe speed x max speed)`` as today:
+How the kernel uses this (``kernel/abstract.py``, ``MachineLayers``), with ``mc`` the machine's newest accepted
+state claim, ``r = mc.body`` (a ``kernel.claims.MachineReport``: pose, velocity vector, yaw rate), ``spec =
+cfg.machine`` and ``speed = max(r.speed_mps, ctx.permitted_speed_mps, cfg.safe_speed * spec.max_speed_mps)`` as
+today (T2: max(reported, permitted)):
 
     # T2: the layers, stretched along the velocity (not the heading) and swept for rotation
-    layers = motion_blockade(r.x, r.y, r.heading_rad, r.vx_mps, r.vy_mps, r.yaw_rate_rps,
+    layers = motion_blockade(r.x, r.y, r.heading_rad, r.velocity[0], r.velocity[1], r.yaw_rate_rps,
                              spec.length_m, spec.width_m, spec.reaction_time_s, spec.deceleration_mps2,
                              spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s,
                              permitted_speed_mps=speed, permitted_yaw_rate_rps=spec.max_yaw_rate_rps,
                              holonomic=spec.holonomic, standstill_mps=spec.standstill_tolerance_mps)
 
-    # T3 / H4: per object snapshot, the machine's own area at that snapshot's own sampling time t_ns
-    own = pose_region(r.x, r.y, r.heading_rad, r.vx_mps, r.vy_mps, r.yaw_rate_rps, r_t_ns, claim.t_ns,
-                      spec.length_m, spec.width_m, speed_bound_mps=speed,
-                      yaw_rate_bound_rps=spec.max_yaw_rate_rps)
-    # the kernel judges: no human evidence and excess_distance(own, visible part) <= self_tolerance_m -> "self"
-    #                    (models.geometry.excess_distance); beyond it -> merged (T3)
+    # T3 / H4: per object snapshot ``oc``, the machine's own area at that snapshot's own sampling time (both
+    # claims' t_ns: sampling times on the one host clock)
+    own = pose_region(r.x, r.y, r.heading_rad, r.velocity[0], r.velocity[1], r.yaw_rate_rps, mc.t_ns, oc.t_ns,
+                      spec.length_m, spec.width_m, speed_bound_mps=speed, yaw_rate_bound_rps=spec.max_yaw_rate_rps)
+    # the kernel judges: a detection without human evidence is "self" iff
+    #     excess_distance(own, obj.visible or obj.body, dilated by the object's radius) <= cfg.self_tolerance_m
+    # (models.geometry.excess_distance); beyond it it is a merge (T3, seed 000 §2.4)
 
-    # the machine's own floor shadow seen from a depth source at (ox, oy, oh): attributed to the machine only while
-    # spec.height_m < cfg.min_person_height_m (the kernel's comparison, not made here)
+    # the machine's own floor shadow seen from a depth source with origin (ox, oy) and height oh: attributed to the
+    # machine only while spec.height_m < cfg.min_person_height_m (the kernel's comparison, not made here)
     shadow = floor_shadow(own, ox, oy, oh, spec.height_m)
 
-    # a non-holonomic machine cannot move sideways: the kernel compares this with its tolerance
-    lateral = lateral_speed(r.heading_rad, r.vx_mps, r.vy_mps)
+    # a measurement for refusing a report a non-holonomic machine cannot produce (validation does it today)
+    lateral = lateral_speed(r.heading_rad, r.velocity[0], r.velocity[1])
 
 Standard library only; no clock, no randomness, no I/O: times are arguments.
 """
@@ -187,7 +189,8 @@ def _time_ns(value: object, what: str) -> int:
 
 
 def lateral_speed(heading_rad: float, vx_mps: float, vy_mps: float) -> float:
-    """The velocity's component across the heading (m/s, >= 0): what a non-holonomic machine cannot produce.
+    """The velocity's component across the heading (m/s, >= 0): what a non-holonomic machine cannot produce (T2,
+    C1: the braking stretch follows the velocity, so an impossible velocity must be refused, not believed).
     A measurement for the kernel, which compares it with its tolerance and refuses an impossible report."""
     h = _finite(heading_rad, "heading (rad)")
     return abs(-_finite(vx_mps, "velocity x (m/s)") * math.sin(h) + _finite(vy_mps, "velocity y (m/s)") * math.cos(h))

@@ -384,3 +384,23 @@ def test_floor_shadow_of_a_pose_region_holds_every_pose():
 def test_floor_shadow_refuses_bad_heights(heights):
     with pytest.raises(ValueError):
         floor_shadow(Shape.rectangle(0, 0, 1, 1), 0.0, 0.0, *heights)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# issue: a person beside the AGV was "the machine itself" under the old 0.45 m band (H4)
+
+@pytest.mark.parametrize("person", [
+    Shape.rectangle(3.80, 2.30, 4.10, 2.65),      # 0.30 x 0.35 m, 0.05 m beside the AGV's side (y = 2.25)
+    Shape.rectangle(4.42, 1.85, 4.77, 2.15),      # 0.35 x 0.30 m, 2 cm in front of its bumper (x = 4.40)
+])
+def test_a_person_beside_the_agv_reaches_beyond_any_admissible_band(person):
+    from models.geometry import excess_distance
+    # seed000_agv.toml's AGV at (4, 2) heading +x; a 100 ms old report at 1 m/s
+    own = pose_region(4.0, 2.0, 0.0, 1.0, 0.0, 0.0, 0, 100_000_000, L, W, 1.0, 1.0)
+    body = body_rectangle(4.0, 2.0, 0.0, L, W)
+    assert contains(body.dilate(0.45), person)                # the old band swallowed the person
+    # by hand: the person's far edge lies 0.40 / 0.37 m beyond the body; the lag region adds 0.1 m and the turn
+    # (1 rad/s x 0.1 s) moves a corner by at most 0.047 m, so more than 0.2 m stays beyond the area: far above the
+    # 0.10 m band the kernel may allow
+    assert excess_distance(own, person) > 0.2
+    assert excess_distance(body, person) == pytest.approx(0.40 if person.core[0][1] > 2.25 else 0.37)
