@@ -48,7 +48,8 @@ from models.geometry import Shape
 Point = tuple[float, float]
 
 ROUNDING_M = 1e-9        # added to every sampled shape's radius: absorbs the rounding of sin/cos and sums
-MAX_SAGITTA_M = 0.005    # target chord error when sampling an arc (the over-approximation it costs)
+MAX_SAGITTA_M = 0.005    # target chord error of the pose region's arcs (it enlarges the machine's own area)
+LAYER_SAGITTA_M = 0.02   # target chord error of the layers' arcs (it enlarges layers dilated by >= their margins)
 MAX_ARC_STEPS = 64       # at most this many chords per arc (the sagitta grows past the target beyond that)
 
 
@@ -56,12 +57,13 @@ MAX_ARC_STEPS = 64       # at most this many chords per arc (the sagitta grows p
 # sampled arcs and the rotating body
 
 
-def _arc(cx: float, cy: float, radius: float, mid: float, half: float) -> tuple[list[Point], float]:
+def _arc(cx: float, cy: float, radius: float, mid: float, half: float,
+         max_sagitta: float) -> tuple[list[Point], float]:
     """Points on the arc of ``radius`` around (cx, cy) from angle mid - half to mid + half (half <= pi), and the
-    sagitta bound: the arc lies in hull(points) dilated by it (see module doc)."""
+    sagitta bound: the arc lies in hull(points) dilated by it (see module doc); about ``max_sagitta``."""
     if radius == 0.0 or half == 0.0:
         return [(cx + radius * math.cos(mid), cy + radius * math.sin(mid))], 0.0
-    step = 2.0 * math.acos(max(-1.0, 1.0 - MAX_SAGITTA_M / radius))
+    step = 2.0 * math.acos(max(-1.0, 1.0 - max_sagitta / radius))
     n = min(MAX_ARC_STEPS, max(1, math.ceil(2.0 * half / step)))
     delta = 2.0 * half / n
     points = [(cx + radius * math.cos(mid - half + k * delta), cy + radius * math.sin(mid - half + k * delta))
@@ -82,8 +84,8 @@ def _corners(x: float, y: float, heading: float, length: float, width: float) ->
             for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
 
 
-def _turning_body(x: float, y: float, heading: float, turn: float, length: float,
-                  width: float) -> tuple[list[Point], float]:
+def _turning_body(x: float, y: float, heading: float, turn: float, length: float, width: float,
+                  max_sagitta: float) -> tuple[list[Point], float]:
     """Points whose hull, dilated by the returned sagitta, contains the body at every heading in
     [heading - turn, heading + turn] (rotating about its centre): each rotated rectangle is the hull of its corners,
     and each corner stays on its arc of radius half the diagonal."""
@@ -93,7 +95,7 @@ def _turning_body(x: float, y: float, heading: float, turn: float, length: float
     points, sagitta = [], 0.0
     for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
         corner_angle = heading + math.atan2(sy * width / 2, sx * length / 2)
-        arc, s = _arc(x, y, half_diagonal, corner_angle, turn)
+        arc, s = _arc(x, y, half_diagonal, corner_angle, turn, max_sagitta)
         points += arc
         sagitta = max(sagitta, s)
     return points, sagitta
@@ -173,7 +175,7 @@ def pose_region(x: float, y: float, heading_rad: float, vx_mps: float, vy_mps: f
         turn_accel = _non_negative(yaw_accel_bound_rps2, "yaw acceleration bound (rad/s^2)") * dt_s * dt_s / 2
         if turn_accel < turn:
             mid, turn = heading + yaw_rate * dt_s, turn_accel
-    points, sagitta = _turning_body(cx, cy, mid, min(turn, math.pi), length, width)
+    points, sagitta = _turning_body(cx, cy, mid, min(turn, math.pi), length, width, MAX_SAGITTA_M)
     slack = ROUNDING_M if (r or sagitta or turn) else 0.0
     return Shape.hull(points, r + sagitta + slack)
 
@@ -214,7 +216,7 @@ def _path_region(directions: list[float], spread: float, distance: float) -> tup
     ``directions``: the sector (apex 0, radius distance), whose hull is hull(0, its arc). Points and sagitta."""
     points, sagitta = [(0.0, 0.0)], 0.0
     for angle in directions:
-        arc, s = _arc(0.0, 0.0, distance, angle, spread)
+        arc, s = _arc(0.0, 0.0, distance, angle, spread, LAYER_SAGITTA_M)
         points += arc
         sagitta = max(sagitta, s)
     return points, sagitta
@@ -264,7 +266,8 @@ def motion_blockade(x: float, y: float, heading_rad: float, vx_mps: float, vy_mp
     directions, any_direction = _travel(heading, vx, vy, holonomic, standstill)
 
     body = Shape.hull(_corners(x, y, heading, length, width))
-    turned, body_sagitta = _turning_body(x, y, heading, min(math.pi, yaw * horizon), length, width)
+    turned, body_sagitta = _turning_body(x, y, heading, min(math.pi, yaw * horizon), length, width,
+                                         LAYER_SAGITTA_M)
     stop_spread = math.pi if any_direction else min(math.pi, yaw * horizon)
     path, path_sagitta = _path_region(directions, stop_spread,
                                       braking_distance(speed, reaction, decel))

@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 
 from models.blockade import braking_distance, machine_blockade
 from models.geometry import Shape, contains
-from models.motion import (MAX_ARC_STEPS, MAX_SAGITTA_M, body_rectangle, floor_shadow, lateral_speed, motion_blockade,
-                           pose_region)
+from models.motion import (LAYER_SAGITTA_M, MAX_ARC_STEPS, MAX_SAGITTA_M, body_rectangle, floor_shadow,
+                           lateral_speed, motion_blockade, pose_region)
 
 THETA = np.linspace(0.0, 2 * math.pi, 720, endpoint=False)
 DIRS = np.stack([np.cos(THETA), np.sin(THETA)], axis=1)
@@ -269,7 +269,7 @@ def test_layers_hold_every_simulated_stop(heading, vx, vy, yaw, permitted, permi
     # not larger than the hand bound: the body's reach, the braking distance, the margin, the arcs' sagittas
     v = max(math.hypot(vx, vy), permitted)
     brake = braking_distance(v, 0.5, 1.0)
-    sagittas = max(MAX_SAGITTA_M, brake * (1 - math.cos(math.pi / MAX_ARC_STEPS))) + MAX_SAGITTA_M
+    sagittas = max(LAYER_SAGITTA_M, brake * (1 - math.cos(math.pi / MAX_ARC_STEPS))) + LAYER_SAGITTA_M
     reach = HALF_DIAGONAL + brake + 0.2 + sagittas + 1e-8
     assert np.all(support(layers.stop) <= support(Shape.circle(1.0, -1.0, reach)))
 
@@ -282,7 +282,7 @@ def test_turning_sweeps_the_corners():
     assert_holds(layers.stop, corners, "turning corner")
     # the +y reach: the front-left corner at angle atan2(0.25, 0.4) + 0.5 rad = 1.0 rad, below 90 degrees
     assert support(layers.stop, np.array([[0.0, 1.0]]))[0] == pytest.approx(
-        HALF_DIAGONAL * math.sin(math.atan2(0.25, 0.4) + 0.5), abs=MAX_SAGITTA_M + 1e-8)
+        HALF_DIAGONAL * math.sin(math.atan2(0.25, 0.4) + 0.5), abs=LAYER_SAGITTA_M + 1e-8)
 
 
 def test_lateral_speed_by_hand():
