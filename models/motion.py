@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 
-from models.blockade import Blockade, braking_distance
+from models.blockade import Blockade, braking_distance, machine_blockade
 from models.checks import finite as _finite, non_negative as _non_negative, positive as _positive
 from models.geometry import Shape
 
@@ -266,6 +266,10 @@ def motion_blockade(x: float, y: float, heading_rad: float, vx_mps: float, vy_mp
     directions, any_direction = _travel(heading, vx, vy, holonomic, standstill)
 
     body = Shape.hull(_corners(x, y, heading, length, width))
+    if yaw * horizon == 0.0 and not any_direction and len(directions) == 1:
+        # nothing turns and one direction: the swept regions are segments, seed 000's stretched layers exactly
+        return machine_blockade(body, directions[0], speed, reaction, decel, stop_margin, warning_margin,
+                                warning_time)
     turned, body_sagitta = _turning_body(x, y, heading, min(math.pi, yaw * horizon), length, width,
                                          LAYER_SAGITTA_M)
     stop_spread = math.pi if any_direction else min(math.pi, yaw * horizon)

@@ -186,14 +186,20 @@ AGV = dict(length_m=L, width_m=W, reaction_time_s=0.5, deceleration_mps2=1.0, st
 
 
 def test_motion_blockade_equals_machine_blockade_without_turning():
-    """A second implementation as the oracle: along the heading, no yaw, it is seed 000's stretched layer."""
+    """A second implementation as the oracle: along the heading, seed 000's stretched layer. The general path (arcs
+    and Minkowski sums, taken for any turning at all) must agree with it as the turn goes to zero; without turning
+    the function returns the stretched layers themselves, along the velocity (here also backwards)."""
     for heading, speed, permitted in ((0.0, 1.0, 1.0), (2.0, 0.3, 1.0), (-1.0, 0.8, 0.2), (math.pi, 1.0, 0.0)):
-        new = motion_blockade(4.0, 2.0, heading, speed * math.cos(heading), speed * math.sin(heading), 0.0,
-                              permitted_speed_mps=permitted, **AGV)
         old = machine_blockade(body_rectangle(4.0, 2.0, heading, L, W), heading, max(speed, permitted), 0.5, 1.0,
                                0.2, 1.0, 1.0)
-        for a, b in ((new.object, old.object), (new.stop, old.stop), (new.warning, old.warning)):
-            assert support(a) == pytest.approx(support(b), abs=1e-9)
+        for yaw in (0.0, 1e-12):
+            new = motion_blockade(4.0, 2.0, heading, speed * math.cos(heading), speed * math.sin(heading), 0.0,
+                                  permitted_speed_mps=permitted, permitted_yaw_rate_rps=yaw, **AGV)
+            for a, b in ((new.object, old.object), (new.stop, old.stop), (new.warning, old.warning)):
+                assert support(a) == pytest.approx(support(b), abs=1e-8)
+    backwards = motion_blockade(4.0, 2.0, 0.0, -1.0, 0.0, 0.0, permitted_speed_mps=0.0, **AGV)
+    assert support(backwards.stop, np.array([[-1.0, 0.0], [1.0, 0.0]])) == pytest.approx(
+        [-4.0 + 0.4 + braking_distance(1.0, 0.5, 1.0) + 0.2, 4.0 + 0.4 + 0.2])
 
 
 def test_sideways_motion_stretches_along_the_velocity():
