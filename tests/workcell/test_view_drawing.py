@@ -1,0 +1,154 @@
+"""The drawing model draws what the kernel judged (issue: one drawing model, two renderers; DESIGN §8).
+
+Oracles are independent of the kernel's code: exact rectangle-to-disc distances for the cells, the configuration's
+numbers for the zones, the recorded decision for the state.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from kernel import wire
+from models.grid import format_mask
+from tests.workcell.view_logs import MS, design7, write_log
+from workcell.view.follower import Follower
+
+
+def rect_disc_distance(rect, cx, cy):
+    x0, y0, x1, y1 = rect
+    dx = max(x0 - cx, 0.0, cx - x1)
+    dy = max(y0 - cy, 0.0, cy - y1)
+    return math.hypot(dx, dy)
+
+
+def frames_of(path):
+    follower = Follower()
+    frames = []
+    for line in open(path):
+        frame = follower.feed(json.loads(line))
+        if frame is not None:
+            frames.append(frame)
+    return follower, frames
+
+
+@pytest.fixture(scope="module")
+def cells_stop_log(tmp_path_factory):
+    """A person whose footprint stays outside the 3.2 m danger zone (nearest point 3.4 m) but whose reported
+    cells (its footprint and the shadow it casts towards the robot) reach into it: the kernel stops (V1, T1)."""
+    cfg = design7()
+    grid = cfg.grid
+
+    def objects(t_ms):
+        if t_ms < 2000:
+            return []
+        cells = grid.mask_of(__import__("models.geometry", fromlist=["Shape"]).Shape.rectangle(3.05, -0.2, 3.8, 0.2))
+        return [wire.object_entry("p1", [[3.4, -0.2], [3.8, -0.2], [3.8, 0.2], [3.4, 0.2]], "human",
+                                  cells=format_mask(cells))]
+    return cfg, write_log(tmp_path_factory.mktemp("v") / "cells.audit.jsonl", cfg, objects)
+
+
+def test_stop_map_shows_the_cells_that_caused_it(cells_stop_log):
+    cfg, log = cells_stop_log
+    follower, frames = frames_of(log)
+    assert not follower.out_of_step
+    stop = next(f for f in frames if f["t_ns"] >= 2100 * MS and f["drawing"]["decision"]["state"] == "STOP")
+    model = stop["drawing"]
+    assert model["geometry_ok"]
+    person = next(o for o in model["objects"] if o["id"] == "cam1/p1")
+    # the footprint itself is outside the danger disc ...
+    assert min(math.hypot(x, y) for x, y in person["footprint"]["core"]) > 3.2 + 0.1
+    # ... but cells attributed to it, drawn in the model, meet it: they are what stopped the machine
+    inside = [r for r in person["cells"] if rect_disc_distance(r, 0.0, 0.0) < 3.2]
+    assert inside, "the STOP map must show the cells that reach into the danger zone"
+    assert person["zone"] == "danger" and person["severity"] == "STOP"
+    assert ["danger", "body"] in person["meets"]
+    assert any(r["reason"] == "OVERLAP" and r["subject"] == "cam1/p1" and "STOP" in r["text"]
+               for r in model["decision"]["reasons"])
+
+
+def test_zones_are_the_configured_ones_and_labelled(cells_stop_log):
+    cfg, log = cells_stop_log
+    _, frames = frames_of(log)
+    layers = frames[-1]["drawing"]["layers"]
+    assert [(l["name"], l["shape"]["core"], l["shape"]["radius"]) for l in layers] == [
+        ("danger", [[0.0, 0.0]], 3.2), ("warning", [[0.0, 0.0]], 4.5)]      # design7.toml
+    assert [l["label"] for l in layers] == ["danger zone (danger: STOP)", "warning zone (warning: WARN)"]
+    # the outline polygon is inscribed in the circle, close to it
+    for l in layers:
+        r = l["shape"]["radius"]
+        assert all(r * 0.995 <= math.hypot(x, y) <= r + 1e-4 for x, y in l["shape"]["outline"])   # rounded to 0.1 mm
+
+
+def test_every_frame_matches_the_recorded_decision(cells_stop_log):
+    _, log = cells_stop_log
+    recorded = [json.loads(json.loads(line)["decision"]) for line in open(log)
+                if json.loads(line)["type"] == "decision"]
+    _, frames = frames_of(log)
+    assert [f["drawing"]["decision"]["state"] for f in frames] == [d["state"] for d in recorded]
+    assert [f["drawing"]["decision"]["counter"] for f in frames] == [d["counter"] for d in recorded]
+    assert all(f["drawing"]["geometry_ok"] for f in frames)
+    states = [d["state"] for d in recorded]
+    assert states[0] == "INTERLOCK" and "STOP" in states and "SAFE" in states
+
+
+def test_unobserved_watched_cells_are_drawn_as_unknown(tmp_path):
+    """V1: a camera that observes only half the floor leaves watched cells unobserved: drawn as the unknown object
+    the kernel counts them as, each drawn cell watched (inside the 4.5 m zone's cells) and not observed."""
+    cfg = design7()
+    grid = cfg.grid
+    from kernel import Arbiter
+    from models.geometry import Shape
+    left = grid.mask_of(Shape.rectangle(-6.0, -6.0, -0.01, 6.0)) & ~grid.mask_of(Shape.rectangle(0, -6, 6, 6))
+    arb = Arbiter(cfg)
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, format_mask(left), []), "crc32")
+    arb.submit(claim, 10 * MS)
+    from workcell.view.kernel_adapter import judge
+    from workcell.view.drawing import drawing
+    judged = judge(arb, 20 * MS)
+    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    unknown = next(u for u in model["unknown"] if u["id"] == "unobserved")
+    assert unknown["n_cells"] > 0 and unknown["severity"] == "STOP"
+    for x0, y0, x1, y1 in unknown["cells"]:
+        for k in range(round((x1 - x0) / grid.res)):          # each cell of the run: not observed
+            index = grid.cell_index(x0 + (k + 0.5) * grid.res, (y0 + y1) / 2)
+            assert not (left >> index) & 1
+        assert rect_disc_distance((x0, y0, x1, y1), 0, 0) <= 4.5 + 1e-9   # only watched cells
+    assert any(r["reason"] == "UNOBSERVED" for r in model["decision"]["reasons"])
+
+
+def test_out_of_step_follower_draws_no_geometry(cells_stop_log):
+    """A lost record makes the shadow arbiter untrustworthy: the decision is still shown, its geometry is not."""
+    _, log = cells_stop_log
+    follower = Follower()
+    lines = [json.loads(line) for line in open(log)]
+    frames = []
+    dropped = False
+    for rec in lines:
+        if rec["type"] == "claim" and rec["now"] > 2500 * MS and not dropped:
+            dropped = True
+            follower.lost_records(1)
+            continue
+        frame = follower.feed(rec)
+        if frame:
+            frames.append(frame)
+    late = [f for f in frames if f["t_ns"] > 2500 * MS]
+    assert late and not any(f["drawing"]["geometry_ok"] for f in late)
+    assert all(f["drawing"]["objects"] == [] for f in late)
+    assert "out of step" in late[-1]["drawing"]["geometry_problem"]
+
+
+def test_png_map_labels_every_zone(cells_stop_log):
+    pytest.importorskip("matplotlib")
+    from workcell.plots import draw_model
+    import matplotlib.pyplot as plt
+    _, log = cells_stop_log
+    _, frames = frames_of(log)
+    model = next(f for f in frames if f["drawing"]["decision"]["state"] == "STOP" and f["drawing"]["objects"])
+    fig, ax = plt.subplots()
+    draw_model(ax, model["drawing"])
+    texts = [t.get_text() for t in ax.texts]
+    plt.close(fig)
+    assert "danger zone (danger: STOP)" in texts and "warning zone (warning: WARN)" in texts
+    assert any("cam1/p1" in t and "danger: STOP" in t for t in texts)

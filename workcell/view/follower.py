@@ -1,0 +1,171 @@
+"""Follow the records of an audit log or a live feed with a shadow arbiter (DESIGN §8 "Live view").
+
+Records are those the audit log writes (docs/AUDIT_LOG.md): ``header`` (the configuration and its hash), ``claim``
+(arrival ``now``, the claim as submitted, the kernel's verdict), ``reset``, ``decision`` (canonical JSON) and
+``note``. The follower feeds claims, resets and decides to its own ``Arbiter`` at the recorded times, as replay
+does, and so can ask the kernel for the geometry of each decision (``kernel_adapter.judge``).
+
+The recorded decision is the truth shown on the page. The shadow arbiter's decision must equal it byte for byte; if
+it ever differs (a record was lost on the way, a different kernel, a different configuration) the follower is *out
+of step*: from then on it draws no per-object geometry, only the recorded decisions, and says why.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+from kernel import Arbiter, CellConfig, ConfigError
+from workcell.view.drawing import drawing, nearest_distance, static_drawing
+from workcell.view.kernel_adapter import judge
+
+
+def redact(config: dict) -> dict:
+    """The configuration without key material: a key is shown only as its SHA-256 fingerprint (C4)."""
+    import hashlib
+
+    def walk(value):
+        if isinstance(value, dict):
+            out = {}
+            for k, v in value.items():
+                if k == "key_hex" and isinstance(v, str):
+                    try:
+                        out[k] = "sha256:" + hashlib.sha256(bytes.fromhex(v)).hexdigest()[:16]
+                    except ValueError:
+                        out[k] = "sha256:?"
+                else:
+                    out[k] = walk(v)
+            return out
+        if isinstance(value, list):
+            return [walk(v) for v in value]
+        return value
+    return walk(config)
+
+
+def meta_of(cfg: CellConfig, title: str = "") -> dict:
+    """What the page shows about the configuration: hash, restart mode, withdrawn guarantees, sources."""
+    withdrawn = list(cfg.withdrawn_guarantees())
+    if cfg.restart_mode == "automatic" and cfg.automatic_reason:
+        withdrawn.append(f"restart mode automatic by declaration: {cfg.automatic_reason}")
+    return {"name": cfg.name, "title": title, "profile": cfg.profile, "config_hash": cfg.hash,
+            "restart_mode": cfg.restart_mode, "withdrawn_guarantees": withdrawn,
+            "danger_distance_mm": round(cfg.danger_distance_mm, 1) if cfg.profile == "zones" else None,
+            "response_time_ms": round(cfg.timing.response_time_s * 1000, 1),
+            "sources": [{"id": s.id, "role": s.role, "required": s.required, "integrity": s.integrity,
+                         "ttl_ms": (s.ttl_ns or cfg.timing.ttl_ns) / 1e6,
+                         "loss_timeout_ms": (s.loss_timeout_ns or cfg.timing.loss_timeout_ns) / 1e6}
+                        for s in cfg.sources],
+            "exceptions": [{"tag": e.tag, "zones": list(e.zones), "max_duration_ms": e.max_duration_ns / 1e6}
+                           for e in cfg.exceptions],
+            "static": static_drawing(cfg)}
+
+
+@dataclass
+class SourceStats:
+    newest_t_eff: int | None = None
+    epoch: int | None = None
+    seq: int | None = None
+    accepted: int = 0
+    rejected: dict = field(default_factory=dict)      # reason -> count
+
+
+class Follower:
+    """Feed records one at a time; ``feed`` returns a frame for every decision record."""
+
+    def __init__(self, config: dict | None = None, title: str = ""):
+        self.cfg: CellConfig | None = None
+        self.arbiter: Arbiter | None = None
+        self.title = title
+        self.sources: dict[str, SourceStats] = {}
+        self.out_of_step = ""
+        self.records = 0
+        self.meta: dict | None = None
+        if config is not None:
+            self._configure(config, None)
+
+    def _configure(self, config: dict, recorded_hash: str | None) -> None:
+        self.cfg = CellConfig.from_dict(config)
+        if recorded_hash is not None and self.cfg.hash != recorded_hash:
+            raise ConfigError("header.config_hash", "the configuration's hash differs from the recorded one")
+        self.arbiter = Arbiter(self.cfg)
+        self.sources = {s.id: SourceStats() for s in self.cfg.sources}
+        self.out_of_step = ""
+        self.meta = meta_of(self.cfg, self.title)
+
+    def lost_records(self, count: int) -> None:
+        """Records were dropped before they reached the follower: its arbiter can no longer be trusted to match."""
+        if count and not self.out_of_step:
+            self.out_of_step = f"{count} records were dropped before reaching the view"
+
+    def feed(self, record: dict, with_geometry: bool = True) -> dict | None:
+        self.records += 1
+        kind = record.get("type")
+        if kind == "header":
+            self.title = record.get("scenario", self.title) or self.title
+            self._configure(record["config"], record.get("config_hash"))
+            return None
+        if self.arbiter is None:
+            return None
+        now = record.get("now")
+        if kind == "claim":
+            self._claim(record, now)
+        elif kind == "reset":
+            if not self.out_of_step:
+                self.arbiter.set_reset_input(bool(record.get("pressed")), now)
+        elif kind == "decision":
+            return self._decision(record, now, with_geometry)
+        return None
+
+    def _claim(self, record: dict, now: int) -> None:
+        claim, verdict = record.get("claim"), record.get("verdict") or {}
+        source = verdict.get("source") or (claim.get("source") if isinstance(claim, dict) else "") or "?"
+        stats = self.sources.setdefault(source, SourceStats())
+        if verdict.get("accepted"):
+            stats.accepted += 1
+            t = claim.get("t_ns") if isinstance(claim, dict) else None
+            if isinstance(t, int):
+                stats.newest_t_eff = min(t, now)
+            stats.epoch, stats.seq = claim.get("epoch"), claim.get("seq")
+        else:
+            reason = verdict.get("reason", "?")
+            stats.rejected[reason] = stats.rejected.get(reason, 0) + 1
+        if not self.out_of_step:
+            ours = self.arbiter.submit(claim, now).to_json()
+            if json.dumps(ours, sort_keys=True) != json.dumps(verdict, sort_keys=True):
+                self.out_of_step = f"verdict at now={now} differs from the recorded one"
+
+    def _decision(self, record: dict, now: int, with_geometry: bool) -> dict:
+        recorded = json.loads(record["decision"])
+        model = None
+        if not self.out_of_step:
+            judged = judge(self.arbiter, now, with_geometry)
+            if judged.decision.canonical() != record["decision"]:
+                self.out_of_step = f"decision {recorded.get('counter')} at now={now} differs from the recorded one"
+            elif with_geometry:
+                model = drawing(self.cfg, judged.geometry, recorded, judged.exceptions)
+        if model is None:
+            model = drawing(self.cfg, None, recorded, ())
+            if self.out_of_step:
+                model["geometry_problem"] = "view out of step with the arbiter: " + self.out_of_step
+        near = nearest_distance(self.cfg, model) if model["geometry_ok"] else None
+        return {"t_ns": now, "record": record.get("i"), "drawing": model, "nearest_m": near,
+                "sources": self.source_table(now), "point": {"t_ns": now, "state": recorded["state"],
+                                                             "speed": recorded["speed"], "nearest_m": near}}
+
+    def source_table(self, now: int) -> list[dict]:
+        rows = []
+        for s in self.cfg.sources:
+            st = self.sources.get(s.id, SourceStats())
+            ttl = s.ttl_ns or self.cfg.timing.ttl_ns
+            loss = s.loss_timeout_ns or self.cfg.timing.loss_timeout_ns
+            age = None if st.newest_t_eff is None else now - st.newest_t_eff
+            if age is None or age >= loss:
+                status = "lost" if s.required else "silent"
+            elif age >= ttl:
+                status = "stale"
+            else:
+                status = "fresh"
+            rows.append({"id": s.id, "role": s.role, "required": s.required,
+                         "age_ms": None if age is None else round(age / 1e6, 1), "ttl_ms": ttl / 1e6,
+                         "loss_timeout_ms": loss / 1e6, "status": status, "epoch": st.epoch, "seq": st.seq,
+                         "accepted": st.accepted, "rejected": dict(sorted(st.rejected.items()))})
+        return rows
