@@ -206,6 +206,69 @@ def cmd_check_config(ns) -> int:
     return 0
 
 
+def cmd_view(ns) -> int:
+    """The live view (docs/VIEW.md): a bundled scenario in real time, or an audit log with a scrubber."""
+    import threading
+    try:
+        from workcell.view.live import LiveView
+    except ImportError as exc:
+        _err(f"the live view needs the 'live' extra (aiohttp): {exc}")
+        return 2
+    if (ns.log is None) == (ns.scenario is None):
+        _err("view: give either an audit LOG or --scenario NAME")
+        return 2
+    replay = None
+    if ns.log is not None:
+        from workcell.view.replay_log import LogError, LogReplay
+        try:
+            replay = LogReplay(Path(ns.log), Path(ns.cell).read_text() if ns.cell else None)
+        except (OSError, LogError, ConfigError) as exc:
+            _err(f"{ns.log}: {exc}")
+            return 2
+    try:
+        view = LiveView(ns.host, ns.port, token=ns.token, allow_remote=ns.allow_remote, editing=True,
+                        replay=replay)
+        url = view.start()
+    except (ValueError, RuntimeError) as exc:
+        _err(f"view: {exc}")
+        return 2
+    print(f"safeconfirm view: serving {url} (read-only; Ctrl-C to stop)", flush=True)
+    stop = threading.Event()
+    try:
+        if ns.scenario is not None:
+            from workcell.view import scenario_feed
+            try:
+                path = scenario_feed.resolve(ns.scenario)
+            except LookupError as exc:
+                _err(f"view: {exc}")
+                return 2
+            out = Path(ns.out)
+            print(f"safeconfirm view: simulating {path.stem} into {out} ...", flush=True)
+            log = scenario_feed.simulate(path, out)
+            deadline = time.monotonic() + ns.wait_viewer_s
+            while ns.wait_viewer_s > 0 and view.clients == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            print(f"safeconfirm view: running {path.stem} at {ns.speed}x real time; log {log}", flush=True)
+            run = scenario_feed.PacedRun(log, view, ns.speed)
+            run.run(stop)
+            if ns.stats:
+                Path(ns.stats).write_text(json.dumps({"lateness_ns": run.lateness_ns, "decide_ns": run.decide_ns,
+                                                      "clients": view.clients, "published": view.published,
+                                                      "dropped_clients": view.dropped_clients,
+                                                      "dropped_records": view.dropped_records}))
+            print("safeconfirm view: scenario finished", flush=True)
+        if ns.exit_when_done:
+            time.sleep(1.0)
+            return 0
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        stop.set()
+        view.stop()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="safeconfirm", description="safety-confirmation arbiter: simulated cells, "
                                 "audit logs, replay, proofs")
@@ -236,6 +299,20 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check-config", help="validate a cell configuration and print its ISO 13855 zone sizing")
     c.add_argument("config")
     c.set_defaults(fn=cmd_check_config)
+    v = sub.add_parser("view", help="the read-only live view: a bundled scenario in real time, or an audit log")
+    v.add_argument("log", nargs="?", help="an audit log to replay with a scrubber")
+    v.add_argument("--scenario", help="run a bundled scenario (name or unique prefix) in real time behind the page")
+    v.add_argument("--cell", help="the cell TOML, for a log whose header carries key fingerprints")
+    v.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    v.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
+    v.add_argument("--allow-remote", action="store_true", help="allow a non-loopback --host (needs --token)")
+    v.add_argument("--token", help="a token every request must carry (?token= or Authorization: Bearer)")
+    v.add_argument("--speed", type=float, default=1.0, help="scenario time per wall-clock time (default 1)")
+    v.add_argument("--out", default="out/view", help="where the simulated scenario's audit log goes")
+    v.add_argument("--wait-viewer-s", type=float, default=30.0, help="wait this long for a first viewer")
+    v.add_argument("--exit-when-done", action="store_true", help="exit once the scenario has run")
+    v.add_argument("--stats", help="write the arbiter's cycle lateness (JSON) here after the scenario")
+    v.set_defaults(fn=cmd_view)
     return p
 
 

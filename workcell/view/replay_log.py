@@ -1,0 +1,57 @@
+"""``safeconfirm view LOG``: the same page over an audit log, with a scrubber (DESIGN §8 "Live view").
+
+The log's chain is checked (``workcell.audit.verify_chain``); every record up to the first break is followed by a
+shadow arbiter, and the drawing of every decision is built up front, so the page can step, play and jump to the next
+state change. A log whose header carries key fingerprints instead of keys needs ``--cell CELL.toml`` (its hash must
+equal the recorded one).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from workcell.audit import read_head, verify_chain
+from workcell.view.follower import Follower
+
+MAX_DECISIONS = 100_000
+
+
+class LogError(ValueError):
+    pass
+
+
+class LogReplay:
+    def __init__(self, log: Path, cell_text: str | None = None):
+        log = Path(log)
+        chain = verify_chain(log, read_head(log))
+        records = chain.records
+        if not records:
+            raise LogError(f"{log}: {chain.problem or 'no records'}")
+        header = records[0]
+        follower = Follower(title=header.get("scenario", log.name))
+        if cell_text is not None:
+            import tomllib
+            follower._configure(tomllib.loads(cell_text), header.get("config_hash"))
+            records = records[1:]
+        self.frames: list[dict] = []
+        for record in records:
+            frame = follower.feed(record)
+            if frame is not None:
+                self.frames.append(frame)
+                if len(self.frames) >= MAX_DECISIONS:
+                    break
+        if follower.cfg is None:
+            raise LogError(f"{log}: no configuration in the log")
+        self.follower = follower
+        self.meta = dict(follower.meta, log=log.name, chain_ok=chain.ok,
+                         chain_problem=chain.problem if not chain.ok else "",
+                         records=chain.count, head=chain.head)
+        index = [{"n": n, "t_ns": f["t_ns"], "state": f["drawing"]["decision"]["state"],
+                  "speed": f["drawing"]["decision"]["speed"], "counter": f["drawing"]["decision"]["counter"],
+                  "nearest_m": f["nearest_m"]} for n, f in enumerate(self.frames)]
+        self.index_text = json.dumps({"type": "index", "decisions": index})
+
+    def frame_text(self, n) -> str:
+        if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n < len(self.frames):
+            return json.dumps({"type": "error", "error": f"no decision {n!r} in this log"})
+        return json.dumps(dict(self.frames[n], type="frame", n=n, points=[]))
