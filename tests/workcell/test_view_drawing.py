@@ -152,3 +152,21 @@ def test_png_map_labels_every_zone(cells_stop_log):
     plt.close(fig)
     assert "danger zone (danger: STOP)" in texts and "warning zone (warning: WARN)" in texts
     assert any("cam1/p1" in t and "danger: STOP" in t for t in texts)
+
+
+def test_outline_points_lie_on_the_shape_boundary():
+    """Every outline point is exactly the radius away from the core (on the Minkowski sum's boundary), and the
+    polygon's area approaches the exact area A_core + perimeter x r + pi r^2."""
+    from models.geometry import Shape, point_distance
+    from workcell.view.drawing import outline
+    for shape in (Shape.circle(1, 2, 0.5), Shape.capsule(0, 0, 2, 1, 0.3),
+                  Shape.hull([(0, 0), (1, 0), (1, 1), (0, 1)], 0.2), Shape.hull([(0, 0), (3, 0.1), (1, 2)], 0.7)):
+        pts = outline(shape)
+        core = Shape(shape.core, 0.0)
+        assert max(abs(point_distance(core, x, y) - shape.radius) for x, y in pts) < 1e-9
+        area = 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1])))
+        c = list(shape.core)
+        perimeter = sum(math.dist(a, b) for a, b in zip(c, c[1:] + c[:1])) if len(c) > 1 else 0.0
+        core_area = 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(c, c[1:] + c[:1])))
+        exact = core_area + perimeter * shape.radius + math.pi * shape.radius ** 2
+        assert exact * 0.995 <= area <= exact

@@ -65,16 +65,30 @@ def shape_json(shape) -> dict:
 
 
 def outline(shape) -> list[tuple[float, float]]:
-    """Points around a shape (its core grown by its radius), counter-clockwise, for polygon renderers: the convex
-    hull of discs sampled around every core vertex. Every point lies on the true boundary, so the polygon is
-    inscribed (it can only look a little smaller, by at most r(1 - cos(pi / OUTLINE_STEPS)))."""
+    """Points around a shape (its convex core grown by its radius), counter-clockwise, for polygon renderers: the
+    core's edges pushed out by the radius, joined by arcs around each vertex. Every point lies on the true boundary,
+    so the polygon is inscribed (it can only look smaller, by at most r(1 - cos(pi / OUTLINE_STEPS)))."""
     core, r = list(shape.core), shape.radius
     if r <= 0:
         return core
-    from models.geometry import Shape
-    pts = [(x + r * math.cos(2 * math.pi * k / OUTLINE_STEPS), y + r * math.sin(2 * math.pi * k / OUTLINE_STEPS))
-           for x, y in core for k in range(OUTLINE_STEPS)]
-    return list(Shape.hull(pts).core)
+    if len(core) == 1:
+        x, y = core[0]
+        step = 2 * math.pi / OUTLINE_STEPS
+        return [(x + r * math.cos(k * step), y + r * math.sin(k * step)) for k in range(OUTLINE_STEPS)]
+    n, pts = len(core), []
+    for i in range(n):                       # the core is counter-clockwise (a segment: both of its sides)
+        px, py = core[i - 1]
+        x, y = core[i]
+        nx, ny = core[(i + 1) % n]
+        a0 = math.atan2(-(x - px), y - py)   # outward normal of the edge arriving at this vertex
+        a1 = math.atan2(-(nx - x), ny - y)   # outward normal of the edge leaving it
+        while a1 < a0 - 1e-12:
+            a1 += 2 * math.pi
+        steps = max(1, math.ceil(OUTLINE_STEPS * (a1 - a0) / (2 * math.pi)))
+        for k in range(steps + 1):
+            a = a0 + (a1 - a0) * k / steps
+            pts.append((x + r * math.cos(a), y + r * math.sin(a)))
+    return pts
 
 
 def cell_runs(grid, mask: int) -> list[list[float]]:
@@ -110,9 +124,20 @@ def layer_label(cfg, index: int, name: str) -> str:
     return f"{words.get(name, name)} ({worst.name})"
 
 
+_STATIC_CACHE: dict = {}
+
+
 def static_drawing(cfg) -> dict:
     """What the configuration alone says: the cell floor, the zones, the masked envelope (for the editor, and
-    whenever no geometry is available)."""
+    whenever no geometry is available). Cached per configuration hash; callers get a fresh top-level dict."""
+    key = cfg.hash
+    if key not in _STATIC_CACHE:
+        _STATIC_CACHE.clear()
+        _STATIC_CACHE[key] = _static_drawing(cfg)
+    return dict(_STATIC_CACHE[key])
+
+
+def _static_drawing(cfg) -> dict:
     g = cfg.grid
     out = {"version": FORMAT_VERSION, "cell": {"name": cfg.name, "profile": cfg.profile,
                                                 "floor": [g.xmin, g.ymin, g.xmax, g.ymax], "res": g.res,

@@ -40,7 +40,7 @@ class LiveView:
     """The page's backend. ``start()`` binds and returns the URL; ``offer()`` from any thread; ``stop()``."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, token: str | None = None,
-                 allow_remote: bool = False, max_rate_hz: float = 20.0, client_queue: int = 4,
+                 allow_remote: bool = False, max_rate_hz: float = 20.0, client_queue: int = 16,
                  inbox_capacity: int = 65536, editing: bool = False, replay=None, title: str = "",
                  socket_sndbuf: int = 65536):
         if not is_loopback(host) and not allow_remote:
