@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean
+.PHONY: demo test bench bench-perception bench-view chromium mutation proofs table docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -17,7 +17,18 @@ $(STAMP): pyproject.toml | $(PY)
 demo: $(STAMP)
 	$(PY) -m workcell demo
 
-test: $(STAMP)
+# The live view's browser tests need Debian's chromium: installed here where we are root, else a clear failure.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    apt-get update && apt-get install -y chromium; \
+	  else \
+	    echo "make: chromium is not on PATH and cannot be installed here (needs root and apt-get)." >&2; \
+	    echo "      Install Debian's chromium (apt-get install chromium): the live view's browser tests need it." >&2; \
+	    exit 1; \
+	  fi; }
+
+test: $(STAMP) chromium
 	$(PY) -m pytest
 	$(PY) -m proofs
 
@@ -35,6 +46,9 @@ bench: $(STAMP)
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py
+
+bench-view: $(STAMP) chromium
+	$(PY) benchmarks/bench_view.py
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"

@@ -227,7 +227,7 @@ def cmd_view(ns) -> int:
             return 2
     try:
         view = LiveView(ns.host, ns.port, token=ns.token, allow_remote=ns.allow_remote, editing=True,
-                        replay=replay)
+                        replay=replay, process=replay is None and not ns.view_thread)
         url = view.start()
     except (ValueError, RuntimeError) as exc:
         _err(f"view: {exc}")
@@ -312,6 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--wait-viewer-s", type=float, default=30.0, help="wait this long for a first viewer")
     v.add_argument("--exit-when-done", action="store_true", help="exit once the scenario has run")
     v.add_argument("--stats", help="write the arbiter's cycle lateness (JSON) here after the scenario")
+    v.add_argument("--view-thread", action="store_true", help="run the view on a thread of the arbiter's process "
+                   "instead of its own process (for comparison)")
     v.set_defaults(fn=cmd_view)
     return p
 

@@ -42,7 +42,7 @@ class LiveView:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, token: str | None = None,
                  allow_remote: bool = False, max_rate_hz: float = 20.0, client_queue: int = 16,
                  inbox_capacity: int = 65536, editing: bool = False, replay=None, title: str = "",
-                 socket_sndbuf: int = 65536):
+                 socket_sndbuf: int = 65536, process: bool = False):
         if not is_loopback(host) and not allow_remote:
             raise ValueError(f"refusing to bind the view to {host}: not a loopback address (pass allow_remote and "
                              "a token to serve other hosts)")
@@ -55,6 +55,13 @@ class LiveView:
         self.client_queue, self.inbox_capacity = client_queue, inbox_capacity
         self.editing, self.replay, self.title = editing, replay, title
         self.socket_sndbuf = socket_sndbuf
+        self.process = process
+        if process and replay is not None:
+            raise ValueError("a replay view runs in-process (it has no arbiter to protect)")
+        self._child = None
+        self._settings = dict(host=host, port=port, token=token, allow_remote=allow_remote, max_rate_hz=max_rate_hz,
+                              client_queue=client_queue, inbox_capacity=inbox_capacity, editing=editing, title=title,
+                              socket_sndbuf=socket_sndbuf)
         self._inbox: collections.deque = collections.deque()
         self.dropped_records = 0
         self.dropped_clients = 0
@@ -82,6 +89,8 @@ class LiveView:
 
     # --- lifecycle ----------------------------------------------------------------------------------------------
     def start(self, timeout_s: float = 15.0) -> str:
+        if self.process:
+            return self._start_process(timeout_s)
         self._thread = threading.Thread(target=self._run, name="safeconfirm-view", daemon=True)
         self._thread.start()
         if not self._ready.wait(timeout_s):
@@ -91,6 +100,9 @@ class LiveView:
         return self.url
 
     def stop(self, timeout_s: float = 5.0) -> None:
+        if self.process:
+            self._stop_process(timeout_s)
+            return
         if self._loop is not None and self._stop is not None:
             self._loop.call_soon_threadsafe(self._stop.set)
         if self._thread is not None:
@@ -135,3 +147,90 @@ class LiveView:
         if not self.token:
             return True
         return supplied is not None and hmac.compare_digest(supplied.encode(), self.token.encode())
+
+    # --- process mode: the follower, the drawing and the web server in a child process ------------------------
+    # The caller's process keeps only offer() (a deque append) and one feeder thread that serialises each record
+    # to JSON and writes it to a pipe (the write releases the GIL). A child that dies or stalls never blocks the
+    # caller: the inbox fills and records are dropped and counted.
+    def _start_process(self, timeout_s: float) -> str:
+        import multiprocessing as mp
+        ctx = mp.get_context("spawn")
+        records_out, records_in = ctx.Pipe(duplex=False)
+        status_out, status_in = ctx.Pipe(duplex=False)
+        self._child = ctx.Process(target=_child_main, args=(records_out, status_in, self._settings),
+                                  name="safeconfirm-view", daemon=True)
+        self._child.start()
+        records_out.close()
+        status_in.close()
+        self._records_in, self._status_out = records_in, status_out
+        if not status_out.poll(timeout_s):
+            self._child.kill()
+            raise RuntimeError("the view process did not start in time")
+        first = json.loads(status_out.recv_bytes())
+        if "error" in first:
+            raise RuntimeError(f"the view could not start: {first['error']}")
+        self.url, self.port = first["url"], first["port"]
+        self._running = True
+        threading.Thread(target=self._feed_child, name="safeconfirm-view-feed", daemon=True).start()
+        threading.Thread(target=self._read_status, name="safeconfirm-view-status", daemon=True).start()
+        return self.url
+
+    def _feed_child(self) -> None:
+        while self._running:
+            if not self._inbox:
+                time.sleep(0.005)
+                continue
+            wall, record = self._inbox.popleft()
+            try:
+                self._records_in.send_bytes(json.dumps([wall, record]).encode())
+            except (OSError, ValueError, TypeError):
+                if not self._child.is_alive():
+                    return
+                self.dropped_records += 1
+
+    def _read_status(self) -> None:
+        while self._running:
+            try:
+                if self._status_out.poll(0.5):
+                    status = json.loads(self._status_out.recv_bytes())
+                    self.clients = status["clients"]
+                    self.dropped_clients = status["dropped_clients"]
+                    self.published = status["published"]
+            except (EOFError, OSError):
+                return
+
+    def _stop_process(self, timeout_s: float) -> None:
+        self._running = False
+        if self._child is not None:
+            self._child.terminate()
+            self._child.join(timeout_s)
+            if self._child.is_alive():
+                self._child.kill()
+
+
+def _child_main(records_out, status_in, settings: dict) -> None:
+    """The view process: a thread-mode LiveView fed from the pipe; its status sent back twice a second."""
+    view = LiveView(**settings)
+    try:
+        view.start()
+    except Exception as exc:
+        status_in.send_bytes(json.dumps({"error": str(exc)}).encode())
+        return
+    status_in.send_bytes(json.dumps({"url": view.url, "port": view.port}).encode())
+
+    def report():
+        while True:
+            time.sleep(0.5)
+            status_in.send_bytes(json.dumps({"clients": view.clients, "dropped_clients": view.dropped_clients,
+                                             "published": view.published}).encode())
+    threading.Thread(target=report, daemon=True).start()
+    while True:
+        try:
+            wall, record = json.loads(records_out.recv_bytes())
+        except (EOFError, OSError):
+            view.stop()
+            return
+        if len(view._inbox) >= view.inbox_capacity:
+            view.dropped_records += 1
+            continue
+        view._inbox.append((wall, record))

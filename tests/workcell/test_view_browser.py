@@ -1,0 +1,295 @@
+"""The live view in a real headless Chromium (Debian's ``chromium`` driven by playwright; DESIGN §8 "Live view").
+
+``safeconfirm view --scenario`` runs as a real process; the page is loaded from it and checked against the audit
+log that process wrote (the independent record of what the arbiter decided). Screenshots of each checked state go
+to ``out/view-tests/``. These tests never skip: without chromium they fail and say how to install it.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SHOTS = ROOT / "out" / "view-tests"
+FLAGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+SPEED = 2.0          # scenario seconds per wall-clock second
+EXPECTED_2A = ["INTERLOCK", "STOP", "SAFE", "WARN", "STOP", "SAFE"]
+
+
+def chromium() -> str:
+    path = shutil.which("chromium")
+    if path is None:
+        pytest.fail("chromium is not on PATH: the live view's browser tests need it (as root: apt-get update && "
+                    "apt-get install -y chromium; `make test` does this where it can)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+    exe = chromium()
+    with sync_playwright() as p:
+        profile = tempfile.mkdtemp(prefix="safeconfirm-chromium-")
+        context = p.chromium.launch_persistent_context(profile, executable_path=exe, args=FLAGS, headless=True,
+                                                       viewport={"width": 1500, "height": 950})
+        yield context
+        context.close()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+class ViewProcess:
+    """``safeconfirm view ...`` as a real process; its URL read from its first line."""
+
+    def __init__(self, args: list[str], timeout_s: float = 60.0):
+        self.proc = subprocess.Popen([sys.executable, "-m", "workcell", "view", "--port", "0", *args],
+                                     cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            self.lines.append(line)
+            m = re.search(r"serving (http://\S+)", line)
+            if m:
+                self.url = m.group(1)
+                return
+        self.stop()
+        raise AssertionError("safeconfirm view did not start:\n" + "".join(self.lines))
+
+    def wait_for(self, text: str, timeout_s: float) -> str:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            self.lines.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"no {text!r} from safeconfirm view:\n" + "".join(self.lines))
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+def open_page(browser, url):
+    page = browser.new_page()
+    problems: list[str] = []
+    page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page.goto(url)
+    page.wait_for_selector("#conn[data-state=open]", timeout=15000)
+    return page, problems
+
+
+def shot(page, name: str) -> None:
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / f"{name}.png"))
+
+
+def records(log: Path) -> list[dict]:
+    return [json.loads(line) for line in open(log)]
+
+
+def collapsed(states):
+    out = []
+    for s in states:
+        if not out or out[-1] != s:
+            out.append(s)
+    return out
+
+
+def hull_centroid(points):
+    """Area centroid of the convex hull of footprint points (an independent oracle: monotone chain + shoelace)."""
+    pts = sorted(set(map(tuple, points)))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1]
+    a = cx = cy = 0.0
+    for (x0, y0), (x1, y1) in zip(hull, hull[1:] + hull[:1]):
+        w = x0 * y1 - x1 * y0
+        a += w
+        cx += (x0 + x1) * w
+        cy += (y0 + y1) * w
+    return cx / (3 * a), cy / (3 * a)
+
+
+@pytest.fixture(scope="module")
+def live_2a(browser, tmp_path_factory):
+    """Scenario 2a served live at 2x real time; the page watches the banner from before the first decision."""
+    out = tmp_path_factory.mktemp("view2a")
+    view = ViewProcess(["--scenario", "s001-2a", "--speed", str(SPEED), "--out", str(out), "--exit-when-done",
+                        "--wait-viewer-s", "120"])
+    page, problems = open_page(browser, view.url)
+    page.evaluate("""() => { window.__states = []; const b = document.getElementById('banner');
+        new MutationObserver(() => { const s = b.dataset.state;
+          if (s && window.__states[window.__states.length - 1] !== s) window.__states.push(s); })
+          .observe(b, {attributes: true}); }""")
+    seen, samples = [], []
+    view.wait_for("running", 180)
+    deadline = time.monotonic() + 12.0 / SPEED + 30
+    finished = False
+    while time.monotonic() < deadline:
+        sample = page.evaluate("""() => { const svg = document.getElementById('map');
+            const markers = [...svg.querySelectorAll('circle.marker')].map(m => ({id: m.dataset.id,
+              cx: +m.getAttribute('cx'), cy: +m.getAttribute('cy')}));
+            const z = document.getElementById('zone-danger');
+            return {now: svg.dataset.now, state: svg.dataset.state, markers,
+                    danger: z ? {tag: z.tagName, cx: +z.getAttribute('cx'), cy: +z.getAttribute('cy'),
+                                 r: +z.getAttribute('r')} : null,
+                    banner: document.getElementById('banner').dataset.state}; }""")
+        samples.append(sample)
+        state = sample["banner"]
+        if state and (not seen or seen[-1] != state):
+            seen.append(state)
+            shot(page, f"2a-{len(seen):02d}-{state}")       # each checked state
+        if not finished and any("scenario finished" in line for line in view.lines):
+            finished = True
+            deadline = min(deadline, time.monotonic() + 2.0)
+        if view.proc.poll() is not None or finished:
+            try:
+                while True:
+                    line = view.proc.stdout.readline()
+                    if not line:
+                        break
+                    view.lines.append(line)
+            except ValueError:
+                pass
+            finished = True
+        page.wait_for_timeout(100)
+    log = out / "s001-2a-person-in-out.audit.jsonl"
+    states = page.evaluate("window.__states")
+    shot(page, "2a-end")
+    yield {"states": states, "samples": samples, "log": log, "page": page, "problems": problems, "out": out}
+    page.close()
+    view.stop()
+
+
+def test_banner_follows_the_decisions_of_scenario_2a(live_2a):
+    recorded = [json.loads(r["decision"])["state"] for r in records(live_2a["log"]) if r["type"] == "decision"]
+    assert collapsed(recorded) == EXPECTED_2A          # the scenario's own decisions (seed 001 sc. 2)
+    assert collapsed(live_2a["states"]) == EXPECTED_2A, live_2a["states"]
+
+
+def test_danger_zone_and_person_marker_in_map_coordinates(live_2a):
+    """The danger zone's SVG circle has the configured 3.2 m radius at the robot (seed001.toml); the person's marker
+    stands at the centroid of the footprint the camera's claim put it at, for the decision the map shows."""
+    recs = records(live_2a["log"])
+    cfg = recs[0]["config"]
+    danger = next(z for z in cfg["zones"] if z["name"] == "danger")["circle"]
+    with_marker = [s for s in live_2a["samples"] if s["markers"] and s["state"] == "STOP" and s["now"]]
+    assert with_marker, "the person's marker was never drawn during the STOP"
+    for s in live_2a["samples"]:
+        if s["danger"]:
+            assert s["danger"]["tag"] == "circle"
+            assert (s["danger"]["cx"], -s["danger"]["cy"], s["danger"]["r"]) == (danger[0], danger[1], danger[2])
+    checked = 0
+    for s in with_marker:
+        now = int(s["now"])
+        claims = [r for r in recs if r["type"] == "claim" and r["now"] <= now and r["verdict"]["accepted"]
+                  and r["claim"]["source"] == "cam1"]
+        newest = claims[-1]["claim"]
+        for marker in s["markers"]:
+            if not marker["id"].startswith("cam1/"):
+                continue
+            obj = next(o for o in newest["body"]["objects"] if o["id"] == marker["id"].split("/", 1)[1])
+            x, y = hull_centroid(obj["footprint"])
+            assert math.hypot(marker["cx"] - x, -marker["cy"] - y) < 0.002, (marker, x, y)
+            checked += 1
+    assert checked >= 3
+
+
+def test_no_console_errors_in_the_live_page(live_2a):
+    assert live_2a["problems"] == []
+
+
+def test_replay_scrubber_reaches_a_decision_and_shows_its_reasons(browser, live_2a):
+    log = live_2a["log"]
+    decisions = [json.loads(r["decision"]) for r in records(log) if r["type"] == "decision"]
+    target = next(n for n, d in enumerate(decisions) if d["state"] == "STOP"
+                  and any(r["reason"] == "OVERLAP" for r in d["reasons"]) and n > 0
+                  and decisions[n - 1]["state"] == "WARN")                      # the person reaches the danger zone
+    view = ViewProcess([str(log)])
+    try:
+        page, problems = open_page(browser, view.url)
+        page.wait_for_selector("#replay:not([hidden])", timeout=15000)
+        page.wait_for_function("document.getElementById('position').textContent.startsWith('decision 1 ')")
+        changes = 0
+        while page.evaluate("+document.getElementById('scrub').value") < target and changes < 10:
+            page.click("#nextchange")
+            changes += 1
+            page.wait_for_timeout(300)
+        assert page.evaluate("+document.getElementById('scrub').value") == target
+        page.wait_for_function(f"document.getElementById('position').textContent.startsWith('decision {target + 1} ')")
+        assert page.eval_on_selector("#banner", "e => e.dataset.state") == "STOP"
+        shown = page.eval_on_selector_all("#reasons li", "els => els.map(e => [e.dataset.reason, e.textContent])")
+        for r in decisions[target]["reasons"]:
+            assert any(reason == r["reason"] and (r["subject"] in text) for reason, text in shown), (r, shown)
+        assert any(reason == "OVERLAP" and "meets a machine layer" in text for reason, text in shown)
+        shot(page, "replay-first-stop")
+        page.click("#prev")
+        page.wait_for_function(f"document.getElementById('position').textContent.startsWith('decision {target} ')")
+        assert page.eval_on_selector("#banner", "e => e.dataset.state") == decisions[target - 1]["state"]
+        # a proposal: a danger zone below ISO 13855's S is refused, one above it accepted (check-config)
+        page.fill("input[data-zone='0']", "2.5")
+        page.wait_for_selector("#verdict[data-valid=false]", timeout=10000)
+        refusal = page.inner_text("#verdict")
+        assert "zones.danger" in refusal and "S = 2422 mm" in refusal, refusal
+        page.fill("input[data-zone='0']", "3.4")
+        page.wait_for_selector("#verdict[data-valid=true]", timeout=10000)
+        assert "S = 2422 mm" in page.inner_text("#verdict")
+        shot(page, "replay-proposal")
+        assert problems == []
+        page.close()
+    finally:
+        view.stop()
+
+
+def test_muting_indicator_counts_down_in_scenario_1a(browser, tmp_path):
+    """Seed 001 sc. 1: the tagged trolley's exception is active and its time left (max 30 s) decreases."""
+    view = ViewProcess(["--scenario", "s001-1a", "--speed", str(SPEED), "--out", str(tmp_path), "--exit-when-done",
+                        "--wait-viewer-s", "120"])
+    try:
+        page, problems = open_page(browser, view.url)
+        view.wait_for("running", 180)
+        page.wait_for_selector("#muting[data-active=true] li.exception", timeout=int(17000 / SPEED) + 20000)
+        first = page.eval_on_selector("li.exception", "e => [e.dataset.tag, +e.dataset.leftMs]")
+        shot(page, "1a-muting-1")
+        page.wait_for_timeout(1000)
+        page.wait_for_selector("#muting[data-active=true] li.exception")
+        second = page.eval_on_selector("li.exception", "e => [e.dataset.tag, +e.dataset.leftMs]")
+        shot(page, "1a-muting-2")
+        assert first[0] == second[0] == "T-PASS"
+        assert 0 < second[1] < first[1] <= 30000
+        assert first[1] - second[1] >= 1000        # 1 s of wall time is 2 s of scenario time at 2x
+        assert page.inner_text("#banner #state") == "SAFE"
+        assert problems == []
+        page.close()
+    finally:
+        view.stop()
