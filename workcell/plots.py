@@ -55,6 +55,9 @@ def draw_model(ax, model: dict) -> None:
     """Draw one drawing model (workcell.view.drawing) on a matplotlib axis, in cell metres."""
     for layer in reversed(model["layers"]):
         colour = ZONE_COLOUR.get(layer["kind"], "#455a64")
+        for x0, y0, x1, y1 in layer.get("cells", []):       # the kernel's rasterisation of the layer
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=True, lw=0, alpha=0.08, hatch="...",
+                                   color=colour))
         _poly(ax, layer["shape"], fill=True, alpha=0.10, color=colour)
         _poly(ax, layer["shape"], fill=False, lw=1.0, color=colour)
         xs = [p[0] for p in layer["shape"]["outline"]]
@@ -128,7 +131,7 @@ def map_figure(result, snap, model: dict | None):
                  color=STATE_COLOUR[snap.state], fontsize=7)
     note = "" if model.get("geometry_ok") else f"\nno kernel geometry: {model.get('geometry_problem', '')}"
     ax.set_xlabel("x (m). Filled cells: grid cells the kernel attributed to an object, coloured by the severity it"
-                  " caused;\ndark grey: watched cells no fresh source observes (unknown); purple: shadow beyond the"
+                  " caused; stippled: each zone's cells as the kernel rasterises it;\ndark grey: watched cells no fresh source observes (unknown); purple: shadow beyond the"
                   " allowance;\npink/blue outlines: reported footprints (human evidence / other); teal: exception"
                   " envelope, allowance, tags;\nblack dash-dot: the simulator's true bodies" + note, fontsize=5)
     fig.tight_layout()

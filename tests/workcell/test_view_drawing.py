@@ -23,6 +23,23 @@ def rect_disc_distance(rect, cx, cy):
     return math.hypot(dx, dy)
 
 
+def cells_of(runs, res=None):
+    """Rectangles of runs -> the set of unit cells (rounded corners), for set comparisons."""
+    out = set()
+    for x0, y0, x1, y1 in runs:
+        step = res or (y1 - y0)
+        for k in range(round((x1 - x0) / step)):
+            out.add((round(x0 + k * step, 4), round(y0, 4), round(x0 + (k + 1) * step, 4), round(y1, 4)))
+    return out
+
+
+def all_cells(model):
+    xmin, ymin, xmax, ymax = model["cell"]["floor"]
+    res = model["cell"]["res"]
+    return {(round(xmin + c * res, 4), round(ymin + r * res, 4), round(xmin + (c + 1) * res, 4),
+             round(ymin + (r + 1) * res, 4)) for r in range(model["cell"]["nrows"]) for c in range(model["cell"]["ncols"])}
+
+
 def frames_of(path):
     follower = Follower()
     frames = []
@@ -170,3 +187,27 @@ def test_outline_points_lie_on_the_shape_boundary():
         core_area = 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(c, c[1:] + c[:1])))
         exact = core_area + perimeter * shape.radius + math.pi * shape.radius ** 2
         assert exact * 0.995 <= area <= exact
+
+
+def test_s001_2b_stop_map_draws_the_cells_that_caused_the_stop(tmp_path):
+    """The demo's scenario 2b (a tagged person walks in): at the STOP the reported footprint is still outside the
+    3.2 m danger zone, and the map draws the person's grid cells that reach into it (issue: the old map showed the
+    person 3.40 m out with nothing inside the zone)."""
+    pytest.importorskip("matplotlib")
+    from workcell import pipeline, plots, scenario
+    result = pipeline.run(scenario.load(scenario.SCENARIOS / "s001_2b_tagged_person.toml"), tmp_path)
+    paths = plots.write_all(result, tmp_path)
+    stop = next(s for s in result.snapshots if s.state == "STOP" and s.t_ms > 2500)      # the person, not the reset
+    assert any(p.name.endswith(f"{stop.t_ms:06d}ms-STOP.png") for p in paths)
+    model = plots.drawings_at(result.log, [stop.t_ms * MS])[stop.t_ms * MS]
+    assert model["geometry_ok"] and model["decision"]["state"] == "STOP"
+    cause = [r["subject"] for r in model["decision"]["reasons"] if r["reason"] == "OVERLAP" and r["severity"] == "STOP"]
+    person = next(o for o in model["objects"] if o["id"] in cause)
+    nearest = min(math.hypot(x, y) for x, y in person["footprint"]["outline"])
+    assert nearest > 3.2                                  # the footprint alone would not stop the robot ...
+    danger = next(l for l in model["layers"] if l["name"] == "danger")
+    # the kernel's cells of the danger zone cover the disc (every cell whose square meets it: an independent check)
+    assert cells_of(danger["cells"]) >= {c for c in all_cells(model) if rect_disc_distance(c, 0.0, 0.0) <= 3.2}
+    assert cells_of(person["cells"]) & cells_of(danger["cells"])       # ... its cells meeting the zone's cells do
+    labels = [l["label"] for l in model["layers"]]
+    assert labels == ["danger zone (danger: STOP)", "warning zone (warning: WARN)"]

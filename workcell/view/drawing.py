@@ -8,7 +8,10 @@ unobserved watched cells are drawn as the unknown objects they count as (V1).
 
 Shapes are ``{"core": [[x, y], ...], "radius": r, "outline": [[x, y], ...]}`` in cell metres (a core point with a
 radius is a circle; ``outline`` is a polygon around the whole shape for renderers without rounded joins). Cell sets
-are lists of ``[x0, y0, x1, y1]`` rectangles, one per run of adjacent cells in a grid row.
+are lists of ``[x0, y0, x1, y1]`` rectangles, one per run of adjacent cells in a grid row. Each machine layer also
+carries ``cells``: the kernel's rasterisation of it (every cell whose square meets it, widened row by row: an
+over-approximation), which is what cells attributed to an object are judged against. An object's cells can stop the
+machine where they meet a zone's cells though its footprint is outside the zone's shape.
 """
 from __future__ import annotations
 
@@ -173,10 +176,14 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
         return out
     severity_of = _severity_by_subject(d["reasons"])
     grid = cfg.grid
+    for layer, cells in zip(out["layers"], geometry.layer_cells):
+        layer["cells"] = cell_runs(grid, cells)
     if cfg.profile == "blockade":
         out["layers"] = [{"id": f"machine:{name}", "name": name, "kind": name, "index": i,
-                          "label": layer_label(cfg, i, name), "shape": shape_json(shape)}
-                         for i, (name, shape) in enumerate(zip(geometry.layer_names, geometry.layer_shapes))]
+                          "label": layer_label(cfg, i, name), "shape": shape_json(shape),
+                          "cells": cell_runs(grid, cells)}
+                         for i, (name, shape, cells) in enumerate(zip(geometry.layer_names, geometry.layer_shapes,
+                                                                      geometry.layer_cells))]
         if geometry.machine_pose is not None:
             x, y, heading, speed = geometry.machine_pose
             out["machine"] = {"pose": [x, y, heading], "reported_speed_mps": speed,

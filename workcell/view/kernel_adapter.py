@@ -75,6 +75,9 @@ class KernelGeometry:
     layer_names: tuple[str, ...]            # machine layers, innermost first
     layer_shapes: tuple[Shape, ...]
     object_layer_names: tuple[str, ...]
+    # per machine layer: the grid cells from which an object occupying them meets it (the kernel's rasterisation,
+    # an over-approximation of the shape: what attributed cells are judged against, T1 / V1)
+    layer_cells: tuple[int, ...] = ()
     machine_body: Shape | None = None
     machine_pose: tuple[float, float, float, float] | None = None   # x, y, heading, reported speed
     stretch_speed_mps: float | None = None
@@ -138,7 +141,8 @@ def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
 
 
 def _geometry(K, exempt_objects, cfg, geo, ctx) -> KernelGeometry:
-    """Mirror of ``kernel.abstract.abstract``: the same calls in the same order, keeping what it throws away."""
+    """Mirror of ``kernel.abstract.abstract``: the same calls in the same order, keeping what it throws away (each
+    detection's cells and shadow, the unknown regions' cells, the machine's layers, tag readings)."""
     layers = K.MachineLayers(geo, ctx)
     seen_all = []
     for role in ("depth", "person_detector"):        # collect_detections, keeping the machine's own detections
@@ -155,10 +159,13 @@ def _geometry(K, exempt_objects, cfg, geo, ctx) -> KernelGeometry:
             K.judge_candidate(s, cfg, ctx, geo, layers)
     observed = K.observed_cells(cfg, ctx)
     regions = K.unknown_regions(cfg, ctx, seen, layers, observed)
-    facts = [K.object_facts(s, seen, regions, cfg, ctx, geo, layers) for s in seen]
     reference = K.abstract(cfg, geo, ctx)
-    ours = tuple(facts) + tuple(K.ObjectFacts(i, "", K.region_pairs(m, layers), unobserved=True) for i, m in regions)
-    consistent = ours == reference.facts.objects
+    # The facts of every object are the kernel's own; the reconstruction must name the same objects and regions,
+    # in the same order, or the per-object geometry below would be attributed to the wrong facts.
+    idents = [s.ident for s in seen] + [ident for ident, _ in regions]
+    consistent = idents == [o.ident for o in reference.facts.objects]
+    facts = list(reference.facts.objects[:len(seen)]) if consistent else []
+    consistent = consistent and all((s.tag, s.candidate) == (f.tag, f.candidate) for s, f in zip(seen, facts))
     names = K.layer_names(cfg)
     g = KernelGeometry(ctx.now, cfg.profile, names, tuple(layers.shapes),
                        ("body",) if cfg.profile == "zones" else ("object", "stop", "warning"),
@@ -167,6 +174,7 @@ def _geometry(K, exempt_objects, cfg, geo, ctx) -> KernelGeometry:
                        consistent=consistent, problem="" if consistent else
                        "the view's reconstruction differs from the kernel's abstraction")
     g.own_area = layers.own_area
+    g.layer_cells = tuple(per_object_layer[0] for per_object_layer in layers.masks) if layers.shapes else ()
     g.watched = layers.watched
     g.exempt = exempt_objects(reference.facts)
     if cfg.profile == "blockade":
@@ -176,6 +184,8 @@ def _geometry(K, exempt_objects, cfg, geo, ctx) -> KernelGeometry:
             g.machine_pose = (report.x, report.y, report.heading_rad, report.speed_mps)
             g.stretch_speed_mps = max(report.speed_mps, ctx.permitted_speed_mps,
                                       cfg.safe_speed * cfg.machine.max_speed_mps)
+    if not consistent:
+        return g
     for s, f in zip(seen, facts):
         if cfg.profile == "zones":
             obj_layers, margins = (s.obj.body,), (0.0,)

@@ -49,6 +49,7 @@ function drawMap(model) {
   for (const layer of [...model.layers].reverse()) {
     const cls = model.cell.profile === "zones" ? `zone zone-${layer.kind}` : "zone layer-machine";
     out.push(shapeSvg(layer.shape, cls, `zone-${layer.name}`));
+    if (layer.cells) out.push(`<g class="zonecells zonecells-${esc(layer.kind)}" data-zone="${esc(layer.name)}">${cellsSvg(layer.cells, "zonecell")}</g>`);
     const [tx, ty] = topOf(layer.shape);
     labels.push(`<text class="label" data-zone="${esc(layer.name)}" x="${f3(tx)}" y="${f3(-ty - 0.05)}" text-anchor="middle">${esc(layer.label)}</text>`);
   }
