@@ -211,3 +211,24 @@ def test_s001_2b_stop_map_draws_the_cells_that_caused_the_stop(tmp_path):
     assert cells_of(person["cells"]) & cells_of(danger["cells"])       # ... its cells meeting the zone's cells do
     labels = [l["label"] for l in model["layers"]]
     assert labels == ["danger zone (danger: STOP)", "warning zone (warning: WARN)"]
+
+
+def test_keypoint_records_are_display_only_and_bounded(cells_stop_log):
+    """Seed 002's 3D keypoints ride along to the page; they never reach the arbiter (the decisions stay those
+    recorded), malformed points are dropped, and they expire with the TTL."""
+    _, log = cells_stop_log
+    follower = Follower()
+    frames = []
+    for line in open(log):
+        rec = json.loads(line)
+        if rec["type"] == "decision" and rec["now"] == 2000 * MS:
+            follower.feed({"type": "keypoints", "now": 1990 * MS, "source": "kp1",
+                           "persons": [{"person": "a", "points": [[1.0, 2.0, 1.6], [1, "x", 0], [1e9, 0, 0]]}]})
+        frame = follower.feed(rec)
+        if frame:
+            frames.append(frame)
+    assert not follower.out_of_step
+    at = {f["t_ns"]: f["keypoints3d"] for f in frames}
+    assert at[2000 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
+    assert at[2150 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
+    assert at[2200 * MS] == []                         # 210 ms old: past the 200 ms TTL

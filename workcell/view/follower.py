@@ -79,6 +79,7 @@ class Follower:
         self.out_of_step = ""
         self.records = 0
         self.meta: dict | None = None
+        self.keypoints: dict = {}          # source -> the newest 3D keypoints record (seed 002's 3D view)
         if config is not None:
             self._configure(config, None)
 
@@ -113,7 +114,24 @@ class Follower:
                 self.arbiter.set_reset_input(bool(record.get("pressed")), now)
         elif kind == "decision":
             return self._decision(record, now, with_geometry)
+        elif kind == "keypoints":
+            self._keypoints(record)
         return None
+
+    def _keypoints(self, record: dict) -> None:
+        """Display only (never given to the arbiter): a keypoint adapter's 3D keypoints, bounded in size."""
+        persons = record.get("persons")
+        if not isinstance(persons, list) or len(persons) > 16:
+            return
+        clean = []
+        for p in persons:
+            pts = p.get("points") if isinstance(p, dict) else None
+            if not isinstance(pts, list) or len(pts) > 64:
+                continue
+            good = [[float(v) for v in q] for q in pts if isinstance(q, list) and len(q) == 3
+                    and all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) < 1e3 for v in q)]
+            clean.append({"person": str(p.get("person", ""))[:64], "points": good})
+        self.keypoints[str(record.get("source", ""))[:64]] = {"now": record.get("now"), "persons": clean}
 
     def _claim(self, record: dict, now: int) -> None:
         claim, verdict = record.get("claim"), record.get("verdict") or {}
@@ -147,7 +165,9 @@ class Follower:
             if self.out_of_step:
                 model["geometry_problem"] = "view out of step with the arbiter: " + self.out_of_step
         near = nearest_distance(self.cfg, model) if model["geometry_ok"] else None
-        return {"t_ns": now, "record": record.get("i"), "drawing": model, "nearest_m": near,
+        keypoints = [p for k in self.keypoints.values() for p in k["persons"]
+                     if isinstance(k["now"], int) and 0 <= now - k["now"] < self.cfg.timing.ttl_ns]
+        return {"t_ns": now, "record": record.get("i"), "drawing": model, "nearest_m": near, "keypoints3d": keypoints,
                 "sources": self.source_table(now), "point": {"t_ns": now, "state": recorded["state"],
                                                              "speed": recorded["speed"], "nearest_m": near}}
 

@@ -50,8 +50,12 @@ export async function setup(container, note, meta) {
   renderer.render(scene, camera);
 }
 
+let lastDrawn = 0;
 export function update(frame) {
   if (!ready) return;
+  const t = performance.now();
+  if (t - lastDrawn < 200) return;       // 5 updates per second: software WebGL is costly, the map is the live part
+  lastDrawn = t;
   for (const child of [...dynamic.children]) { dynamic.remove(child); child.geometry && child.geometry.dispose(); }
   const model = frame.drawing;
   for (const o of model.objects || []) {
