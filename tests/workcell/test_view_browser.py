@@ -265,6 +265,22 @@ def test_replay_scrubber_reaches_a_decision_and_shows_its_reasons(browser, live_
         page.wait_for_selector("#verdict[data-valid=true]", timeout=10000)
         assert "S = 2422 mm" in page.inner_text("#verdict")
         shot(page, "replay-proposal")
+        # dragging the danger zone's handle to a 2.6 m radius proposes it: refused (below S + the 0.54 m envelope)
+        page.check("#editmode")
+        handle = page.wait_for_selector(".handle[data-zone='0']")
+        box = handle.bounding_box()
+        target_px = page.evaluate("""() => { const svg = document.getElementById('map'); const p = svg.createSVGPoint();
+            p.x = 0; p.y = -2.6; const q = p.matrixTransform(svg.getScreenCTM()); return [q.x, q.y]; }""")
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.down()
+        page.mouse.move(target_px[0], target_px[1], steps=5)
+        page.mouse.up()
+        page.wait_for_selector("#verdict[data-valid=false]", timeout=10000)
+        radius = float(page.input_value("input[data-zone='0']"))
+        assert abs(radius - 2.6) <= 0.05
+        drawn = float(page.get_attribute("circle.proposal[data-proposal='danger']", "r"))
+        assert abs(drawn - radius) < 1e-3
+        shot(page, "replay-proposal-dragged")
         assert problems == []
         page.close()
     finally:

@@ -232,3 +232,38 @@ def test_keypoint_records_are_display_only_and_bounded(cells_stop_log):
     assert at[2000 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
     assert at[2150 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
     assert at[2200 * MS] == []                         # 210 ms old: past the 200 ms TTL
+
+
+def test_blockade_machine_and_its_stretched_layers(tmp_path):
+    """Seed 000 §2.3: the AGV's stop layer is its body dilated by the stop margin and stretched along the heading by
+    the braking distance at max(reported, permitted) speed; the drawing carries the kernel's layers and says so."""
+    from kernel import Arbiter, CellConfig
+    from workcell.scenario import CELLS
+    from workcell.view.drawing import drawing
+    from workcell.view.kernel_adapter import judge
+    cfg = CellConfig.from_toml((CELLS / "seed000_agv.toml").read_text())
+    key = bytes.fromhex(cfg.source("agvc").key.hex())
+    arb = Arbiter(cfg)
+    machine = wire.seal(wire.machine_state_claim("agvc", 0, 1, 0, 2.0, 2.0, 0.0, 0.3), "hmac", key)
+    person = wire.object_entry("p", [[5.0, 1.8], [5.4, 1.8], [5.4, 2.2], [5.0, 2.2]], "human")
+    camera = wire.seal(wire.objects_claim("ceiling", 0, 1, 0, format_mask(cfg.grid.full_mask), [person]), "crc32")
+    assert arb.submit(machine, 5 * MS).accepted and arb.submit(camera, 5 * MS).accepted
+    judged = judge(arb, 10 * MS)
+    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    m = model["machine"]
+    speed = max(0.3, cfg.safe_speed * cfg.machine.max_speed_mps)            # permitted speed at SAFE: 1.0 m/s
+    assert m["stretch_speed_mps"] == pytest.approx(speed)
+    brake = speed * 0.5 + speed ** 2 / (2 * 1.0)                            # v t_r + v^2 / 2a = 1.0 m
+    body_front = max(x for x, _ in m["body"]["core"])
+    assert body_front == pytest.approx(2.0 + 0.4)
+    stop = next(l for l in model["layers"] if l["name"] == "stop")
+    assert max(x for x, _ in stop["shape"]["core"]) == pytest.approx(body_front + brake)
+    assert stop["shape"]["radius"] == pytest.approx(0.2)                    # the stop margin
+    assert min(x for x, _ in stop["shape"]["core"]) == pytest.approx(2.0 - 0.4)   # not stretched backwards
+    assert [l["label"] for l in model["layers"]] == ["machine body (STOP)", "machine stop layer (STOP)",
+                                                     "machine warning layer (STOP)"]
+    p = next(o for o in model["objects"] if o["id"] == "ceiling/p")
+    k_t = cfg.person_speed_mps * cfg.person_response_s                      # K x T (T2)
+    assert [l["name"] for l in p["layers"]] == ["stop", "warning"]
+    assert p["margins_m"][1] == pytest.approx(k_t)
+    assert p["layers"][0]["shape"]["radius"] == pytest.approx(k_t)

@@ -269,3 +269,24 @@ def test_proposal_toml_never_carries_a_key():
     assert verdict["valid"]
     key = next(s["key_hex"] for s in base["sources"] if "key_hex" in s)
     assert key not in verdict["toml"] and "sha256:" in verdict["toml"]
+
+
+def test_replay_of_a_tampered_log_shows_the_records_before_the_break(log, tmp_path):
+    """An edited record breaks the chain: the replay serves the decisions before it and says where it broke."""
+    from workcell.view.replay_log import LogReplay
+    lines = open(log).read().splitlines()
+    target = next(n for n, line in enumerate(lines) if n > 100 and json.loads(line)["type"] == "decision")
+    rec = json.loads(lines[target])
+    rec["decision"] = rec["decision"].replace('"state":"SAFE"', '"state":"STOP"')
+    lines[target] = json.dumps(rec, sort_keys=True, separators=(",", ":"))
+    bad = tmp_path / "bad.audit.jsonl"
+    bad.write_text("\n".join(lines) + "\n")
+    replay = LogReplay(bad)
+    before = sum(1 for line in lines[:target] if json.loads(line)["type"] == "decision")
+    assert not replay.meta["chain_ok"] and "record" in replay.meta["chain_problem"]
+    assert len(replay.frames) == before
+    index = json.loads(replay.index_text)["decisions"]
+    assert [d["counter"] for d in index] == list(range(1, before + 1))
+    assert json.loads(replay.frame_text(before))["type"] == "error"
+    assert json.loads(replay.frame_text(-1))["type"] == "error"
+    assert json.loads(replay.frame_text(True))["type"] == "error"

@@ -1,7 +1,7 @@
 """``safeconfirm view LOG``: the same page over an audit log, with a scrubber (DESIGN §8 "Live view").
 
-The log's chain is checked (``workcell.audit.verify_chain``); every record up to the first break is followed by a
-shadow arbiter, and the drawing of every decision is built up front, so the page can step, play and jump to the next
+The log's chain is checked (``workcell.audit.verify_chain``); every record before the first break is followed by a
+shadow arbiter (a link broken at record n leaves record n - 1 out too: it may be the edited one), and the drawing of every decision is built up front, so the page can step, play and jump to the next
 state change. A log whose header carries key fingerprints instead of keys needs ``--cell CELL.toml`` (its hash must
 equal the recorded one).
 """
@@ -25,6 +25,8 @@ class LogReplay:
         log = Path(log)
         chain = verify_chain(log, read_head(log))
         records = chain.records
+        if not chain.ok and "incomplete" not in chain.problem and records:
+            records = records[:-1]     # a broken link at record n: record n - 1 may be the edited one
         if not records:
             raise LogError(f"{log}: {chain.problem or 'no records'}")
         header = records[0]

@@ -83,8 +83,9 @@ function drawMap(model) {
     out.push(`<circle class="tag" data-tag="${esc(t.tag)}" cx="${f3(t.x)}" cy="${f3(-t.y)}" r="0.05"/>`);
     labels.push(`<text class="objlabel" x="${f3(t.x + 0.08)}" y="${f3(-t.y + 0.2)}" fill="#00897b">tag ${esc(t.tag)}${t.matched ? " → " + esc(t.matched) : ""}</text>`);
   }
-  if (proposal) out.push(proposalSvg());
-  svg.innerHTML = out.join("") + labels.join("");
+  // everything is clipped to the cell floor: the viewport's letterbox around it shows nothing
+  const clip = `<defs><clipPath id="floorclip"><rect x="${xmin}" y="${-ymax}" width="${xmax - xmin}" height="${ymax - ymin}"/></clipPath></defs>`;
+  svg.innerHTML = `${clip}<g clip-path="url(#floorclip)">${out.join("")}${labels.join("")}</g>` + (proposal ? proposalSvg() : "");
 }
 
 // --- banner, reasons, muting, sources, configuration ------------------------------------------------------------
@@ -98,8 +99,9 @@ function drawPanels(f) {
   $("statewords").textContent = d.state_words + (d.demand !== d.state ? ` (demand ${d.demand})` : "");
   $("reasons").innerHTML = d.reasons.map((r) => `<li class="sev-${r.severity}" data-reason="${esc(r.reason)}">${esc(r.text)} <small>${esc(r.requirement)}</small></li>`).join("");
   const problem = $("geometry-problem");
-  problem.hidden = f.drawing.geometry_ok;
-  problem.textContent = f.drawing.geometry_ok ? "" : "Drawing limited: " + f.drawing.geometry_problem;
+  const chain = meta && meta.replay && meta.chain_ok === false ? `Audit log hash chain broken (${meta.chain_problem}). ` : "";
+  problem.hidden = f.drawing.geometry_ok && !chain;
+  problem.textContent = chain + (f.drawing.geometry_ok ? "" : "Drawing limited: " + f.drawing.geometry_problem);
   const ex = f.drawing.exceptions || [];
   $("muting").dataset.active = ex.length ? "true" : "false";
   $("muting-none").hidden = ex.length > 0;
@@ -124,6 +126,11 @@ function drawMeta(m) {
   const w = m.withdrawn_guarantees || [];
   $("withdrawn").innerHTML = w.length ? w.map((g) => `<li>${esc(g)}</li>`).join("") : "<li>none</li>";
   $("replay").hidden = !m.replay;
+  if (m.replay && m.chain_ok === false) {
+    const p = $("geometry-problem");
+    p.hidden = false;
+    p.textContent = `Audit log ${m.log}: hash chain broken (${m.chain_problem}); only the records before the break are shown.`;
+  }
   $("editor").hidden = !m.editing || m.profile !== "zones";
   if (m.editing) setupEditor(m);
   if (!frame && m.static) drawMap(Object.assign({ objects: [], unknown: [], tags: [] }, m.static));
@@ -270,7 +277,7 @@ function proposalSvg() {
     if (z.circle) {
       const [cx, cy, r] = z.circle;
       out.push(`<circle class="proposal" data-proposal="${esc(z.name)}" cx="${f3(cx)}" cy="${f3(-cy)}" r="${f3(r)}"/>`);
-      out.push(`<circle class="handle" data-zone="${i}" data-vertex="0" cx="${f3(cx + r)}" cy="${f3(-cy)}" r="0.12"/>`);
+      out.push(`<circle class="handle" data-zone="${i}" data-vertex="0" cx="${f3(cx)}" cy="${f3(-(cy + r))}" r="0.12"/>`);
     } else {
       out.push(`<polygon class="proposal" data-proposal="${esc(z.name)}" points="${z.polygon.map(([x, y]) => `${f3(x)},${f3(-y)}`).join(" ")}"/>`);
       z.polygon.forEach(([x, y], k) => out.push(`<circle class="handle" data-zone="${i}" data-vertex="${k}" cx="${f3(x)}" cy="${f3(-y)}" r="0.12"/>`));
