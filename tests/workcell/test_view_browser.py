@@ -305,7 +305,13 @@ def test_muting_indicator_counts_down_in_scenario_1a(browser, tmp_path):
         assert 0 < second[1] < first[1] <= 30000
         assert first[1] - second[1] >= 1000        # 1 s of wall time is 2 s of scenario time at 2x
         assert page.inner_text("#banner #state") == "SAFE"
+        assert page.eval_on_selector("#banner", "e => e.dataset.stale") == "false"
         assert problems == []
+        view.stop()          # the feed dies: the page must not keep showing SAFE as if it were current
+        page.wait_for_selector("#banner[data-stale=true]", timeout=5000)
+        assert "NO UPDATE" in page.inner_text("#stalenote")
+        shot(page, "1a-feed-lost")
+        assert [p for p in problems if "WebSocket" not in p] == []    # a closed socket may be reported
         page.close()
     finally:
         view.stop()

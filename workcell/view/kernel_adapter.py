@@ -118,10 +118,9 @@ def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
         try:
             ctx = arbiter._context(now)
             geometry = _geometry(K, exempt_objects, arbiter.config, arbiter.geometry, ctx)
-        except Exception as exc:   # the view never crashes the decision it follows
-            geometry = None
-            problem = f"{type(exc).__name__}: {exc}"
-            geometry = KernelGeometry(now, arbiter.config.profile, (), (), (), consistent=False, problem=problem)
+        except Exception as exc:   # the view never crashes the decision it follows: it draws no geometry
+            geometry = KernelGeometry(now, arbiter.config.profile, (), (), (), consistent=False,
+                                      problem=f"{type(exc).__name__}: {exc}")
     decision = arbiter.decide(now)
     exceptions = []
     for reason in decision.reasons:

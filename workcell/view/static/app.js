@@ -11,7 +11,8 @@ const stats = { renderMs: [], latencyMs: [], frames: 0 };
 window.__viewStats = stats;
 
 let meta = null, frame = null, ws = null, timeline = [], index = null, current = 0, playing = null;
-let proposal = null, lastVerdict = null, proposeTimer = null, drag = null;
+let proposal = null, lastVerdict = null, proposeTimer = null, drag = null, lastFrameAt = 0, connected = false;
+const STALE_MS = 1500;   // a live page without an update for this long says so: an old SAFE must not look current
 
 const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" }[c]));
 const f3 = (v) => (Math.round(v * 1000) / 1000).toString();
@@ -62,6 +63,7 @@ function drawMap(model) {
     out.push(shapeSvg(m.body, "machine", "machine"));
     labels.push(`<text class="objlabel" x="${f3(m.pose[0])}" y="${f3(-m.pose[1])}">${esc(m.label)}</text>`);
   }
+  const placed = [];
   for (const o of model.objects || []) {
     const who = o.human ? "human" : "other";
     const g = [`<g class="object" data-id="${esc(o.id)}" data-severity="${o.severity}">`,
@@ -76,7 +78,8 @@ function drawMap(model) {
     g.push(`<circle class="marker ${who}" data-id="${esc(o.id)}" cx="${f3(o.centroid[0])}" cy="${f3(-o.centroid[1])}" r="0.08"/>`);
     g.push("</g>");
     out.push(g.join(""));
-    labels.push(`<text class="objlabel" x="${f3(o.centroid[0] + 0.12)}" y="${f3(-o.centroid[1])}">${esc(o.id)} ${o.zone ? "in " + esc(o.zone) + ": " : ""}${o.severity}${o.exempt ? " EXEMPT" : ""}</text>`);
+    const [lx, ly] = freeSpot(placed, o.centroid[0] + 0.12, o.centroid[1]);
+    labels.push(`<text class="objlabel" x="${f3(lx)}" y="${f3(-ly)}">${esc(o.id)} ${o.zone ? "in " + esc(o.zone) + ": " : ""}${o.severity}${o.exempt ? " EXEMPT" : ""}</text>`);
   }
   for (const t of model.tags || []) {
     out.push(`<circle class="tagr" cx="${f3(t.x)}" cy="${f3(-t.y)}" r="${f3(t.match_radius)}"/>`);
@@ -86,6 +89,13 @@ function drawMap(model) {
   // everything is clipped to the cell floor: the viewport's letterbox around it shows nothing
   const clip = `<defs><clipPath id="floorclip"><rect x="${xmin}" y="${-ymax}" width="${xmax - xmin}" height="${ymax - ymin}"/></clipPath></defs>`;
   svg.innerHTML = `${clip}<g clip-path="url(#floorclip)">${out.join("")}${labels.join("")}</g>` + (proposal ? proposalSvg() : "");
+}
+
+// object labels at the same place (two sources seeing one person) are stacked, not overprinted
+function freeSpot(placed, x, y) {
+  while (placed.some(([px, py]) => Math.abs(px - x) < 1.0 && Math.abs(py - y) < 0.18)) y -= 0.2;
+  placed.push([x, y]);
+  return [x, y];
 }
 
 // --- banner, reasons, muting, sources, configuration ------------------------------------------------------------
@@ -169,6 +179,7 @@ function drawTimeline() {
 // --- frames --------------------------------------------------------------------------------------------------------
 function onFrame(f) {
   const t0 = performance.now();
+  lastFrameAt = Date.now();
   frame = f;
   if (f.points && f.points.length) { timeline.push(...f.points); if (timeline.length > 4000) timeline.splice(0, timeline.length - 4000); }
   drawMap(f.drawing);
@@ -202,8 +213,8 @@ function connect() {
   url.protocol = location.protocol === "https:" ? "wss:" : "ws:";
   url.search = location.search;
   ws = new WebSocket(url);
-  ws.onopen = () => { $("conn").dataset.state = "open"; $("conn").textContent = "live"; };
-  ws.onclose = () => { $("conn").dataset.state = "closed"; $("conn").textContent = "disconnected (reload to retry)"; };
+  ws.onopen = () => { connected = true; $("conn").dataset.state = "open"; $("conn").textContent = "live"; };
+  ws.onclose = () => { connected = false; $("conn").dataset.state = "closed"; $("conn").textContent = "disconnected (reload to retry)"; checkStale(); };
   ws.onmessage = onMessage;
 }
 
@@ -301,5 +312,18 @@ function showVerdict(v) {
     : `check-config refuses: ${v.key}: ${v.rule}`;
   $("download").disabled = !v.toml;
 }
+
+// A live page that stops receiving updates marks the banner stale (it keeps the last state, struck through):
+// the page is not a safety device, but it must never let an old SAFE look current.
+function checkStale() {
+  if (index || !frame) return;                      // a replay is never "stale"; nothing shown yet
+  const age = Date.now() - lastFrameAt;
+  const stale = !connected || age > STALE_MS;
+  const banner = $("banner");
+  banner.dataset.stale = stale ? "true" : "false";
+  $("stalenote").hidden = !stale;
+  $("stalenote").textContent = stale ? `NO UPDATE for ${(age / 1000).toFixed(1)} s${connected ? "" : " (disconnected)"}: the state shown is old` : "";
+}
+setInterval(checkStale, 250);
 
 connect();
