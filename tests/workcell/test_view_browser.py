@@ -295,17 +295,32 @@ def test_muting_indicator_counts_down_in_scenario_1a(browser, tmp_path):
         page, problems = open_page(browser, view.url)
         view.wait_for("running", 180)
         page.wait_for_selector("#muting[data-active=true] li.exception", timeout=int(17000 / SPEED) + 20000)
-        first = page.eval_on_selector("li.exception", "e => [e.dataset.tag, +e.dataset.leftMs]")
+        read = """() => { const e = document.querySelector('#muting[data-active=true] li.exception');
+            return e ? [e.dataset.tag, +e.dataset.leftMs, +document.getElementById('map').dataset.now / 1e6] : null; }"""
+        samples = []
+        assert page.eval_on_selector("#banner", "e => e.dataset.stale") == "false"     # updates are arriving
         shot(page, "1a-muting-1")
-        page.wait_for_timeout(1000)
-        page.wait_for_selector("#muting[data-active=true] li.exception")
-        second = page.eval_on_selector("li.exception", "e => [e.dataset.tag, +e.dataset.leftMs]")
+        for _ in range(40):                         # about 4 s of wall time, 8 s of scenario time
+            sample = page.evaluate(read)
+            if sample and (not samples or sample[2] > samples[-1][2]):
+                samples.append(sample)
+            page.wait_for_timeout(100)
         shot(page, "1a-muting-2")
-        assert first[0] == second[0] == "T-PASS"
-        assert 0 < second[1] < first[1] <= 30000
-        assert first[1] - second[1] >= 1000        # 1 s of wall time is 2 s of scenario time at 2x
+        assert samples and all(tag == "T-PASS" for tag, _, _ in samples)
+        assert all(0 < left <= 30000 for _, left, _ in samples)
+        # While the trolley is in the zones the kernel's timer runs from its first exempt decision there (H2): the
+        # time left falls by exactly the scenario time between two decisions. Before it enters and after it leaves,
+        # no timer runs and the full duration is shown; so the test looks for the longest consistent run.
+        best, run = [], samples[:1]
+        for earlier, later in zip(samples, samples[1:]):
+            if earlier[1] > later[1] and earlier[1] - later[1] == pytest.approx(later[2] - earlier[2], abs=1):
+                run.append(later)
+            else:
+                run = [later]
+            best = max(best, run, key=len)
+        run = best
+        assert len(run) >= 3 and run[-1][2] - run[0][2] >= 1000, samples
         assert page.inner_text("#banner #state") == "SAFE"
-        assert page.eval_on_selector("#banner", "e => e.dataset.stale") == "false"
         assert problems == []
         view.stop()          # the feed dies: the page must not keep showing SAFE as if it were current
         page.wait_for_selector("#banner[data-stale=true]", timeout=5000)

@@ -290,3 +290,52 @@ def test_replay_of_a_tampered_log_shows_the_records_before_the_break(log, tmp_pa
     assert json.loads(replay.frame_text(before))["type"] == "error"
     assert json.loads(replay.frame_text(-1))["type"] == "error"
     assert json.loads(replay.frame_text(True))["type"] == "error"
+
+
+def test_serve_format_datagrams_and_fingerprinted_header(log, tmp_path):
+    """Version 2 records (docs/AUDIT_LOG.md on the serve branch): claims as received bytes in ``datagram`` records,
+    a header whose keys are fingerprints, decisions with serve's published ``output``. Given the cell's kernel
+    configuration, the follower reproduces every decision and draws it; without it, it says what it needs."""
+    import base64
+    import hashlib
+    from workcell.scenario import CELLS
+    from workcell.view.follower import Follower
+    import tomllib
+    v1 = records_of(log)
+    cfg_dict = v1[0]["config"]
+    v2 = [{"type": "header", "format": "safeconfirm.audit", "version": 2, "writer": "serve",
+           "config": cfg_dict, "config_hash": v1[0]["config_hash"], "cell": "design7.toml"}]
+    for r in v1[1:]:
+        if r["type"] == "claim":
+            raw = json.dumps(r["claim"], sort_keys=True, separators=(",", ":")).encode()
+            v2.append({"type": "datagram", "now": r["now"], "channel": "udp", "peer": "127.0.0.1:9",
+                       "kind": "claim", "raw": base64.b64encode(raw).decode(), "verdict": r["verdict"]})
+        elif r["type"] == "decision":
+            d = json.loads(r["decision"])
+            v2.append(dict(r, trigger="cycle", output={"counter": d["counter"], "energy": False,
+                                                       "state": d["state"], "serve_reasons": ["LOG_BEHIND"]}))
+        else:
+            v2.append(r)
+    v2.insert(5, {"type": "datagram", "now": v1[4]["now"], "kind": "unparsed", "raw": base64.b64encode(b"{x").decode(),
+                  "verdict": {"accepted": False, "reason": "NOT_JSON", "detail": "", "by": "serve"}})
+    follower = Follower(cfg_dict)
+    frames = [f for f in (follower.feed(r) for r in v2) if f]
+    assert not follower.out_of_step
+    recorded = [json.loads(r["decision"]) for r in v1 if r["type"] == "decision"]
+    assert [f["drawing"]["decision"]["state"] for f in frames] == [d["state"] for d in recorded]
+    assert all(f["drawing"]["geometry_ok"] for f in frames)
+    assert frames[-1]["drawing"]["output"] == {"energy": False, "state": recorded[-1]["state"],
+                                               "serve_reasons": ["LOG_BEHIND"]}
+    assert follower.sources["(unparsed)"].rejected == {"NOT_JSON": 1}
+    # a seed 001 header with fingerprints instead of keys cannot be loaded without the cell
+    seed001 = tomllib.loads((CELLS / "seed001.toml").read_text())
+    for s in seed001["sources"]:
+        if "key_hex" in s:
+            s["key_sha256"] = hashlib.sha256(bytes.fromhex(s.pop("key_hex"))).hexdigest()
+    lost = Follower()
+    assert lost.feed({"type": "header", "config": seed001, "config_hash": "0" * 64}) is None
+    assert lost.cfg is None and "--cell" in lost.problem and "--cell" in lost.meta["error"]
+    # the wrong cell for a log: out of step, never a drawing of another configuration's judgement
+    other = Follower(tomllib.loads((CELLS / "seed001.toml").read_text()))
+    other.feed(v2[0])
+    assert "hash differs" in other.out_of_step

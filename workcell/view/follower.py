@@ -1,8 +1,11 @@
 """Follow the records of an audit log or a live feed with a shadow arbiter (DESIGN §8 "Live view").
 
 Records are those the audit log writes (docs/AUDIT_LOG.md): ``header`` (the configuration and its hash), ``claim``
-(arrival ``now``, the claim as submitted, the kernel's verdict), ``reset``, ``decision`` (canonical JSON) and
-``note``. The follower feeds claims, resets and decides to its own ``Arbiter`` at the recorded times, as replay
+(arrival ``now``, the claim as submitted, the kernel's verdict; the simulator), ``datagram`` (arrival ``now``, the
+bytes as received in ``raw``, the verdict; ``safeconfirm serve``, format version 2), ``reset``, ``decision``
+(canonical JSON, with serve's published ``output``) and ``note``; other types are ignored. A version 2 header
+carries key fingerprints, not keys: the follower then needs the cell's kernel configuration (``config=``), whose
+hash must equal the header's. The follower feeds claims, resets and decides to its own ``Arbiter`` at the recorded times, as replay
 does, and so can ask the kernel for the geometry of each decision (``kernel_adapter.judge``).
 
 The recorded decision is the truth shown on the page. The shadow arbiter's decision must equal it byte for byte; if
@@ -11,12 +14,18 @@ of step*: from then on it draws no per-object geometry, only the recorded decisi
 """
 from __future__ import annotations
 
+import base64
+import binascii
 import json
 from dataclasses import dataclass, field
 
 from kernel import Arbiter, CellConfig, ConfigError
 from workcell.view.drawing import drawing, nearest_distance, static_drawing
 from workcell.view.kernel_adapter import judge
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not JSON")
 
 
 def redact(config: dict) -> dict:
@@ -80,6 +89,8 @@ class Follower:
         self.records = 0
         self.meta: dict | None = None
         self.keypoints: dict = {}          # source -> the newest 3D keypoints record (seed 002's 3D view)
+        self.fixed = config is not None    # the host gave the configuration (with keys): headers are only checked
+        self.problem = ""
         if config is not None:
             self._configure(config, None)
 
@@ -101,8 +112,8 @@ class Follower:
         self.records += 1
         kind = record.get("type")
         if kind == "header":
-            self.title = record.get("scenario", self.title) or self.title
-            self._configure(record["config"], record.get("config_hash"))
+            self.title = record.get("scenario") or record.get("cell") or self.title
+            self._header(record)
             return None
         if self.arbiter is None:
             return None
@@ -114,9 +125,46 @@ class Follower:
                 self.arbiter.set_reset_input(bool(record.get("pressed")), now)
         elif kind == "decision":
             return self._decision(record, now, with_geometry)
+        elif kind == "datagram":
+            self._datagram(record, now)
         elif kind == "keypoints":
             self._keypoints(record)
+        elif kind == "gap":                            # serve lost records: the shadow can no longer follow
+            self.lost_records(int(record.get("lost", 1)) if isinstance(record.get("lost"), int) else 1)
         return None
+
+    def _header(self, record: dict) -> None:
+        recorded_hash = record.get("config_hash")
+        if self.fixed:
+            if recorded_hash is not None and recorded_hash != self.cfg.hash:
+                self.out_of_step = "the log's configuration hash differs from the configuration given to the view"
+            self.meta = meta_of(self.cfg, self.title)
+            return
+        try:
+            self._configure(record["config"], recorded_hash)
+        except (ConfigError, KeyError, TypeError) as exc:
+            self.cfg = self.arbiter = None
+            self.problem = (f"the log's configuration cannot be loaded ({exc}); a version 2 log carries key "
+                            "fingerprints: give the cell file (--cell)")
+            self.meta = {"name": "?", "title": self.title, "error": self.problem, "withdrawn_guarantees": [],
+                         "config_hash": recorded_hash, "restart_mode": "?", "static": None}
+
+    def _datagram(self, record: dict, now: int) -> None:
+        """serve's record of a received datagram: a claim is parsed from the bytes as received and submitted; other
+        kinds (a reset, which a ``reset`` record follows, or bytes that did not parse) are only counted."""
+        verdict = record.get("verdict") or {}
+        if record.get("kind") != "claim":
+            if not verdict.get("accepted"):
+                stats = self.sources.setdefault("(unparsed)", SourceStats())
+                reason = verdict.get("reason", "?")
+                stats.rejected[reason] = stats.rejected.get(reason, 0) + 1
+            return
+        try:
+            claim = json.loads(base64.b64decode(record.get("raw", ""), validate=True), parse_constant=_no_constant)
+        except (binascii.Error, ValueError, TypeError):
+            self.out_of_step = f"a claim datagram at now={now} does not parse as the claim serve accepted"
+            return
+        self._claim({"claim": claim, "verdict": verdict}, now)
 
     def _keypoints(self, record: dict) -> None:
         """Display only (never given to the arbiter): a keypoint adapter's 3D keypoints, bounded in size."""
@@ -164,6 +212,10 @@ class Follower:
             model = drawing(self.cfg, None, recorded, ())
             if self.out_of_step:
                 model["geometry_problem"] = "view out of step with the arbiter: " + self.out_of_step
+        if isinstance(record.get("output"), dict):     # what serve published (it may withhold energy, e.g. LOG_BEHIND)
+            out = record["output"]
+            model["output"] = {"energy": out.get("energy") is True, "state": str(out.get("state", "")),
+                               "serve_reasons": [str(r) for r in out.get("serve_reasons", [])][:16]}
         near = nearest_distance(self.cfg, model) if model["geometry_ok"] else None
         keypoints = [p for k in self.keypoints.values() for p in k["persons"]
                      if isinstance(k["now"], int) and 0 <= now - k["now"] < self.cfg.timing.ttl_ns]

@@ -42,7 +42,7 @@ class LiveView:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, token: str | None = None,
                  allow_remote: bool = False, max_rate_hz: float = 20.0, client_queue: int = 16,
                  inbox_capacity: int = 65536, editing: bool = False, replay=None, title: str = "",
-                 socket_sndbuf: int = 65536, process: bool = False):
+                 socket_sndbuf: int = 65536, process: bool = False, kernel_config: dict | None = None):
         if not is_loopback(host) and not allow_remote:
             raise ValueError(f"refusing to bind the view to {host}: not a loopback address (pass allow_remote and "
                              "a token to serve other hosts)")
@@ -55,13 +55,14 @@ class LiveView:
         self.client_queue, self.inbox_capacity = client_queue, inbox_capacity
         self.editing, self.replay, self.title = editing, replay, title
         self.socket_sndbuf = socket_sndbuf
+        self.kernel_config = kernel_config        # the cell's kernel configuration with keys (serve's logs have none)
         self.process = process
         if process and replay is not None:
             raise ValueError("a replay view runs in-process (it has no arbiter to protect)")
         self._child = None
         self._settings = dict(host=host, port=port, token=token, allow_remote=allow_remote, max_rate_hz=max_rate_hz,
                               client_queue=client_queue, inbox_capacity=inbox_capacity, editing=editing, title=title,
-                              socket_sndbuf=socket_sndbuf)
+                              socket_sndbuf=socket_sndbuf, kernel_config=kernel_config)
         self._inbox: collections.deque = collections.deque()
         self.dropped_records = 0
         self.dropped_clients = 0

@@ -20,6 +20,11 @@ class LogError(ValueError):
     pass
 
 
+def self_frames_ok(frames) -> bool:
+    """Some decisions could be followed before the view fell out of step: they are still worth showing."""
+    return bool(frames)
+
+
 class LogReplay:
     def __init__(self, log: Path, cell_text: str | None = None):
         log = Path(log)
@@ -30,11 +35,11 @@ class LogReplay:
         if not records:
             raise LogError(f"{log}: {chain.problem or 'no records'}")
         header = records[0]
-        follower = Follower(title=header.get("scenario", log.name))
+        config = None
         if cell_text is not None:
             import tomllib
-            follower._configure(tomllib.loads(cell_text), header.get("config_hash"))
-            records = records[1:]
+            config = {k: v for k, v in tomllib.loads(cell_text).items() if k != "serve"}   # the kernel's part
+        follower = Follower(config, title=header.get("scenario") or header.get("cell") or log.name)
         self.frames: list[dict] = []
         for record in records:
             frame = follower.feed(record)
@@ -43,7 +48,9 @@ class LogReplay:
                 if len(self.frames) >= MAX_DECISIONS:
                     break
         if follower.cfg is None:
-            raise LogError(f"{log}: no configuration in the log")
+            raise LogError(f"{log}: {follower.problem or 'no configuration in the log'}")
+        if follower.out_of_step and not self_frames_ok(self.frames):
+            raise LogError(f"{log}: {follower.out_of_step}")
         self.follower = follower
         self.meta = dict(follower.meta, log=log.name, chain_ok=chain.ok,
                          chain_problem=chain.problem if not chain.ok else "",

@@ -35,7 +35,7 @@ class Hub:
     def __init__(self, view):
         from workcell.view.follower import Follower
         self.view = view
-        self.follower = Follower(title=view.title)
+        self.follower = Follower(view.kernel_config, title=view.title)
         self.clients: set[Client] = set()
         self.latest: dict | None = None
         self.latest_text = ""
@@ -44,6 +44,8 @@ class Hub:
         self.dirty = False
         self.meta_text = ""
         self.dropped_seen = 0
+        if view.kernel_config is not None:
+            self.set_meta()
         if view.replay is not None:          # a replay: the log's configuration and its precomputed frames
             self.follower = view.replay.follower
             self.meta_text = json.dumps(dict(view.replay.meta, type="meta", editing=view.editing, replay=True))

@@ -106,7 +106,9 @@ function drawPanels(f) {
   $("state").textContent = d.state;
   $("speed").textContent = `speed ${Math.round(d.speed * 100)} %`;
   $("energy").textContent = d.energy ? "energy ON" : "energy OFF";
-  $("statewords").textContent = d.state_words + (d.demand !== d.state ? ` (demand ${d.demand})` : "");
+  const out = f.drawing.output;
+  const withheld = out && out.energy !== d.energy ? ` · published: energy ${out.energy ? "ON" : "OFF"} (${out.serve_reasons.join(", ")})` : "";
+  $("statewords").textContent = d.state_words + (d.demand !== d.state ? ` (demand ${d.demand})` : "") + withheld;
   $("reasons").innerHTML = d.reasons.map((r) => `<li class="sev-${r.severity}" data-reason="${esc(r.reason)}">${esc(r.text)} <small>${esc(r.requirement)}</small></li>`).join("");
   const problem = $("geometry-problem");
   const chain = meta && meta.replay && meta.chain_ok === false ? `Audit log hash chain broken (${meta.chain_problem}). ` : "";
@@ -129,6 +131,13 @@ function drawPanels(f) {
 }
 
 function drawMeta(m) {
+  if (m.error) {
+    const p = $("geometry-problem");
+    p.hidden = false;
+    p.textContent = m.error;
+    $("cellname").textContent = m.title || "?";
+    return;
+  }
   $("cellname").textContent = `${m.name}${m.title ? " — " + m.title : ""}`;
   $("hash").textContent = m.config_hash;
   $("restart").textContent = m.restart_mode;
