@@ -7,7 +7,9 @@ grid cells attributed to it, the shadows beyond their allowances, the unobserved
 their matches. Everything else in ``workcell.view`` sees only the plain ``KernelGeometry`` below.
 
 ``judge(arbiter, now)`` is coded against the kernel API of today (``kernel.abstract`` computes the facts, step
-judges). When the kernel's abstraction is restructured, only this function is re-pointed. It also cross-checks itself:
+judges) and, selected by that API, against its restructured form in which ``abstract()`` only measures and the
+step judges (``_geometry_measuring``: there the Decision lists its active exceptions itself). When the kernel's
+abstraction changes again, only this module is re-pointed. It also cross-checks itself:
 the objects it reconstructs must equal the facts ``abstract()`` returns, or ``consistent`` is False and the view
 refuses to draw the per-object geometry (it shows the decision alone, with a warning).
 
@@ -111,17 +113,26 @@ def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
     geometry is then None and the decision is still the arbiter's own.
     """
     from kernel import abstract as K            # every kernel-internal name is used below, nowhere else
-    from kernel.step import exempt_objects
-
+    from kernel import step as S
+    exempt_objects = getattr(S, "exempt_objects", None)
     geometry = None
     if with_geometry:
         try:
             ctx = arbiter._context(now)
-            geometry = _geometry(K, exempt_objects, arbiter.config, arbiter.geometry, ctx)
+            if hasattr(K, "claims_of"):      # abstract() measures, step judges (the restructured kernel)
+                geometry = _geometry_measuring(K, arbiter.config, arbiter.geometry, ctx)
+            else:
+                geometry = _geometry(K, exempt_objects, arbiter.config, arbiter.geometry, ctx)
         except Exception as exc:   # the view never crashes the decision it follows: it draws no geometry
             geometry = KernelGeometry(now, arbiter.config.profile, (), (), (), consistent=False,
                                       problem=f"{type(exc).__name__}: {exc}")
     decision = arbiter.decide(now)
+    listed = getattr(decision, "active_exceptions", None)
+    if listed is not None:                   # the Decision lists them itself: nothing derived
+        if geometry is not None:
+            geometry.exempt = frozenset(e.object for e in listed)
+        return Judged(geometry, decision, [ActiveException(e.tag, e.object, e.zone, 0, max(e.time_left_ns, 0),
+                                                           derived=False) for e in listed])
     exceptions = []
     for reason in decision.reasons:
         if reason.reason.name != "EXCEPTION_GRANTED":
@@ -204,6 +215,75 @@ def _geometry(K, exempt_objects, cfg, geo, ctx) -> KernelGeometry:
     g.unknown = [(ident, mask, K.region_pairs(mask, layers)) for ident, mask in regions]
     sources = [cfg.source(src) for src in sorted({s.source for s in seen})]
     for tag, (reading, t_eff) in sorted(tags.items()):
+        radius = 0.0
+        for source in sources:
+            rng = math.hypot(reading.x - source.origin[0], reading.y - source.origin[1])
+            t_obj = next(s.t_eff for s in seen if s.source == source.id)
+            radius = max(radius, match_radius(reading.dispersion, camera_error_m(
+                source.position_error_m, source.position_error_per_m, rng), cfg.tag_max_speed_mps,
+                abs(t_eff - t_obj) / 1e9))
+        matched = next((s.ident for s in seen if s.tag == tag), "")
+        g.tags.append(TagSeen(tag, reading.x, reading.y, reading.dispersion, radius, matched,
+                              cfg.exception_for(tag) is not None))
+    return g
+
+
+def _geometry_measuring(K, cfg, geo, ctx) -> KernelGeometry:
+    """The same for the restructured kernel, where ``abstract()`` only measures and ``kernel.step`` judges:
+    freshness, the exception's limits and "the machine itself" are then judged by the step, so every detection is
+    drawn, candidates are the objects the abstraction matched a configured tag to, and the exempt objects are the
+    Decision's own active exceptions (set by ``judge`` after the decide)."""
+    layers = K.MachineLayers(geo, ctx)
+    seen = K.collect_detections(cfg, ctx, layers)
+    tags = K.newest_tags(cfg, ctx)
+    if seen and tags:
+        K.match_exception_tags(cfg, seen, tags)
+    for s in seen:
+        if s.tag:
+            K.attribute_shadow(s, cfg)
+    observed = K.observed_cells(cfg, ctx)
+    regions = K.unknown_regions(cfg, ctx, seen, layers, observed)
+    reference = K.abstract(cfg, geo, ctx)
+    idents = [s.ident for s in seen] + [ident for ident, _ in regions]
+    consistent = idents == [o.ident for o in reference.facts.objects]
+    facts = list(reference.facts.objects[:len(seen)]) if consistent else []
+    consistent = consistent and all(s.tag == f.tag for s, f in zip(seen, facts))
+    g = KernelGeometry(ctx.now, cfg.profile, K.layer_names(cfg), tuple(layers.shapes),
+                       ("body",) if cfg.profile == "zones" else ("object", "stop", "warning"),
+                       mask=cfg.mask if cfg.profile == "zones" else None, observed=observed, consistent=consistent,
+                       problem="" if consistent else "the view's reconstruction differs from the kernel's abstraction")
+    if not consistent:
+        return g
+    own_body = layers.own_body        # the step judges "the machine itself" within the self band around it
+    g.own_area = own_body.dilate(cfg.self_tolerance_m) if own_body is not None else None
+    g.watched = layers.watched
+    g.layer_cells = tuple(per_object_layer[0] for per_object_layer in layers.masks) if layers.shapes else ()
+    if cfg.profile == "blockade":
+        report = K.machine_report(cfg, ctx)
+        if report is not None and layers.shapes:
+            g.machine_body = layers.shapes[0]
+            g.machine_pose = (report.x, report.y, report.heading_rad, report.speed_mps)
+            g.stretch_speed_mps = max(report.speed_mps, ctx.permitted_speed_mps,
+                                      cfg.safe_speed * cfg.machine.max_speed_mps)
+    for s, f in zip(seen, facts):
+        if cfg.profile == "zones":
+            obj_layers, margins = (s.obj.body,), (0.0,)
+        else:
+            b = geo.person_layers(s.obj.body, s.obj.cls)
+            obj_layers, margins = (b.object, b.stop, b.warning), geo.object_margins(s.obj.cls)
+        allowance, fits = None, False
+        rule = cfg.exception_for(s.tag) if s.tag else None
+        if rule is not None:
+            cx, cy = s.obj.body.centroid()
+            allowance = (cx, cy, rule.envelope_radius_m, rule.envelope_radius_m + rule.shadow_allowance_m)
+            fits = contains(Shape.circle(cx, cy, rule.envelope_radius_m), s.obj.body)
+        g.objects.append(SeenObject(s.ident, s.source, s.obj.cls, s.obj.body, bool(f.human or f.human_from),
+                                    False, s.tag, s.ident in reference.tag_of, s.cells, s.shadow, obj_layers,
+                                    tuple(margins), f.overlaps, frozenset(), False, allowance, fits))
+    g.unknown = [(ident, mask, K.region_pairs(mask, layers)) for ident, mask in regions]
+    sources = [cfg.source(src) for src in sorted({s.source for s in seen})]
+    for tag, entry in sorted(tags.items()):
+        reading, t_eff = entry[0], entry[1]
         radius = 0.0
         for source in sources:
             rng = math.hypot(reading.x - source.origin[0], reading.y - source.origin[1])
