@@ -4,9 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics
-.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean recordings \
-        bench-live-frames
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics recordings bench-live-frames bench-view chromium
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -19,7 +17,18 @@ $(STAMP): pyproject.toml | $(PY)
 demo: $(STAMP)
 	$(PY) -m workcell demo
 
-test: $(STAMP)
+# The live view's browser tests need Debian's chromium: installed here where we are root, else a clear failure.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    apt-get update && apt-get install -y chromium; \
+	  else \
+	    echo "make: chromium is not on PATH and cannot be installed here (needs root and apt-get)." >&2; \
+	    echo "      Install Debian's chromium (apt-get install chromium): the live view's browser tests need it." >&2; \
+	    exit 1; \
+	  fi; }
+
+test: $(STAMP) chromium
 	$(PY) -m pytest
 	$(PY) -m proofs
 
@@ -47,6 +56,9 @@ bench-perception: $(STAMP)
 
 bench-diagnostics: $(STAMP)
 	$(PY) benchmarks/bench_diagnostics.py
+
+bench-view: $(STAMP) chromium
+	$(PY) benchmarks/bench_view.py
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
