@@ -1,7 +1,11 @@
 """Cell configuration: parsed from TOML text or a dict, checked completely before an arbiter may start (E2).
 
-Every refusal names the key and the rule it breaks (``ConfigError``). Times are written in integer milliseconds
-and held in integer nanoseconds. Nothing here reads a file or the environment: the host passes the text.
+Every refusal names the key and the rule it breaks (``ConfigError``); ``CellConfig.problems(text)`` lists every
+refusal of a file, section by section, and ``from_toml`` / ``from_dict`` raise the first. Every number is bounded
+to a physical range before it is converted or used, so no value can overflow anything downstream (item 8 of the
+hardening issue: no raw ``OverflowError``). Times are written in integer milliseconds and held in integer
+nanoseconds. Keys never leave the configuration: outputs carry their SHA-256 fingerprint (C4). Nothing here reads
+a file or the environment: the host passes the text.
 """
 from __future__ import annotations
 
@@ -12,12 +16,12 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, field
 from functools import cached_property
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from kernel.severity import Severity
 from kernel.tables import (ZONE_KIND_SEVERITY, Matrix, Rule, RULES, Tables, default_matrix, matrix_problems,
                            validate_tables)
-from models.geometry import Shape, contains, distance
+from models.geometry import Shape, contains
 from models.grid import Grid
 from models import iso13855
 
@@ -26,6 +30,28 @@ MS = 1_000_000  # ns per ms
 ROLES = {"depth": "objects", "person_detector": "objects", "rtls": "tags", "gate": "people_count",
          "machine": "machine_state"}
 ALWAYS_REQUIRED = ("depth", "gate", "machine")  # C2: their silence could hide danger
+# C4 (DESIGN §3): sources whose claims can make a decision less strict other than by clearing cells they observed.
+RELAXING_ROLES = {"rtls": "tag sources grant exceptions",
+                  "person_detector": "a person detector's coverage makes an unclassified object eligible (H3)",
+                  "gate": "people-count sources validate the people-excluded declaration and re-zero (F2)",
+                  "machine": "a mobile machine's state decides what is the machine itself (H4)"}
+
+# --- physical ranges: every number is bounded before it is converted or used (E2) ------------------------------
+MAX_TIME_MS = 600_000            # 10 minutes: no arbiter time (TTL, hold, timeouts, durations) is longer
+MAX_MUTING_MS = 600_000          # H2: PLCopen's muting blocks cap MaxMutingTime at 10 minutes
+MAX_COORD_M = 1000.0             # a cell floor lies within +-1 km of its origin
+MAX_LENGTH_M = 100.0             # radii, machine dimensions, margins
+MAX_POLYGON_POINTS = 64
+MAX_SELF_TOLERANCE_M = 0.10      # H4: a band that cannot hide a person's torso seen from above
+MIN_PERSON_DIAMETER_M = 0.2      # S3: the smallest person a cell may assume, seen from above
+FIT_TOL_M = 1e-9                 # S3: a disc this close to fitting counts as fitting (sound: "a person fits")
+MAX_REASON_CHARS = 512
+MAX_KEY_HEX = 256                # 128-byte HMAC keys at most
+# Limits: (default, upper bound). C4: validation work is bounded by these, so they are bounded too.
+LIMIT_BOUNDS: dict[str, tuple[int | float, int | float]] = {
+    "max_objects": (256, 4096), "max_points": (64, 1024), "max_tags": (64, 1024), "max_people": (1000, 100_000),
+    "max_object_speed_mps": (10.0, 50.0), "max_id_len": (64, 256), "max_radius_m": (5.0, 100.0),
+    "max_claim_bytes": (262_144, 4_194_304)}
 
 
 class ConfigError(ValueError):
@@ -49,11 +75,19 @@ class Timing:
     perception_delay_ns: int
     ramp_ns: int
     cycle_ns: int = 0          # the live loop's decide period ([timing] cycle_ms); 0 here means max_cycle / 2
+    max_source_ttl_ns: int = 0           # bound on a source's own ttl_ms (default: ttl_ms)
+    max_source_loss_timeout_ns: int = 0  # bound on a source's own loss_timeout_ms (default: loss_timeout_ms)
+    required_ttl_ns: int = 0   # the largest TTL among the required sources (set by the parser; enters ΣT)
+
+    @property
+    def sigma_ttl_ns(self) -> int:
+        """The TTL term of ΣT: the largest TTL of any required source, never below the cell's ttl_ms (Z1)."""
+        return max(self.ttl_ns, self.required_ttl_ns)
 
     @property
     def response_time_s(self) -> float:
         """Z1: ΣT = TTL + skew + max_cycle + output latency + stopping time + perception delay (DESIGN §3)."""
-        return iso13855.total_response_time_s(self.ttl_ns / 1e9, self.skew_ns / 1e9, self.max_cycle_ns / 1e9,
+        return iso13855.total_response_time_s(self.sigma_ttl_ns / 1e9, self.skew_ns / 1e9, self.max_cycle_ns / 1e9,
                                               self.output_latency_ns / 1e9, self.stopping_time_ns / 1e9,
                                               self.perception_delay_ns / 1e9)
 
@@ -65,12 +99,18 @@ class Source:
     kind: str
     required: bool
     integrity: str
-    key: bytes | None
-    origin: tuple[float, float]
-    position_error_m: float
-    position_error_per_m: float
+    key: bytes | None = field(repr=False)   # C4: never printed; outputs carry ``key_fingerprint``
+    origin: tuple[float, float] = (0.0, 0.0)
+    position_error_m: float = 0.05
+    position_error_per_m: float = 0.01
     ttl_ns: int = 0            # this source's TTL (C2); the parser always sets it (the cell's [timing] by default)
     loss_timeout_ns: int = 0   # this source's loss timeout (C2); the parser always sets it
+    masquerade_withdrawn_reason: str = ""   # C3/C4: why a crc32 / none source may go without masquerade detection
+
+    @property
+    def key_fingerprint(self) -> str | None:
+        """SHA-256 of the key, hex: what logs, outputs and error texts carry instead of the key (C4)."""
+        return hashlib.sha256(self.key).hexdigest() if self.key is not None else None
 
 
 @dataclass(frozen=True)
@@ -132,7 +172,7 @@ class CellConfig:
     grid: Grid
     machine_position: tuple[float, float]
     zones: tuple[Zone, ...]           # zones profile, innermost first
-    mask: Shape | None                # the robot's own working volume: not watched
+    mask: Shape | None                # the robot's own working volume: not watched (convex, as given)
     self_tolerance_m: float
     machine: MachineSpec | None       # blockade profile
     watched: tuple[Shape, ...]        # extra watched areas (blockade profile)
@@ -161,6 +201,14 @@ class CellConfig:
         text = json.dumps(self.raw, sort_keys=True, separators=(",", ":"), ensure_ascii=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
+    def redacted_raw(self) -> dict[str, Any]:
+        """The configuration as given, with every ``key_hex`` replaced by ``key_sha256`` (for logs and outputs, C4)."""
+        out = json.loads(json.dumps(dict(self.raw), default=str))
+        for entry in out.get("sources", []) if isinstance(out.get("sources"), list) else []:
+            if isinstance(entry, dict) and isinstance(entry.get("key_hex"), str):
+                entry["key_sha256"] = hashlib.sha256(bytes.fromhex(entry.pop("key_hex"))).hexdigest()
+        return out
+
     def source(self, source_id: str) -> Source | None:
         return next((s for s in self.sources if s.id == source_id), None)
 
@@ -179,23 +227,64 @@ class CellConfig:
         """Z1: the ISO 13855 minimum distance for the declared approach and this cell's ΣT."""
         return minimum_distance_mm(dict(self.approach), self.timing.response_time_s)
 
+    def person_hiding_places(self) -> list[str]:
+        """S3: every unwatched region inside the watched area that can hold a disc of min_person_diameter_m."""
+        return person_hiding_places(self)
+
     def withdrawn_guarantees(self) -> list[str]:
-        """What check-config and the decision table must say about sources without integrity (C3)."""
-        return [f"source {s.id}: integrity 'none' withdraws corruption and masquerade detection"
-                for s in self.sources if s.integrity == "none"]
+        """What check-config, the decision table header and each decision must say is not guaranteed (C3, S3, H2)."""
+        out = []
+        for s in self.sources:
+            if s.integrity == "none":
+                out.append(f"source {s.id}: integrity 'none' withdraws corruption and masquerade detection"
+                           + (f" ({s.masquerade_withdrawn_reason})" if s.masquerade_withdrawn_reason else ""))
+            elif s.integrity == "crc32":
+                out.append(f"source {s.id}: integrity 'crc32' withdraws masquerade detection "
+                           f"({s.masquerade_withdrawn_reason})")
+        if self.restart_mode == "automatic" and self.automatic_reason:
+            out.append(f"restart: automatic restart withdraws the restart interlock (S3) ({self.automatic_reason})")
+        for e in self.exceptions:
+            if e.shadow_reason:
+                out.append(f"exception {e.tag}: shadow allowance {e.shadow_allowance_m} m is a blind region while "
+                           f"muted (H2, S3) ({e.shadow_reason})")
+        return out
 
     # -- loading -------------------------------------------------------------------------------------------------
     @staticmethod
     def from_toml(text: str) -> "CellConfig":
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("<toml>", f"not valid TOML: {exc}") from None
-        return CellConfig.from_dict(data)
+        """The checked cell, or the first ``ConfigError`` of ``problems(text)``."""
+        return CellConfig.from_dict(_load_toml(text))
 
     @staticmethod
     def from_dict(data: Mapping[str, Any]) -> "CellConfig":
-        return _Parser(data).cell()
+        parser = _Parser(data)
+        cfg = parser.cell()
+        if parser.errors:
+            raise parser.errors[0]
+        return cfg
+
+    @staticmethod
+    def problems(text: str) -> list[ConfigError]:
+        """Every refusal of a cell file (empty when it is valid): each section is checked even when an earlier one
+        failed; a section that needs a failed one (sources need [timing], zones need sources) is skipped."""
+        try:
+            data = _load_toml(text)
+        except ConfigError as exc:
+            return [exc]
+        return CellConfig.problems_of(data)
+
+    @staticmethod
+    def problems_of(data: Mapping[str, Any]) -> list[ConfigError]:
+        parser = _Parser(data)
+        parser.cell()
+        return parser.errors
+
+
+def _load_toml(text: str) -> Mapping[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("<toml>", f"not valid TOML: {exc}") from None
 
 
 def minimum_distance_mm(approach: Mapping[str, Any], response_time_s: float) -> float:
@@ -207,12 +296,118 @@ def minimum_distance_mm(approach: Mapping[str, Any], response_time_s: float) -> 
                                              approach["S_T_mm"], approach["S_W_mm"])
 
 
+# --- S3: can a person stand unseen? --------------------------------------------------------------------------------
+def region_holds_disc(region: Shape, diameter_m: float) -> bool:
+    """S3: can a closed disc of ``diameter_m`` lie wholly inside the closed convex ``region``?
+
+    Contract (the requirement, checked by crosshair and a brute-force oracle in tests/kernel/test_config_restart.py):
+    if this returns False, then for every centre (x, y) the disc of radius diameter_m / 2 there is not contained
+    in the region. Sound in that direction: a disc within FIT_TOL_M of fitting counts as fitting.
+
+    Why this is exact: region = core + disc(r) with a convex core, so a disc of radius R fits iff a disc of radius
+    R - r fits in the core (support functions add), i.e. iff the core eroded by R - r is not empty. The erosion of
+    a convex polygon is the intersection of its edge half-planes, each moved inward by R - r; a point or a segment
+    erodes to nothing for any R - r > 0.
+    """
+    need = diameter_m / 2 - region.radius - FIT_TOL_M
+    if need <= 0:
+        return True
+    core = region.core
+    if len(core) < 3:
+        return False
+    remaining = list(core)
+    for a, b in zip(core, core[1:] + core[:1]):
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        nx, ny = -(b[1] - a[1]) / length, (b[0] - a[0]) / length     # inward normal of a CCW polygon
+        remaining = _clip_half_plane(remaining, nx, ny, nx * a[0] + ny * a[1] + need)
+        if not remaining:
+            return False
+    return True
+
+
+def _clip_half_plane(points: list[tuple[float, float]], nx: float, ny: float,
+                     offset: float) -> list[tuple[float, float]]:
+    """The part of a convex polygon (or point, or segment) where nx * x + ny * y >= offset (Sutherland-Hodgman)."""
+    out = []
+    for i, p in enumerate(points):
+        q = points[(i + 1) % len(points)]
+        fp, fq = nx * p[0] + ny * p[1] - offset, nx * q[0] + ny * q[1] - offset
+        if fp >= 0:
+            out.append(p)
+        if (fp >= 0) != (fq >= 0):
+            t = fp / (fp - fq)
+            out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return out
+
+
+def band_holds_disc(width_m: float, diameter_m: float) -> bool:
+    """S3: a band of constant width around a convex shape (the self band, a shadow allowance beyond an envelope)
+    holds a disc iff the disc is no wider than the band."""
+    return diameter_m <= width_m + FIT_TOL_M
+
+
+def person_hiding_places(cfg: CellConfig) -> list[str]:
+    """S3: the unwatched regions inside the watched area that can hold a person (a disc of min_person_diameter_m).
+
+    * the masked envelope with its self band (zones profile): a detection wholly inside mask + self_tolerance_m is
+      the robot itself, and the cells inside the mask are not watched at all;
+    * the self band around a mobile machine's body (blockade profile), of width self_tolerance_m;
+    * each exception's shadow allowance: the band of width shadow_allowance_m beyond the vehicle's envelope, blind
+      while the exception holds.
+    """
+    d = cfg.min_person_diameter_m
+    places = []
+    if cfg.mask is not None and region_holds_disc(cfg.mask.dilate(cfg.self_tolerance_m), d):
+        places.append(f"the masked envelope with its {cfg.self_tolerance_m} m self band")
+    if cfg.machine is not None and band_holds_disc(cfg.self_tolerance_m, d):
+        places.append(f"the machine's {cfg.self_tolerance_m} m self band")
+    for e in cfg.exceptions:
+        if band_holds_disc(e.shadow_allowance_m, d):
+            places.append(f"exception {e.tag}'s {e.shadow_allowance_m} m shadow allowance")
+    return places
+
+
 # --- the parser: strict, every key known, every value checked ---------------------------------------------------
+_FAILED = object()   # a section that could not be parsed: sections that need it are skipped (problems())
+
+
+def _is_mm(value: float) -> bool:
+    """Is value (metres) an exact multiple of a millimetre, as written in decimal? (WIRE_FORMAT grid rule)."""
+    scaled = value * 1000.0
+    return abs(scaled - round(scaled)) <= 1e-6 * max(1.0, abs(scaled))
+
+
+def _convex_as_given(points: list[tuple[float, float]]) -> bool:
+    """Is the polygon, in the order given, a simple convex polygon (either orientation; collinear points allowed)?
+    Every turn has the same sign and the turning adds up to one full circle."""
+    n = len(points)
+    signs, total = set(), 0.0
+    for i in range(n):
+        a, b, c = points[i], points[(i + 1) % n], points[(i + 2) % n]
+        e1, e2 = (b[0] - a[0], b[1] - a[1]), (c[0] - b[0], c[1] - b[1])
+        if e1 == (0.0, 0.0) or e2 == (0.0, 0.0):
+            return False   # a repeated point
+        cross = e1[0] * e2[1] - e1[1] * e2[0]
+        if cross:
+            signs.add(cross > 0)
+        total += math.atan2(cross, e1[0] * e2[0] + e1[1] * e2[1])
+    return len(signs) == 1 and abs(abs(total) - 2 * math.pi) < 1e-6
+
+
 class _Parser:
     def __init__(self, data: Mapping[str, Any]):
-        if not isinstance(data, Mapping):
-            raise ConfigError("<root>", "configuration must be a table")
         self.data = data
+        self.errors: list[ConfigError] = []
+
+    def attempt(self, read: Callable[..., Any], *args) -> Any:
+        """Run one section's reader; record its ConfigError and carry on (problems() reports every section)."""
+        if any(a is _FAILED for a in args):
+            return _FAILED
+        try:
+            return read(*args)
+        except ConfigError as exc:
+            self.errors.append(exc)
+            return _FAILED
 
     # generic readers
     @staticmethod
@@ -231,9 +426,12 @@ class _Parser:
                 raise ConfigError(f"{path}.{key}", "is required")
             return default
         value = data[key]
+        is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if kind is float and is_number and isinstance(value, int):
+            if abs(value) > 10 ** 15:   # before float(): a 400-digit int would overflow (E2)
+                raise ConfigError(f"{path}.{key}", rule or "out of range")
+            value = float(value)
         ok_type = isinstance(value, kind) and not (isinstance(value, bool) and kind is not bool)
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value, ok_type = float(value), True
         if not ok_type:
             raise ConfigError(f"{path}.{key}", f"must be {getattr(kind, '__name__', kind)}")
         if isinstance(value, float) and not math.isfinite(value):
@@ -242,102 +440,141 @@ class _Parser:
             raise ConfigError(f"{path}.{key}", rule)
         return value
 
-    def ms(self, data, key, path, default=..., positive=True):
+    def number(self, data, key, path, lo, hi, default=..., *, lo_open=False, unit="m"):
+        """A float in [lo, hi] (or (lo, hi] with lo_open): every physical quantity is read through here."""
+        low = f"{lo} < value" if lo_open else f"{lo}"
+        rule = f"must be {low} <= {hi} {unit}" if lo_open else f"must be {lo}..{hi} {unit}"
+        ok = (lambda v: lo < v <= hi) if lo_open else (lambda v: lo <= v <= hi)
+        return self.get(data, key, path, float, default, ok, rule)
+
+    def ms(self, data, key, path, default=..., positive=True, most=MAX_TIME_MS):
         # No 0 = disabled: a time of 0 or less is a configuration error (DESIGN §3 "Freshness").
-        value = self.get(data, key, path, int, default, (lambda v: v > 0) if positive else (lambda v: v >= 0),
-                         "must be > 0 (0 never means disabled)" if positive else "must be >= 0")
-        return value * MS
+        if positive:
+            rule = f"must be > 0 (0 never means disabled) and <= {most} ms"
+            check = lambda v: 0 < v <= most  # noqa: E731
+        else:
+            rule = f"must be 0..{most} ms"
+            check = lambda v: 0 <= v <= most  # noqa: E731
+        return self.get(data, key, path, int, default, check, rule) * MS
 
     def point(self, value, path) -> tuple[float, float]:
         if (not isinstance(value, list) or len(value) != 2
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                           for v in value)):
-            raise ConfigError(path, "must be [x, y] with finite numbers")
+                           and abs(v) <= MAX_COORD_M for v in value)):
+            raise ConfigError(path, f"must be [x, y] with finite numbers within +-{MAX_COORD_M:.0f} m")
         return (float(value[0]), float(value[1]))
 
-    def shape(self, data: Mapping, path: str) -> Shape:
+    def shape(self, data: Mapping, path: str, convex_only: bool = False) -> Shape:
         if "circle" in data:
             c = data["circle"]
             if not isinstance(c, list) or len(c) != 3:
                 raise ConfigError(f"{path}.circle", "must be [x, y, radius]")
             x, y = self.point(c[:2], f"{path}.circle")
-            r = self.get({"r": c[2]}, "r", f"{path}.circle", float, check=lambda v: v > 0, rule="radius must be > 0")
+            r = self.get({"r": c[2]}, "r", f"{path}.circle", float, check=lambda v: 0 < v <= MAX_LENGTH_M,
+                         rule=f"radius must be 0 < r <= {MAX_LENGTH_M:.0f} m")
             return Shape.circle(x, y, r)
         if "polygon" in data:
             pts = data["polygon"]
-            if not isinstance(pts, list) or len(pts) < 3:
-                raise ConfigError(f"{path}.polygon", "must list at least 3 [x, y] points")
-            return Shape.hull([self.point(p, f"{path}.polygon[{i}]") for i, p in enumerate(pts)])
+            if not isinstance(pts, list) or not 3 <= len(pts) <= MAX_POLYGON_POINTS:
+                raise ConfigError(f"{path}.polygon", f"must list 3..{MAX_POLYGON_POINTS} [x, y] points")
+            points = [self.point(p, f"{path}.polygon[{i}]") for i, p in enumerate(pts)]
+            if convex_only and not _convex_as_given(points):
+                # Hulling a mask would enlarge the unwatched region: a person in its notch would be ignored.
+                raise ConfigError(f"{path}.polygon", "must be a convex polygon, its points in order (a non-convex "
+                                  "mask is never replaced by its hull: that would stop watching its notches, V1)")
+            shape = Shape.hull(points)
+            if len(shape.core) < 3:
+                raise ConfigError(f"{path}.polygon", "must enclose an area (its points are collinear)")
+            return shape
         raise ConfigError(path, "needs a shape: circle = [x, y, r] or polygon = [[x, y], ...]")
 
     # sections
-    def cell(self) -> CellConfig:
-        d = self.table(self.data, "<root>", {"schema_version", "name", "profile", "timing", "speeds", "cell",
-                                             "approach", "people", "class_margins", "zones", "mask", "machine",
-                                             "watched", "sources", "exceptions", "people_count", "limits",
-                                             "matrix", "restart"})
+    def cell(self) -> CellConfig | None:
+        if not isinstance(self.data, Mapping):
+            self.errors.append(ConfigError("<root>", "configuration must be a table"))
+            return None
+        d = self.attempt(self.table, self.data, "<root>",
+                         {"schema_version", "name", "profile", "timing", "speeds", "cell", "approach", "people",
+                          "class_margins", "zones", "mask", "machine", "watched", "sources", "exceptions",
+                          "people_count", "limits", "matrix", "restart"})
+        if d is _FAILED:
+            d = {k: v for k, v in self.data.items() if isinstance(k, str)}
+        top = self.attempt(self.top, d)
+        profile = top[1] if top is not _FAILED else _FAILED
+        timing = self.attempt(self.timing, d.get("timing"))
+        speeds = self.attempt(self.speeds, d.get("speeds"))
+        floor = self.attempt(self.floor, d.get("cell"))
+        approach = self.attempt(self.approach, d.get("approach"))
+        margins = self.attempt(self.class_margins, d.get("class_margins", {}))
+        restart = self.attempt(self.restart, d.get("restart", {}))
+        sources = self.attempt(self.sources, d.get("sources"), profile, timing)
+        if timing is not _FAILED and sources is not _FAILED:
+            # Z1: ΣT takes the largest TTL among the required sources (per-source ttl_ms).
+            required = [s.ttl_ns for s in sources if s.required]
+            timing = dataclasses.replace(timing, required_ttl_ns=max(required, default=0))
+        people = self.attempt(self.people, d.get("people", {}), timing)   # the people's T >= ΣT (Z1)
+        geometry = self.attempt(self.geometry, d, profile, sources)
+        zones = geometry[0] if geometry is not _FAILED else _FAILED
+        exceptions = self.attempt(self.exceptions, d.get("exceptions", []), zones, profile)
+        count = self.attempt(self.people_count, d.get("people_count", {}), sources)
+        limits = self.attempt(self.limits, d.get("limits", {}))
+        tables = self.attempt(self.decision_tables, d.get("matrix"), profile, zones, count)
+        parts = (top, timing, speeds, floor, approach, people, margins, restart, sources, geometry, exceptions, count,
+                 limits, tables)
+        if any(p is _FAILED for p in parts):
+            return None
+        (name, profile), (safe, warn), (grid, machine_position, self_tol) = top, speeds, floor
+        person_speed, person_response_s, warn_margin, person_diameter, person_height = people
+        zones, mask, machine, watched = geometry
+        (exception_rules, tag_speed), (severity, excluded) = exceptions, count
+        cfg = CellConfig(name, profile, timing, safe, warn, grid, machine_position, zones, mask, self_tol, machine,
+                         watched, person_speed, person_response_s, warn_margin, margins, sources, exception_rules,
+                         tag_speed, Severity[severity], excluded, limits, tables, tuple(sorted(approach.items())),
+                         raw=json.loads(json.dumps(dict(self.data), default=str)), restart_mode=restart[0],
+                         automatic_reason=restart[1], min_person_diameter_m=person_diameter,
+                         min_person_height_m=person_height)
+        for check in (self.check_danger_zone, self.check_shadow_allowances, self.check_restart_mode):
+            self.attempt(check, cfg)
+        return None if self.errors else cfg
+
+    def top(self, d) -> tuple[str, str]:
         self.get(d, "schema_version", "<root>", int, check=lambda v: v == SCHEMA_VERSION,
                  rule=f"must be {SCHEMA_VERSION}")
         name = self.get(d, "name", "<root>", str, check=lambda v: 0 < len(v) <= 128, rule="1..128 characters")
         profile = self.get(d, "profile", "<root>", str, check=lambda v: v in ("zones", "blockade"),
                            rule="must be 'zones' or 'blockade'")
-        timing = self.timing(d.get("timing"))
-        safe, warn = self.speeds(d.get("speeds"))
-        grid, machine_position, self_tol = self.floor(d.get("cell"))
-        approach = self.approach(d.get("approach"))
-        people = self.table(d.get("people", {}), "people", {"approach_speed_mps", "response_time_ms",
-                                                            "warning_margin_m", "min_person_diameter_m",
-                                                            "min_person_height_m"})
-        person_speed = self.get(people, "approach_speed_mps", "people", float, 1.6, lambda v: v >= 1.6,
-                                "must be >= 1.6 m/s (ISO 13855 walking speed)")
-        person_response = self.get(people, "response_time_ms", "people", int, 0, lambda v: v >= 0, "must be >= 0")
-        person_response_s = max(person_response / 1000, timing.response_time_s)
-        if person_response and person_response / 1000 < timing.response_time_s:
-            raise ConfigError("people.response_time_ms", f"must be >= ΣT = {timing.response_time_s * 1000:.0f} ms (Z1)")
-        warn_margin = self.get(people, "warning_margin_m", "people", float, 1.0, lambda v: v >= 0, "must be >= 0")
-        margins = self.table(d.get("class_margins", {}), "class_margins", {"human", "vehicle", "machine", "unknown"})
-        class_margins = tuple(sorted((k, self.get(margins, k, "class_margins", float, check=lambda v: v >= 0,
-                                                  rule="must be >= 0 (a class can only enlarge margins)"))
-                                     for k in margins))
-        person_diameter = self.get(people, "min_person_diameter_m", "people", float, 0.3, lambda v: 0.2 <= v <= 1.0,
-                                   "must be 0.2..1.0 m (S3)")
-        person_height = self.get(people, "min_person_height_m", "people", float, 1.0, lambda v: 0.5 <= v <= 2.5,
-                                 "must be 0.5..2.5 m (H4)")
-        restart_mode, automatic_reason = self.restart(d.get("restart", {}))
-        sources = self.sources(d.get("sources"), profile, timing)
-        zones, mask, machine, watched = self.geometry(d, profile, sources)
-        exceptions, tag_speed = self.exceptions(d.get("exceptions", []), zones, profile)
-        count = self.table(d.get("people_count", {}), "people_count", {"error_severity", "people_excluded"})
-        severity = self.get(count, "error_severity", "people_count", str, "WARN", lambda v: v in ("WARN", "STOP"),
-                            "must be 'WARN' or 'STOP'")
-        excluded = self.get(count, "people_excluded", "people_count", bool, False)
-        if excluded and not any(s.role == "gate" for s in sources):
-            raise ConfigError("people_count.people_excluded", "the declaration needs at least one gate source "
-                              "that reads zero (H3)")
-        limits = self.limits(d.get("limits", {}))
-        zone_kinds = tuple(z.kind for z in zones)
-        default = default_matrix(profile, zone_kinds) if profile == "zones" else default_matrix(profile)
-        matrix = self.matrix(d.get("matrix"), default)
-        rules = tuple(Rule(r.condition, Severity[severity], r.reason, r.requirement)
-                      if r.condition == "count_error" else r for r in RULES)
-        tables = Tables(matrix, rules)
-        try:
-            validate_tables(tables, default)
-        except ValueError as exc:
-            raise ConfigError("matrix", str(exc)) from None
-        cfg = CellConfig(name, profile, timing, safe, warn, grid, machine_position, zones, mask, self_tol, machine,
-                         watched, person_speed, person_response_s, warn_margin, class_margins, sources, exceptions,
-                         tag_speed, Severity[severity], excluded, limits, tables, tuple(sorted(approach.items())),
-                         raw=json.loads(json.dumps(dict(self.data), default=str)), restart_mode=restart_mode,
-                         automatic_reason=automatic_reason, min_person_diameter_m=person_diameter,
-                         min_person_height_m=person_height)
-        self.check_danger_zone(cfg)
-        return cfg
+        return name, profile
+
+    def people(self, data, timing: Timing):
+        people = self.table(data, "people", {"approach_speed_mps", "response_time_ms", "warning_margin_m",
+                                             "min_person_diameter_m", "min_person_height_m"})
+        person_speed = self.get(people, "approach_speed_mps", "people", float, 1.6, lambda v: 1.6 <= v <= 10.0,
+                                "must be 1.6..10.0 m/s (ISO 13855 walking speed at least)")
+        # No time is 0: the default is ΣT; a given response time is > 0 and at least ΣT (Z1).
+        person_response = self.get(people, "response_time_ms", "people", int, None,
+                                   lambda v: 0 < v <= MAX_TIME_MS,
+                                   f"must be > 0 (0 never means disabled) and <= {MAX_TIME_MS} ms")
+        sigma_t_s = timing.response_time_s
+        if person_response is not None and person_response / 1000 < sigma_t_s:
+            raise ConfigError("people.response_time_ms", f"must be >= ΣT = {sigma_t_s * 1000:.0f} ms (Z1)")
+        person_response_s = max(person_response / 1000, sigma_t_s) if person_response is not None else sigma_t_s
+        warn_margin = self.number(people, "warning_margin_m", "people", 0.0, 20.0, 1.0)
+        person_diameter = self.number(people, "min_person_diameter_m", "people", MIN_PERSON_DIAMETER_M, 1.0, 0.3,
+                                      unit="m (S3)")
+        person_height = self.number(people, "min_person_height_m", "people", 0.5, 2.5, 1.0, unit="m (H4)")
+        return person_speed, person_response_s, warn_margin, person_diameter, person_height
+
+    def class_margins(self, data):
+        margins = self.table(data, "class_margins", {"human", "vehicle", "machine", "unknown"})
+        return tuple(sorted((k, self.get(margins, k, "class_margins", float, check=lambda v: 0 <= v <= 20.0,
+                                         rule="must be 0..20.0 m (a class can only enlarge margins)"))
+                            for k in margins))
 
     def timing(self, data) -> Timing:
         t = self.table(data if data is not None else {}, "timing",
                        {"ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms", "skew_ms", "output_latency_ms",
-                        "stopping_time_ms", "perception_delay_ms", "ramp_ms", "cycle_ms"})
+                        "stopping_time_ms", "perception_delay_ms", "ramp_ms", "cycle_ms", "max_source_ttl_ms",
+                        "max_source_loss_timeout_ms"})
         timing = Timing(self.ms(t, "ttl_ms", "timing"), self.ms(t, "loss_timeout_ms", "timing"),
                         self.ms(t, "hold_ms", "timing"), self.ms(t, "max_cycle_ms", "timing"),
                         self.ms(t, "skew_ms", "timing", positive=False),
@@ -350,14 +587,22 @@ class _Parser:
         cycle_ns = self.ms(t, "cycle_ms", "timing", max(timing.max_cycle_ns // (2 * MS), 1))
         if 2 * cycle_ns > timing.max_cycle_ns:
             raise ConfigError("timing.cycle_ms", "must be at most half of timing.max_cycle_ms (W1)")
-        return dataclasses.replace(timing, cycle_ns=cycle_ns)
+        max_ttl = self.ms(t, "max_source_ttl_ms", "timing", timing.ttl_ns // MS)
+        if max_ttl < timing.ttl_ns:
+            raise ConfigError("timing.max_source_ttl_ms", "must be >= timing.ttl_ms")
+        max_loss = self.ms(t, "max_source_loss_timeout_ms", "timing", timing.loss_timeout_ns // MS)
+        if max_loss < timing.loss_timeout_ns:
+            raise ConfigError("timing.max_source_loss_timeout_ms", "must be >= timing.loss_timeout_ms")
+        return dataclasses.replace(timing, cycle_ns=cycle_ns, max_source_ttl_ns=max_ttl,
+                                   max_source_loss_timeout_ns=max_loss)
 
     def restart(self, data) -> tuple[str, str]:
-        """S3: the restart mode; 'automatic' needs the geometry check of check-config or an explicit reason."""
+        """S3: the restart mode; 'automatic' needs the geometry check (check_restart_mode) or an explicit reason."""
         r = self.table(data, "restart", {"mode", "automatic_reason"})
         mode = self.get(r, "mode", "restart", str, "manual", lambda v: v in ("manual", "automatic"),
                         "must be 'manual' or 'automatic'")
-        reason = self.get(r, "automatic_reason", "restart", str, "", lambda v: len(v) <= 512, "0..512 characters")
+        reason = self.get(r, "automatic_reason", "restart", str, "", lambda v: 0 < len(v.strip()) and
+                          len(v) <= MAX_REASON_CHARS, f"1..{MAX_REASON_CHARS} characters")
         if reason and mode != "automatic":
             raise ConfigError("restart.automatic_reason", "only goes with mode = 'automatic'")
         return mode, reason
@@ -374,13 +619,18 @@ class _Parser:
                        {"floor", "grid_resolution_m", "machine_position", "self_tolerance_m"})
         f = self.get(c, "floor", "cell", list, check=lambda v: len(v) == 4, rule="must be [xmin, ymin, xmax, ymax]")
         lo, hi = self.point(f[:2], "cell.floor"), self.point(f[2:], "cell.floor")
+        if not all(_is_mm(v) for v in lo + hi):
+            raise ConfigError("cell.floor", "bounds must be exact multiples of 1 mm (docs/WIRE_FORMAT.md grid)")
         res = self.get(c, "grid_resolution_m", "cell", float, 0.1, lambda v: 0.01 <= v <= 1.0, "must be 0.01..1.0 m")
+        if not _is_mm(res):
+            raise ConfigError("cell.grid_resolution_m", "must be an exact multiple of 1 mm (docs/WIRE_FORMAT.md grid)")
         try:
             grid = Grid(lo[0], lo[1], hi[0], hi[1], res)
         except ValueError as exc:
             raise ConfigError("cell.floor", str(exc)) from None
         pos = self.point(c.get("machine_position", [0.0, 0.0]), "cell.machine_position")
-        tol = self.get(c, "self_tolerance_m", "cell", float, 0.1, lambda v: 0 <= v <= 1, "must be 0..1 m")
+        tol = self.get(c, "self_tolerance_m", "cell", float, 0.1, lambda v: 0 <= v <= MAX_SELF_TOLERANCE_M,
+                       f"must be 0..{MAX_SELF_TOLERANCE_M} m: a wider band could hide a person's torso (H4)")
         return grid, pos, tol
 
     def approach(self, data) -> dict:
@@ -397,10 +647,10 @@ class _Parser:
         if kind == "horizontal":
             out["height_mm"] = self.get(a, "height_mm", "approach", float, 0.0, lambda v: 0 <= v <= 1000,
                                         "must be 0..1000 mm")
-            out["K_mm_s"] = self.get(a, "K_mm_s", "approach", float, 1600.0, lambda v: v >= 1600,
-                                     "must be >= 1600 mm/s")
+            out["K_mm_s"] = self.get(a, "K_mm_s", "approach", float, 1600.0, lambda v: 1600 <= v <= 10_000,
+                                     "must be 1600..10000 mm/s")
             for key in ("S_R_mm", "S_T_mm", "S_W_mm"):
-                out[key] = self.get(a, key, "approach", float, 0.0, lambda v: v >= 0, "must be >= 0")
+                out[key] = self.get(a, key, "approach", float, 0.0, lambda v: 0 <= v <= 10_000, "must be 0..10000 mm")
         else:
             out["resolution_mm"] = self.get(a, "resolution_mm", "approach", float, check=lambda v: 0 < v <= 40,
                                             rule="must be 0 < d <= 40 mm")
@@ -411,41 +661,61 @@ class _Parser:
             raise ConfigError("sources", "must list at least one [[sources]] entry")
         out, seen = [], set()
         for i, raw in enumerate(data):
-            path = f"sources[{i}]"
-            s = self.table(raw, path, {"id", "role", "required", "integrity", "key_hex", "origin",
-                                       "position_error_m", "position_error_per_m", "ttl_ms", "loss_timeout_ms"})
-            sid = self.get(s, "id", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
-            if sid in seen:
-                raise ConfigError(f"{path}.id", f"duplicate source id {sid!r}")
-            seen.add(sid)
-            role = self.get(s, "role", path, str, check=lambda v: v in ROLES, rule=f"must be one of {sorted(ROLES)}")
-            required = self.get(s, "required", path, bool, role in ALWAYS_REQUIRED)
-            if role in ALWAYS_REQUIRED and not required:
-                raise ConfigError(f"{path}.required", f"a {role} source is always required (C2)")
-            integrity = self.get(s, "integrity", path, str, check=lambda v: v in ("hmac", "crc32", "none"),
-                                 rule="is mandatory: 'hmac', 'crc32' or 'none'")
-            key = None
-            if integrity == "hmac":
-                hexkey = self.get(s, "key_hex", path, str, check=_is_key_hex, rule="must be >= 32 hex digits")
-                key = bytes.fromhex(hexkey)
-            elif "key_hex" in s:
-                raise ConfigError(f"{path}.key_hex", "a key only goes with integrity = 'hmac'")
-            if role == "gate" and integrity != "hmac":
-                raise ConfigError(f"{path}.integrity", "people-count sources must use 'hmac' (F2 re-zeroing)")
-            origin = self.point(s.get("origin", [0.0, 0.0]), f"{path}.origin")
-            err = self.get(s, "position_error_m", path, float, 0.05, lambda v: v >= 0, "must be >= 0")
-            err_per = self.get(s, "position_error_per_m", path, float, 0.01, lambda v: v >= 0, "must be >= 0")
-            ttl = self.ms(s, "ttl_ms", path, timing.ttl_ns // MS)
-            loss = self.ms(s, "loss_timeout_ms", path, timing.loss_timeout_ns // MS)
-            if loss <= ttl:
-                raise ConfigError(f"{path}.loss_timeout_ms", "must be > this source's ttl_ms (C2)")
-            out.append(Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per, ttl, loss))
+            source = self.source(raw, f"sources[{i}]", timing, seen)
+            out.append(source)
         if not any(s.role == "depth" for s in out):
             raise ConfigError("sources", "at least one depth (object) source must watch the cell")
         machines = [s for s in out if s.role == "machine"]
         if profile == "blockade" and len(machines) != 1:
             raise ConfigError("sources", "the blockade profile needs exactly one machine source")
         return tuple(out)
+
+    def source(self, raw, path, timing: Timing, seen: set) -> Source:
+        s = self.table(raw, path, {"id", "role", "required", "integrity", "key_hex", "origin", "position_error_m",
+                                   "position_error_per_m", "ttl_ms", "loss_timeout_ms",
+                                   "masquerade_withdrawn_reason"})
+        sid = self.get(s, "id", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
+        if sid in seen:
+            raise ConfigError(f"{path}.id", f"duplicate source id {sid!r}")
+        seen.add(sid)
+        role = self.get(s, "role", path, str, check=lambda v: v in ROLES, rule=f"must be one of {sorted(ROLES)}")
+        required = self.get(s, "required", path, bool, role in ALWAYS_REQUIRED)
+        if role in ALWAYS_REQUIRED and not required:
+            raise ConfigError(f"{path}.required", f"a {role} source is always required (C2)")
+        integrity, key, withdrawn = self.integrity(s, path, role)
+        origin = self.point(s.get("origin", [0.0, 0.0]), f"{path}.origin")
+        err = self.number(s, "position_error_m", path, 0.0, 5.0, 0.05)
+        err_per = self.number(s, "position_error_per_m", path, 0.0, 1.0, 0.01, unit="m per m")
+        ttl = self.ms(s, "ttl_ms", path, timing.ttl_ns // MS, most=timing.max_source_ttl_ns // MS)
+        loss = self.ms(s, "loss_timeout_ms", path, timing.loss_timeout_ns // MS,
+                       most=timing.max_source_loss_timeout_ns // MS)
+        if loss <= ttl:
+            raise ConfigError(f"{path}.loss_timeout_ms", "must be > this source's ttl_ms (C2)")
+        return Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per, ttl, loss, withdrawn)
+
+    def integrity(self, s, path, role) -> tuple[str, bytes | None, str]:
+        """C3, C4: the configured integrity; hmac for sources that can relax a decision; crc32 / none only with an
+        explicit masquerade withdrawal. Error texts never show a key."""
+        integrity = self.get(s, "integrity", path, str, check=lambda v: v in ("hmac", "crc32", "none"),
+                             rule="is mandatory: 'hmac', 'crc32' or 'none'")
+        withdrawn = self.get(s, "masquerade_withdrawn_reason", path, str, "",
+                             lambda v: 0 < len(v.strip()) and len(v) <= MAX_REASON_CHARS,
+                             f"1..{MAX_REASON_CHARS} characters")
+        if integrity == "hmac":
+            hexkey = self.get(s, "key_hex", path, str, check=_is_key_hex,
+                              rule=f"must be 32..{MAX_KEY_HEX} hex digits (an even number)")
+            if withdrawn:
+                raise ConfigError(f"{path}.masquerade_withdrawn_reason", "an hmac source detects masquerade: "
+                                  "nothing to withdraw")
+            return integrity, bytes.fromhex(hexkey), ""
+        if "key_hex" in s:
+            raise ConfigError(f"{path}.key_hex", "a key only goes with integrity = 'hmac'")
+        if role in RELAXING_ROLES:
+            raise ConfigError(f"{path}.integrity", f"a {role} source must use 'hmac': {RELAXING_ROLES[role]} (C4)")
+        if not withdrawn:
+            raise ConfigError(f"{path}.integrity", f"'{integrity}' does not detect masquerade: use 'hmac', or withdraw "
+                              "masquerade detection explicitly with masquerade_withdrawn_reason (C4)")
+        return integrity, None, withdrawn
 
     def geometry(self, d, profile, sources):
         zones, mask, machine, watched = (), None, None, ()
@@ -457,7 +727,7 @@ class _Parser:
             self.check_zones(zones)
             if "mask" in d:
                 m = self.table(d["mask"], "mask", {"circle", "polygon"})
-                mask = self.shape(m, "mask")
+                mask = self.shape(m, "mask", convex_only=True)
             if "machine" in d:
                 raise ConfigError("machine", "only the blockade profile has a [machine]")
             if "watched" in d:
@@ -501,22 +771,18 @@ class _Parser:
         src = self.get(m, "source", "machine", str)
         if not any(s.id == src and s.role == "machine" for s in sources):
             raise ConfigError("machine.source", f"{src!r} is not a configured machine source")
-        pos = lambda v: v > 0  # noqa: E731
-        nonneg = lambda v: v >= 0  # noqa: E731
-        return MachineSpec(src, self.get(m, "length_m", "machine", float, check=pos, rule="must be > 0"),
-                           self.get(m, "width_m", "machine", float, check=pos, rule="must be > 0"),
-                           self.get(m, "max_speed_mps", "machine", float, check=pos, rule="must be > 0"),
+        return MachineSpec(src, self.number(m, "length_m", "machine", 0, 50.0, lo_open=True),
+                           self.number(m, "width_m", "machine", 0, 50.0, lo_open=True),
+                           self.number(m, "max_speed_mps", "machine", 0, 20.0, lo_open=True, unit="m/s"),
                            self.ms(m, "reaction_time_ms", "machine") / 1e9,
-                           self.get(m, "deceleration_mps2", "machine", float, check=pos, rule="must be > 0"),
-                           self.get(m, "stop_margin_m", "machine", float, 0.2, nonneg, "must be >= 0"),
-                           self.get(m, "warning_margin_m", "machine", float, 1.0, nonneg, "must be >= 0"),
+                           self.number(m, "deceleration_mps2", "machine", 0, 50.0, lo_open=True, unit="m/s2"),
+                           self.number(m, "stop_margin_m", "machine", 0.0, 20.0, 0.2),
+                           self.number(m, "warning_margin_m", "machine", 0.0, 20.0, 1.0),
                            self.ms(m, "warning_time_ms", "machine", 1000) / 1e9,
-                           self.get(m, "height_m", "machine", float, 0.5, pos, "must be > 0"),
-                           self.get(m, "standstill_tolerance_mps", "machine", float, 0.02, lambda v: 0 <= v <= 0.05,
-                                    "must be 0..0.05 m/s"),
+                           self.number(m, "height_m", "machine", 0, 20.0, 0.5, lo_open=True),
+                           self.number(m, "standstill_tolerance_mps", "machine", 0.0, 0.05, 0.02, unit="m/s"),
                            self.get(m, "holonomic", "machine", bool, False),
-                           self.get(m, "max_yaw_rate_rps", "machine", float, 1.0, lambda v: 0 < v <= 10,
-                                    "must be 0 < rate <= 10 rad/s"))
+                           self.number(m, "max_yaw_rate_rps", "machine", 0, 10.0, 1.0, lo_open=True, unit="rad/s"))
 
     def exceptions(self, data, zones, profile):
         if not isinstance(data, list):
@@ -531,35 +797,59 @@ class _Parser:
             e = self.table(raw, path, {"tag", "zones", "allow_danger", "envelope_radius_m", "shadow_allowance_m",
                                        "max_duration_ms", "max_speed_mps", "shadow_reason"})
             tag = self.get(e, "tag", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
-            names = self.get(e, "zones", path, list, check=lambda v: len(v) > 0, rule="must name at least one zone")
+            names = self.get(e, "zones", path, list, check=lambda v: 0 < len(v) <= 16,
+                             rule="must name 1..16 zones")
             allow_danger = self.get(e, "allow_danger", path, bool, False)
             for name in names:
-                if name not in layer_names:
-                    raise ConfigError(f"{path}.zones", f"unknown zone {name!r}")
+                if not isinstance(name, str) or name not in layer_names:
+                    raise ConfigError(f"{path}.zones", f"unknown zone {name!r}"[:120])
                 if name in innermost_forbidden:
                     raise ConfigError(f"{path}.zones", f"an exception never holds in {name!r} (H2)")
                 if name in danger_like and not allow_danger:
                     raise ConfigError(f"{path}.zones", f"{name!r} needs allow_danger = true (H2)")
             env = self.get(e, "envelope_radius_m", path, float, check=lambda v: 0 < v <= 5, rule="must be 0..5 m")
             shadow = self.get(e, "shadow_allowance_m", path, float, 0.0, lambda v: 0 <= v <= 5, "must be 0..5 m")
-            duration = self.ms(e, "max_duration_ms", path)
-            tag_speed = max(tag_speed, self.get(e, "max_speed_mps", path, float, 0.65, lambda v: v > 0,
-                                                "must be > 0"))
+            # H2: PLCopen's muting blocks cap MaxMutingTime at 10 minutes.
+            duration = self.ms(e, "max_duration_ms", path, most=MAX_MUTING_MS)
+            tag_speed = max(tag_speed, self.number(e, "max_speed_mps", path, 0, 10.0, 0.65, lo_open=True,
+                                                   unit="m/s"))
             if any(x.tag == tag for x in out):
                 raise ConfigError(f"{path}.tag", f"duplicate exception for tag {tag!r}")
-            shadow_reason = self.get(e, "shadow_reason", path, str, "", lambda v: len(v) <= 512, "0..512 characters")
+            shadow_reason = self.get(e, "shadow_reason", path, str, "", lambda v: 0 < len(v.strip()) and
+                                     len(v) <= MAX_REASON_CHARS, f"1..{MAX_REASON_CHARS} characters")
             out.append(ExceptionRule(tag, tuple(names), allow_danger, env, shadow, duration, shadow_reason))
         return tuple(out), tag_speed
 
+    def people_count(self, data, sources):
+        count = self.table(data, "people_count", {"error_severity", "people_excluded"})
+        severity = self.get(count, "error_severity", "people_count", str, "WARN", lambda v: v in ("WARN", "STOP"),
+                            "must be 'WARN' or 'STOP'")
+        excluded = self.get(count, "people_excluded", "people_count", bool, False)
+        if excluded and (sources is _FAILED or not any(s.role == "gate" for s in sources)):
+            if sources is _FAILED:
+                return _FAILED
+            raise ConfigError("people_count.people_excluded", "the declaration needs at least one gate source "
+                              "that reads zero (H3)")
+        return severity, excluded
+
     def limits(self, data) -> Limits:
-        lim = self.table(data, "limits", set(Limits.__dataclass_fields__))
-        base = Limits()
+        lim = self.table(data, "limits", set(LIMIT_BOUNDS))
         values = {}
-        for key in Limits.__dataclass_fields__:
-            default = getattr(base, key)
+        for key, (default, most) in LIMIT_BOUNDS.items():
             kind = float if isinstance(default, float) else int
-            values[key] = self.get(lim, key, "limits", kind, default, lambda v: v > 0, "must be > 0")
+            values[key] = self.get(lim, key, "limits", kind, default, lambda v, most=most: 0 < v <= most,
+                                   f"must be > 0 and <= {most} (C4: validation work is bounded)")
         return Limits(**values)
+
+    def decision_tables(self, data, profile, zones, count) -> Tables:
+        zone_kinds = tuple(z.kind for z in zones)
+        default = default_matrix(profile, zone_kinds) if profile == "zones" else default_matrix(profile)
+        matrix = self.matrix(data, default)
+        rules = tuple(Rule(r.condition, Severity[count[0]], r.reason, r.requirement)
+                      if r.condition == "count_error" else r for r in RULES)
+        tables = Tables(matrix, rules)
+        validate_tables(tables, default)   # the parser's checks make this pass; a failure is a kernel bug (E2)
+        return tables
 
     def matrix(self, data, default: Matrix) -> Matrix:
         if data is None:
@@ -584,36 +874,46 @@ class _Parser:
         needed_m = cfg.danger_distance_mm / 1000.0
         hazard = cfg.mask if cfg.mask is not None else Shape.circle(*cfg.machine_position, 0.0)
         danger = next(z for z in cfg.zones if z.kind == "danger")
-        if not _contains_dilated(danger.shape, hazard, needed_m):
+        if not contains(danger.shape, hazard.dilate(needed_m)):
             raise ConfigError("zones.danger", f"smaller than the ISO 13855 distance S = {needed_m * 1000:.0f} mm "
                               f"around the machine for ΣT = {cfg.timing.response_time_s:.3f} s (Z1)")
 
+    @staticmethod
+    def check_shadow_allowances(cfg: CellConfig) -> None:
+        """H2, S3: a shadow allowance that can hold a person is a blind region while muted: only with a reason."""
+        for i, e in enumerate(cfg.exceptions):
+            if band_holds_disc(e.shadow_allowance_m, cfg.min_person_diameter_m) and not e.shadow_reason:
+                raise ConfigError(f"exceptions[{i}].shadow_allowance_m",
+                                  f"{e.shadow_allowance_m} m can hold a person (a {cfg.min_person_diameter_m} m disc) "
+                                  "unseen while muted: give shadow_reason (the risk assessment), or less than "
+                                  "people.min_person_diameter_m (H2, S3)")
 
-def _contains_dilated(zone: Shape, hazard: Shape, margin_m: float) -> bool:
-    """Is every point within margin_m of the hazard inside the zone? Sound: False when unsure."""
-    grown = hazard.dilate(margin_m)
-    if contains(zone, grown):
-        return True
-    # A disc-free zone (a polygon) can still contain a grown hazard: each hazard core vertex inside the polygon
-    # and at least (margin + hazard radius) from every edge.
-    if zone.radius > 0 or len(zone.core) < 3:
-        return False
-    edges = [Shape.capsule(*zone.core[i], *zone.core[(i + 1) % len(zone.core)], 0.0) for i in range(len(zone.core))]
-    need = margin_m + hazard.radius
-    return all(zone.contains_point(x, y) and
-               all(distance(Shape.circle(x, y, 0.0), e) >= need for e in edges) for x, y in hazard.core)
+    @staticmethod
+    def check_restart_mode(cfg: CellConfig) -> None:
+        """S3: automatic restart only where no person can stand unseen, or with an explicit reason."""
+        if cfg.restart_mode != "automatic" or cfg.automatic_reason:
+            return
+        places = person_hiding_places(cfg)
+        if places:
+            raise ConfigError("restart.mode", f"'automatic' needs restart.automatic_reason: a person (a "
+                              f"{cfg.min_person_diameter_m} m disc) fits unseen in {'; '.join(places)} (S3)")
 
 
 def _is_key_hex(value: str) -> bool:
-    return len(value) >= 32 and len(value) % 2 == 0 and all(c in "0123456789abcdefABCDEF" for c in value)
+    return 32 <= len(value) <= MAX_KEY_HEX and len(value) % 2 == 0 and all(c in "0123456789abcdefABCDEF"
+                                                                           for c in value)
 
 
 def describe(cfg: CellConfig) -> dict[str, Any]:
-    """A plain summary for check-config and the decision table header."""
+    """A plain summary for check-config and the decision table header. Keys appear only as SHA-256 fingerprints."""
     return {"name": cfg.name, "profile": cfg.profile, "config_hash": cfg.hash,
             "response_time_s": round(cfg.timing.response_time_s, 6),
             "danger_distance_mm": round(cfg.danger_distance_mm, 1),
             "required_sources": [s.id for s in cfg.required_sources],
+            "sources": [{"id": s.id, "role": s.role, "required": s.required, "integrity": s.integrity,
+                         "key_sha256": s.key_fingerprint, "ttl_ms": s.ttl_ns // MS,
+                         "loss_timeout_ms": s.loss_timeout_ns // MS} for s in cfg.sources],
+            "restart_mode": cfg.restart_mode,
             "withdrawn_guarantees": cfg.withdrawn_guarantees(),
             "exceptions": [asdict(e) | {"max_duration_ns": e.max_duration_ns} for e in cfg.exceptions],
             "people_excluded_declared": cfg.people_excluded}

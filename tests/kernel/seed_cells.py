@@ -22,6 +22,17 @@ from models.grid import format_mask
 MS = 1_000_000
 KEY_HEX = "00112233445566778899aabbccddeeff"
 GATE_KEY_HEX = "f0e1d2c3b4a5968778695a4b3c2d1e0f"
+AGV_KEY_HEX = "26707289e82b8daa3521e2769fc9dfb42aa27322bbcc00961567b2b25f17840d"
+RTLS_KEY_HEX = "3cca6ec50db434df7452554352cb7fcce66abaf31206f2e8ba654399b8a9e38a"
+HOG_KEY_HEX = "f0f6e352df232ff0638091714885c94c5e01dda41b2d71cf522852fdab3851d4"
+# C4: a crc32 camera keeps its integrity only by withdrawing masquerade detection explicitly.
+IN_PROCESS = 'masquerade_withdrawn_reason = "test cell: claims are submitted in-process, no socket"\n'
+AGV_KEY, RTLS_KEY, HOG_KEY = bytes.fromhex(AGV_KEY_HEX), bytes.fromhex(RTLS_KEY_HEX), bytes.fromhex(HOG_KEY_HEX)
+
+
+def hmac_source(ident: str, role: str, key_hex: str) -> str:
+    """A [[sources]] entry sealed with hmac: tag readers, person detectors, gates and machines must be (C4)."""
+    return f'\n[[sources]]\nid = "{ident}"\nrole = "{role}"\nintegrity = "hmac"\nkey_hex = "{key_hex}"\n'
 
 # --- seed 000: the AGV cell ---------------------------------------------------------------------------------------
 # Layer sizes (all in metres), AGV at the origin heading +x, reporting or permitted speed v = 1.0 m/s:
@@ -91,11 +102,12 @@ warning_time_ms = 2000
 id = "cam1"
 role = "depth"
 integrity = "crc32"
-
+{IN_PROCESS}
 [[sources]]
 id = "agv"
 role = "machine"
-integrity = "crc32"
+integrity = "hmac"
+key_hex = "{AGV_KEY_HEX}"
 """
 
 
@@ -118,12 +130,15 @@ class ExceptionSpec:
     envelope_radius_m: float = 0.8
     shadow_allowance_m: float = 0.5
     max_duration_ms: int = 10_000
+    # H2, S3: an allowance that can hold a person is accepted only with the risk assessment's reason.
+    shadow_reason: str = "test cell: the trolley runs in a railed lane, nobody walks beside it"
 
     def toml(self) -> str:
         zones = ", ".join(f'"{z}"' for z in self.zones)
+        reason = f'shadow_reason = "{self.shadow_reason}"\n' if self.shadow_allowance_m > 0 and self.shadow_reason else ""
         return (f'\n[[exceptions]]\ntag = "{self.tag}"\nzones = [{zones}]\n'
                 f"allow_danger = {str(self.allow_danger).lower()}\nenvelope_radius_m = {self.envelope_radius_m}\n"
-                f"shadow_allowance_m = {self.shadow_allowance_m}\nmax_duration_ms = {self.max_duration_ms}\n")
+                f"shadow_allowance_m = {self.shadow_allowance_m}\nmax_duration_ms = {self.max_duration_ms}\n" + reason)
 
 
 def zones_text(*, danger: float = 3.2, warning: float = 4.5, interlock: float | None = None,
@@ -170,13 +185,13 @@ S_W_mm = 50
     text += f'\n[[zones]]\nname = "warning"\nkind = "warning"\ncircle = [0.0, 0.0, {warning}]\n'
     if mask is not None:
         text += f"\n[mask]\ncircle = [0.0, 0.0, {mask}]\n"
-    text += '\n[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "crc32"\norigin = [0.0, 0.0]\n'
+    text += '\n[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "crc32"\norigin = [0.0, 0.0]\n' + IN_PROCESS
     if cam2:
-        text += '\n[[sources]]\nid = "cam2"\nrole = "depth"\nintegrity = "crc32"\norigin = [0.0, 5.5]\n'
+        text += '\n[[sources]]\nid = "cam2"\nrole = "depth"\nintegrity = "crc32"\norigin = [0.0, 5.5]\n' + IN_PROCESS
     if rtls:
-        text += '\n[[sources]]\nid = "rtls"\nrole = "rtls"\nintegrity = "crc32"\n'
+        text += f'\n[[sources]]\nid = "rtls"\nrole = "rtls"\nintegrity = "hmac"\nkey_hex = "{RTLS_KEY_HEX}"\n'
     if person_detector:
-        text += '\n[[sources]]\nid = "hog"\nrole = "person_detector"\nintegrity = "crc32"\n'
+        text += f'\n[[sources]]\nid = "hog"\nrole = "person_detector"\nintegrity = "hmac"\nkey_hex = "{HOG_KEY_HEX}"\n'
     if gate:
         text += f'\n[[sources]]\nid = "gate"\nrole = "gate"\nintegrity = "hmac"\nkey_hex = "{GATE_KEY_HEX}"\n'
     for spec in exceptions:

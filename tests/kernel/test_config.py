@@ -77,6 +77,7 @@ deceleration_mps2 = 1.0
 id = "cam1"
 role = "depth"
 integrity = "crc32"
+masquerade_withdrawn_reason = "test cell: in-process"
 
 [[sources]]
 id = "agv"
@@ -300,6 +301,7 @@ def test_the_danger_zone_is_measured_from_the_masked_hazard():
     """With the robot's working volume masked (0.5 m around it), S is measured from that volume's edge."""
     data = base()
     data["mask"] = {"circle": [0.0, 0.0, 0.5]}
+    data.pop("restart")          # a person fits in a 0.5 m mask: manual restart (S3)
     assert refused(data).key == "zones.danger"
     data["zones"][0]["circle"] = [0.0, 0.0, 3.47]
     data["zones"][1]["circle"] = [0.0, 0.0, 4.5]
@@ -387,12 +389,14 @@ key_hex = "{KEY}"
 [[sources]]
 id = "det1"
 role = "person_detector"
-integrity = "crc32"
+integrity = "hmac"
+key_hex = "{KEY}"
 
 [[sources]]
 id = "tag1"
 role = "rtls"
-integrity = "none"
+integrity = "hmac"
+key_hex = "{KEY}"
 """)
     assert {s.id for s in agv.required_sources} == {"cam1", "agv", "gate1"}
 
@@ -405,7 +409,7 @@ def test_a_cell_without_sources_or_without_a_depth_source_is_refused():
     data = base()
     data["sources"] = []
     assert refused(data).key == "sources"
-    data["sources"] = [{"id": "det1", "role": "person_detector", "integrity": "crc32"}]
+    data["sources"] = [{"id": "det1", "role": "person_detector", "integrity": "hmac", "key_hex": KEY}]
     assert refused(data).key == "sources"
 
 
@@ -537,20 +541,23 @@ def test_a_refusal_is_a_config_error_with_key_and_rule_in_its_message():
 
 # --- check-config's account of withdrawn guarantees (C3) -----------------------------------------------------------
 def test_describe_lists_withdrawn_guarantees_for_integrity_none():
-    data = with_sources({"id": "tag1", "role": "rtls", "integrity": "none"})
+    data = with_sources({"id": "cam2", "role": "depth", "integrity": "none",
+                         "masquerade_withdrawn_reason": "bench camera on a private cable"})
     data["sources"][0]["integrity"] = "none"
     cfg = CellConfig.from_dict(data)
     withdrawn = describe(cfg)["withdrawn_guarantees"]
     assert len(withdrawn) == 2
-    for source in ("cam1", "tag1"):
+    for source in ("cam1", "cam2"):
         line = next(w for w in withdrawn if source in w)
         assert "corruption" in line and "masquerade" in line
+    assert "bench camera on a private cable" in next(w for w in withdrawn if "cam2" in w)
 
 
 def test_describe_withdraws_nothing_when_every_source_is_authenticated():
     data = base()
     data["sources"][0]["integrity"] = "hmac"
     data["sources"][0]["key_hex"] = KEY
+    del data["sources"][0]["masquerade_withdrawn_reason"]
     assert describe(CellConfig.from_dict(data))["withdrawn_guarantees"] == []
 
 

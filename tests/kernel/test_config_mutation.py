@@ -29,8 +29,8 @@ GATE = {"id": "gate1", "role": "gate", "integrity": "hmac", "key_hex": KEY}
 EXC = {"tag": "T-1", "zones": ["warning"], "envelope_radius_m": 1.0, "max_duration_ms": 5000}
 INNER = {"name": "inner", "kind": "interlock", "circle": [0.0, 0.0, 1.0]}
 SHAPE_RULE = "needs a shape: circle = [x, y, r] or polygon = [[x, y], ...]"
-POINT_RULE = "must be [x, y] with finite numbers"
-POSITIVE_MS = "must be > 0 (0 never means disabled)"
+POINT_RULE = "must be [x, y] with finite numbers within +-1000 m"
+POSITIVE_MS = "must be > 0 (0 never means disabled) and <= 600000 ms"
 ROOT_KEYS = ("approach, cell, class_margins, exceptions, limits, machine, mask, matrix, name, people, people_count, "
              "profile, restart, schema_version, sources, speeds, timing, watched, zones")
 
@@ -90,13 +90,13 @@ REFUSALS = [
     case("timing-not-a-table", zones((("timing",), 5)), "timing", "must be a table"),
     case("timing-absent", zones((("timing",), DROP)), "timing.ttl_ms", "is required"),
     case("timing-unknown-key", zones((("timing", "ttl"), 1)), "timing.ttl",
-         "unknown key (allowed: cycle_ms, hold_ms, loss_timeout_ms, max_cycle_ms, output_latency_ms, perception_delay_ms, "
-         "ramp_ms, skew_ms, stopping_time_ms, ttl_ms)"),
+         "unknown key (allowed: cycle_ms, hold_ms, loss_timeout_ms, max_cycle_ms, max_source_loss_timeout_ms, "
+         "max_source_ttl_ms, output_latency_ms, perception_delay_ms, ramp_ms, skew_ms, stopping_time_ms, ttl_ms)"),
     *[case(f"timing-{k}-0", zones((("timing", k), 0)), f"timing.{k}", POSITIVE_MS)
       for k in ("ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms", "stopping_time_ms", "ramp_ms")],
     *[case(f"timing-{k}-missing", zones((("timing", k), DROP)), f"timing.{k}", "is required")
       for k in ("ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms", "skew_ms", "stopping_time_ms")],
-    *[case(f"timing-{k}-negative", zones((("timing", k), -1)), f"timing.{k}", "must be >= 0")
+    *[case(f"timing-{k}-negative", zones((("timing", k), -1)), f"timing.{k}", "must be 0..600000 ms")
       for k in ("skew_ms", "output_latency_ms", "perception_delay_ms")],
     case("timing-fraction", zones((("timing", "hold_ms"), 1000.5)), "timing.hold_ms", "must be int"),
     case("timing-loss-equals-ttl", zones((("timing", "loss_timeout_ms"), 200)), "timing.loss_timeout_ms",
@@ -140,9 +140,9 @@ REFUSALS = [
     case("machine-position-string", zones((("cell", "machine_position"), "0, 0")), "cell.machine_position",
          POINT_RULE),
     case("self-tolerance-negative", zones((("cell", "self_tolerance_m"), -0.01)), "cell.self_tolerance_m",
-         "must be 0..1 m"),
+         "must be 0..0.1 m: a wider band could hide a person's torso (H4)"),
     case("self-tolerance-above-1", zones((("cell", "self_tolerance_m"), 1.01)), "cell.self_tolerance_m",
-         "must be 0..1 m"),
+         "must be 0..0.1 m: a wider band could hide a person's torso (H4)"),
     # [approach]
     case("approach-absent", zones((("approach",), DROP)), "approach.kind", "is required"),
     case("approach-unknown-key", zones((("approach", "K"), 1)), "approach.K",
@@ -152,8 +152,8 @@ REFUSALS = [
     case("height-negative", zones((("approach", "height_mm"), -1)), "approach.height_mm", "must be 0..1000 mm"),
     case("height-above-1000", zones((("approach", "height_mm"), 1000.5)), "approach.height_mm",
          "must be 0..1000 mm"),
-    case("K-below-walking", zones((("approach", "K_mm_s"), 1599.9)), "approach.K_mm_s", "must be >= 1600 mm/s"),
-    *[case(f"{k}-negative", zones((("approach", k), -0.1)), f"approach.{k}", "must be >= 0")
+    case("K-below-walking", zones((("approach", "K_mm_s"), 1599.9)), "approach.K_mm_s", "must be 1600..10000 mm/s"),
+    *[case(f"{k}-negative", zones((("approach", k), -0.1)), f"approach.{k}", "must be 0..10000 mm")
       for k in ("S_R_mm", "S_T_mm", "S_W_mm")],
     case("resolution-missing", zones((("approach",), {"kind": "normal"})), "approach.resolution_mm", "is required"),
     case("resolution-0", zones((("approach",), {"kind": "normal", "resolution_mm": 0})), "approach.resolution_mm",
@@ -166,19 +166,19 @@ REFUSALS = [
          "unknown key (allowed: approach_speed_mps, min_person_diameter_m, min_person_height_m, response_time_ms, "
          "warning_margin_m)"),
     case("people-slower-than-walking", zones((("people", "approach_speed_mps"), 1.59)), "people.approach_speed_mps",
-         "must be >= 1.6 m/s (ISO 13855 walking speed)"),
+         "must be 1.6..10.0 m/s (ISO 13855 walking speed at least)"),
     case("people-response-negative", zones((("people", "response_time_ms"), -1)), "people.response_time_ms",
-         "must be >= 0"),
+         "must be > 0 (0 never means disabled) and <= 600000 ms"),
     case("people-response-below-sigma-t", zones((("people", "response_time_ms"), 669)), "people.response_time_ms",
          "must be >= ΣT = 670 ms (Z1)"),
     case("people-warning-margin-negative", zones((("people", "warning_margin_m"), -0.01)), "people.warning_margin_m",
-         "must be >= 0"),
+         "must be 0.0..20.0 m"),
     # [class_margins]
     case("class-margins-not-a-table", zones((("class_margins",), 0.5)), "class_margins", "must be a table"),
     case("class-margins-unknown-class", zones((("class_margins", "robot"), 0.5)), "class_margins.robot",
          "unknown key (allowed: human, machine, unknown, vehicle)"),
     case("class-margin-negative", zones((("class_margins", "human"), -0.1)), "class_margins.human",
-         "must be >= 0 (a class can only enlarge margins)"),
+         "must be 0..20.0 m (a class can only enlarge margins)"),
     # [[sources]]
     case("sources-absent", zones((("sources",), DROP)), "sources", "must list at least one [[sources]] entry"),
     case("sources-empty", zones((("sources",), [])), "sources", "must list at least one [[sources]] entry"),
@@ -186,8 +186,8 @@ REFUSALS = [
          "must list at least one [[sources]] entry"),
     case("source-not-a-table", zones((("sources", 0), "cam1")), "sources[0]", "must be a table"),
     case("source-unknown-key", zones((("sources", 0, "trusted"), True)), "sources[0].trusted",
-         "unknown key (allowed: id, integrity, key_hex, loss_timeout_ms, origin, position_error_m, position_error_per_m, "
-         "required, role, ttl_ms)"),
+         "unknown key (allowed: id, integrity, key_hex, loss_timeout_ms, masquerade_withdrawn_reason, origin, "
+         "position_error_m, position_error_per_m, required, role, ttl_ms)"),
     case("source-id-missing", zones((("sources", 0, "id"), DROP)), "sources[0].id", "is required"),
     case("source-id-empty", zones((("sources", 0, "id"), "")), "sources[0].id", "1..64 characters"),
     case("source-id-65", zones((("sources", 0, "id"), "c" * 65)), "sources[0].id", "1..64 characters"),
@@ -204,25 +204,26 @@ REFUSALS = [
          "is mandatory: 'hmac', 'crc32' or 'none'"),
     case("hmac-without-key", zones((("sources", 0, "integrity"), "hmac")), "sources[0].key_hex", "is required"),
     case("hmac-key-30-digits", zones((("sources", 0, "integrity"), "hmac"), (("sources", 0, "key_hex"), KEY[:30])),
-         "sources[0].key_hex", "must be >= 32 hex digits"),
+         "sources[0].key_hex", "must be 32..256 hex digits (an even number)"),
     case("hmac-key-odd-digits", zones((("sources", 0, "integrity"), "hmac"),
                                       (("sources", 0, "key_hex"), KEY + "0")),
-         "sources[0].key_hex", "must be >= 32 hex digits"),
+         "sources[0].key_hex", "must be 32..256 hex digits (an even number)"),
     case("hmac-key-not-hex", zones((("sources", 0, "integrity"), "hmac"),
                                    (("sources", 0, "key_hex"), "XX" + KEY[2:])),
-         "sources[0].key_hex", "must be >= 32 hex digits"),
+         "sources[0].key_hex", "must be 32..256 hex digits (an even number)"),
     case("hmac-key-g", zones((("sources", 0, "integrity"), "hmac"), (("sources", 0, "key_hex"), "g" + KEY[1:])),
-         "sources[0].key_hex", "must be >= 32 hex digits"),
+         "sources[0].key_hex", "must be 32..256 hex digits (an even number)"),
     case("key-without-hmac", zones((("sources", 0, "key_hex"), KEY)), "sources[0].key_hex",
          "a key only goes with integrity = 'hmac'"),
     case("gate-with-crc32", zones((("sources", APPEND), {"id": "gate1", "role": "gate", "integrity": "crc32"})),
-         "sources[1].integrity", "people-count sources must use 'hmac' (F2 re-zeroing)"),
+         "sources[1].integrity", "a gate source must use 'hmac': people-count sources validate the people-excluded declaration and re-zero (F2) (C4)"),
     case("source-origin-bad", zones((("sources", 0, "origin"), [1.0, math.inf])), "sources[0].origin", POINT_RULE),
     case("source-error-negative", zones((("sources", 0, "position_error_m"), -0.01)), "sources[0].position_error_m",
-         "must be >= 0"),
+         "must be 0.0..5.0 m"),
     case("source-error-per-m-negative", zones((("sources", 0, "position_error_per_m"), -0.01)),
-         "sources[0].position_error_per_m", "must be >= 0"),
-    case("no-depth-source", zones((("sources", 0, "role"), "person_detector")), "sources",
+         "sources[0].position_error_per_m", "must be 0.0..1.0 m per m"),
+    case("no-depth-source", zones((("sources", 0), {"id": "det", "role": "person_detector", "integrity": "hmac",
+                                                     "key_hex": KEY})), "sources",
          "at least one depth (object) source must watch the cell"),
     case("blockade-no-machine-source", blockade((("sources",), [BLOCKADE["sources"][0]])), "sources",
          "the blockade profile needs exactly one machine source"),
@@ -246,15 +247,15 @@ REFUSALS = [
          "must be [x, y, radius]"),
     case("circle-bad-centre", zones((("zones", 1, "circle"), [0.0, "0", 4.5])), "zones[1].circle", POINT_RULE),
     case("circle-radius-0", zones((("zones", 1, "circle"), [0.0, 0.0, 0.0])), "zones[1].circle.r",
-         "radius must be > 0"),
+         "radius must be 0 < r <= 100 m"),
     case("circle-radius-string", zones((("zones", 1, "circle"), [0.0, 0.0, "4.5"])), "zones[1].circle.r",
          "must be float"),
     case("circle-radius-inf", zones((("zones", 1, "circle"), [0.0, 0.0, math.inf])), "zones[1].circle.r",
          "must be finite"),
     case("polygon-2-points", zones((("zones", 1, "circle"), DROP), (("zones", 1, "polygon"), [[0, 0], [1, 1]])),
-         "zones[1].polygon", "must list at least 3 [x, y] points"),
+         "zones[1].polygon", "must list 3..64 [x, y] points"),
     case("polygon-not-a-list", zones((("zones", 1, "circle"), DROP), (("zones", 1, "polygon"), "square")),
-         "zones[1].polygon", "must list at least 3 [x, y] points"),
+         "zones[1].polygon", "must list 3..64 [x, y] points"),
     case("polygon-bad-point", zones((("zones", 1, "circle"), DROP),
                                     (("zones", 1, "polygon"), [[-5, -5], [5, -5], [5, "5"], [-5, 5]])),
          "zones[1].polygon[2]", POINT_RULE),
@@ -285,15 +286,15 @@ REFUSALS = [
          "'forklift' is not a configured machine source"),
     case("machine-source-is-a-camera", blockade((("machine", "source"), "cam1")), "machine.source",
          "'cam1' is not a configured machine source"),
-    *[case(f"machine-{k}-0", blockade((("machine", k), 0.0)), f"machine.{k}", "must be > 0")
-      for k in ("length_m", "width_m", "max_speed_mps", "deceleration_mps2")],
-    *[case(f"machine-{k}-negative", blockade((("machine", k), -1.0)), f"machine.{k}", "must be > 0")
-      for k in ("length_m", "width_m", "max_speed_mps", "deceleration_mps2")],
+    *[case(f"machine-{k}-{v}", blockade((("machine", k), v)), f"machine.{k}", f"must be 0 < value <= {most}")
+      for k, most in (("length_m", "50.0 m"), ("width_m", "50.0 m"), ("max_speed_mps", "20.0 m/s"),
+                      ("deceleration_mps2", "50.0 m/s2"))
+      for v in (0.0, -1.0, 1e308, 10 ** 400)],
     *[case(f"machine-{k}-missing", blockade((("machine", k), DROP)), f"machine.{k}", "is required")
       for k in ("length_m", "width_m", "max_speed_mps", "reaction_time_ms", "deceleration_mps2")],
     *[case(f"machine-{k}-0", blockade((("machine", k), 0)), f"machine.{k}", POSITIVE_MS)
       for k in ("reaction_time_ms", "warning_time_ms")],
-    *[case(f"machine-{k}-negative", blockade((("machine", k), -0.01)), f"machine.{k}", "must be >= 0")
+    *[case(f"machine-{k}-negative", blockade((("machine", k), -0.01)), f"machine.{k}", "must be 0.0..20.0 m")
       for k in ("stop_margin_m", "warning_margin_m")],
     case("machine-stop-margin-string", blockade((("machine", "stop_margin_m"), "0.2")), "machine.stop_margin_m",
          "must be float"),
@@ -303,7 +304,7 @@ REFUSALS = [
     case("watched-without-shape", blockade((("watched",), [{"circle": [1.0, 1.0, 1.0]}, {}])), "watched[1]",
          SHAPE_RULE),
     case("watched-bad-circle", blockade((("watched",), [{"circle": [1.0, 1.0, -1.0]}])), "watched[0].circle.r",
-         "radius must be > 0"),
+         "radius must be 0 < r <= 100 m"),
     # [[exceptions]]
     case("exceptions-a-table", zones((("exceptions",), dict(EXC))), "exceptions", "must be a list of [[exceptions]]"),
     case("exception-not-a-table", zones((("exceptions",), ["T-1"])), "exceptions[0]", "must be a table"),
@@ -316,7 +317,7 @@ REFUSALS = [
     case("exception-tag-65", zones((("exceptions",), [dict(EXC, tag="t" * 65)])), "exceptions[0].tag",
          "1..64 characters"),
     case("exception-no-zones", zones((("exceptions",), [dict(EXC, zones=[])])), "exceptions[0].zones",
-         "must name at least one zone"),
+         "must name 1..16 zones"),
     case("exception-zones-string", zones((("exceptions",), [dict(EXC, zones="warning")])), "exceptions[0].zones",
          "must be list"),
     case("exception-unknown-zone", zones((("exceptions",), [dict(EXC, zones=["warning", "aisle"])])),
@@ -351,7 +352,7 @@ REFUSALS = [
                                                                  if k != "max_duration_ms"}])),
          "exceptions[0].max_duration_ms", "is required"),
     case("exception-speed-0", zones((("exceptions",), [dict(EXC, max_speed_mps=0.0)])),
-         "exceptions[0].max_speed_mps", "must be > 0"),
+         "exceptions[0].max_speed_mps", "must be 0 < value <= 10.0 m/s"),
     case("exception-duplicate-tag", zones((("exceptions",), [dict(EXC), dict(EXC, envelope_radius_m=0.5)])),
          "exceptions[1].tag", "duplicate exception for tag 'T-1'"),
     # [people_count]
@@ -371,9 +372,15 @@ REFUSALS = [
     case("limits-unknown-key", zones((("limits", "max_objs"), 1)), "limits.max_objs",
          "unknown key (allowed: max_claim_bytes, max_id_len, max_object_speed_mps, max_objects, max_people, "
          "max_points, max_radius_m, max_tags)"),
-    *[case(f"limits-{k}-0", zones((("limits", k), 0)), f"limits.{k}", "must be > 0")
-      for k in ("max_objects", "max_points", "max_tags", "max_people", "max_object_speed_mps", "max_id_len",
-                "max_radius_m")],
+    *[case(f"limits-{k}-{v}", zones((("limits", k), v)), f"limits.{k}",
+           f"must be > 0 and <= {most} (C4: validation work is bounded)")
+      for k, most in (("max_objects", 4096), ("max_points", 1024), ("max_tags", 1024), ("max_people", 100000),
+                      ("max_id_len", 256), ("max_claim_bytes", 4194304))
+      for v in (0, most + 1, 2 ** 64)],
+    *[case(f"limits-{k}-{v}", zones((("limits", k), v)), f"limits.{k}",
+           f"must be > 0 and <= {most} (C4: validation work is bounded)")
+      for k, most in (("max_object_speed_mps", 50.0), ("max_radius_m", 100.0))
+      for v in (0, most * 1.001, 1e300, 10 ** 400)],
     case("limits-count-fraction", zones((("limits", "max_objects"), 10.5)), "limits.max_objects", "must be int"),
     # [matrix]
     case("matrix-not-a-table", zones((("matrix",), [["STOP"], ["WARN"]])), "matrix", "must be a table"),
@@ -446,12 +453,11 @@ ACCEPTED = [
     ("zones", [(("cell", "machine_position"), [0.1, -0.2])], lambda c: c.machine_position, (0.1, -0.2)),
     ("zones", [], lambda c: c.self_tolerance_m, 0.1),
     ("zones", [(("cell", "self_tolerance_m"), 0)], lambda c: c.self_tolerance_m, 0.0),
-    ("zones", [(("cell", "self_tolerance_m"), 1)], lambda c: c.self_tolerance_m, 1.0),
+    ("zones", [(("cell", "self_tolerance_m"), 0.1)], lambda c: c.self_tolerance_m, 0.1),
     ("zones", [], lambda c: c.person_speed_mps, 1.6),
     ("zones", [(("people", "approach_speed_mps"), 2)], lambda c: c.person_speed_mps, 2.0),
     ("zones", [(("people", "approach_speed_mps"), 1.6)], lambda c: c.person_speed_mps, 1.6),
     ("zones", [], lambda c: c.person_response_s, 0.67),
-    ("zones", [(("people", "response_time_ms"), 0)], lambda c: c.person_response_s, 0.67),
     ("zones", [(("people", "response_time_ms"), 670)], lambda c: c.person_response_s, 0.67),
     ("zones", [(("people", "response_time_ms"), 1500)], lambda c: c.person_response_s, 1.5),
     ("zones", [], lambda c: c.person_warning_margin_m, 1.0),
@@ -495,7 +501,8 @@ ACCEPTED = [
     ("zones", [(("exceptions",), [dict(EXC)])], lambda c: c.exception_for("T-1").__dict__,
      {"tag": "T-1", "zones": ("warning",), "allow_danger": False, "envelope_radius_m": 1.0, "shadow_allowance_m": 0.0,
       "max_duration_ns": 5_000_000_000, "shadow_reason": ""}),
-    ("zones", [(("exceptions",), [dict(EXC, envelope_radius_m=5, shadow_allowance_m=5)])],
+    ("zones", [(("exceptions",), [dict(EXC, envelope_radius_m=5, shadow_allowance_m=5, shadow_reason="railed lane")]),
+               (("restart", "automatic_reason"), "fenced")],
      lambda c: (c.exceptions[0].envelope_radius_m, c.exceptions[0].shadow_allowance_m), (5.0, 5.0)),
     ("zones", [(("exceptions",), [dict(EXC, shadow_allowance_m=0)])], lambda c: c.exceptions[0].shadow_allowance_m,
      0.0),
@@ -533,21 +540,23 @@ def test_sources_carry_their_role_kind_key_origin_and_error_model():
     cfg = CellConfig.from_dict(zones(
         (("sources", 0, "origin"), [1, -2.5]),
         (("sources", APPEND), dict(GATE, key_hex=KEY.upper())),
-        (("sources", APPEND), {"id": "tag1", "role": "rtls", "integrity": "none", "position_error_m": 0.2,
-                               "position_error_per_m": 0}),
-        (("sources", APPEND), {"id": "det1", "role": "person_detector", "integrity": "crc32", "required": True}),
-        (("sources", APPEND), {"id": "det2", "role": "person_detector", "integrity": "crc32"})))
+        (("sources", APPEND), {"id": "tag1", "role": "rtls", "integrity": "hmac", "key_hex": KEY,
+                               "position_error_m": 0.2, "position_error_per_m": 0}),
+        (("sources", APPEND), {"id": "det1", "role": "person_detector", "integrity": "hmac", "key_hex": KEY,
+                               "required": True}),
+        (("sources", APPEND), {"id": "cam2", "role": "depth", "integrity": "none",
+                               "masquerade_withdrawn_reason": "bench"})))
     got = {s.id: (s.role, s.kind, s.required, s.integrity, s.key, s.origin, s.position_error_m,
                   s.position_error_per_m) for s in cfg.sources}
     key = bytes.fromhex(KEY)
     assert got == {
         "cam1": ("depth", "objects", True, "crc32", None, (1.0, -2.5), 0.05, 0.01),
         "gate1": ("gate", "people_count", True, "hmac", key, (0.0, 0.0), 0.05, 0.01),
-        "tag1": ("rtls", "tags", False, "none", None, (0.0, 0.0), 0.2, 0.0),
-        "det1": ("person_detector", "objects", True, "crc32", None, (0.0, 0.0), 0.05, 0.01),
-        "det2": ("person_detector", "objects", False, "crc32", None, (0.0, 0.0), 0.05, 0.01),
+        "tag1": ("rtls", "tags", False, "hmac", key, (0.0, 0.0), 0.2, 0.0),
+        "det1": ("person_detector", "objects", True, "hmac", key, (0.0, 0.0), 0.05, 0.01),
+        "cam2": ("depth", "objects", True, "none", None, (0.0, 0.0), 0.05, 0.01),
     }
-    assert [s.id for s in cfg.required_sources] == ["cam1", "gate1", "det1"]
+    assert [s.id for s in cfg.required_sources] == ["cam1", "gate1", "det1", "cam2"]
     assert cfg.source("tag1").kind == "tags" and cfg.source("lidar") is None
 
 
@@ -637,7 +646,7 @@ def test_a_square_danger_zone_beside_the_machine_is_refused():
 @pytest.mark.parametrize("half,ok", [(3.47, True), (3.463, True), (3.461, False)])
 def test_a_square_danger_zone_around_a_masked_disc_needs_s_plus_its_radius(half, ok):
     """Masked working volume a 0.5 m disc: every edge at least 2962 + 500 mm from its centre."""
-    data = zones(polygon_zones(square(half)), (("mask",), {"circle": [0.0, 0.0, 0.5]}))
+    data = zones(polygon_zones(square(half)), (("mask",), {"circle": [0.0, 0.0, 0.5]}), (("restart",), DROP))
     if ok:
         assert CellConfig.from_dict(data).mask.radius == 0.5
     else:
@@ -648,7 +657,8 @@ def test_a_square_danger_zone_around_a_masked_disc_needs_s_plus_its_radius(half,
 def test_a_round_danger_zone_around_a_masked_square_reaches_its_corners_plus_s(radius, ok):
     """Masked working volume the 1 m square around the robot: R >= sqrt(0.5) + 2.962 = 3.6691 m."""
     assert math.sqrt(0.5) + 2.962 == pytest.approx(3.66911, abs=1e-5)
-    data = zones((("mask",), {"polygon": square(0.5)}), (("zones", 0, "circle"), [0.0, 0.0, radius]))
+    data = zones((("mask",), {"polygon": square(0.5)}), (("zones", 0, "circle"), [0.0, 0.0, radius]),
+                 (("restart",), DROP))
     if ok:
         assert len(CellConfig.from_dict(data).mask.core) == 4
     else:
@@ -703,7 +713,15 @@ def test_describe_summarises_the_cell_for_check_config_and_the_decision_table():
                                      (("exceptions",), [dict(EXC, shadow_allowance_m=0.25)])))
     assert describe(cfg) == {
         "name": "design-7-worked-timeline", "profile": "zones", "config_hash": cfg.hash, "response_time_s": 0.67,
-        "danger_distance_mm": 2962.0, "required_sources": ["cam1", "gate1"], "withdrawn_guarantees": [],
+        "danger_distance_mm": 2962.0, "required_sources": ["cam1", "gate1"],
+        "sources": [{"id": "cam1", "role": "depth", "required": True, "integrity": "crc32", "key_sha256": None,
+                     "ttl_ms": 200, "loss_timeout_ms": 1000},
+                    {"id": "gate1", "role": "gate", "required": True, "integrity": "hmac",
+                     "key_sha256": hashlib.sha256(bytes.fromhex(KEY)).hexdigest(), "ttl_ms": 200,
+                     "loss_timeout_ms": 1000}],
+        "restart_mode": "automatic",
+        "withdrawn_guarantees": ["source cam1: integrity 'crc32' withdraws masquerade detection (DESIGN §7 worked "
+                                 "example: the camera is wired to the arbiter in-process, no socket)"],
         "exceptions": [{"tag": "T-1", "zones": ("warning",), "allow_danger": False, "envelope_radius_m": 1.0,
                         "shadow_allowance_m": 0.25, "max_duration_ns": 5_000_000_000, "shadow_reason": ""}],
         "people_excluded_declared": True}

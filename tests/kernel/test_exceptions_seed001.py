@@ -17,8 +17,8 @@ import pytest
 
 from kernel import CellConfig, ConfigError, Severity
 from models.geometry import Shape
-from tests.kernel.seed_cells import (BESIDE_M, MS, TROLLEY_TAG, ExceptionSpec, alg1_cell, alg2_cell, box, disc,
-                                     person, started, trolley, zones_cell, zones_text)
+from tests.kernel.seed_cells import (BESIDE_M, MS, RTLS_KEY_HEX, TROLLEY_TAG, ExceptionSpec, alg1_cell, alg2_cell, box,
+                                     disc, hmac_source, person, started, trolley, zones_cell, zones_text)
 
 ROUTE_X = 3.9
 
@@ -493,7 +493,7 @@ def test_two_rtls_readers_reporting_the_same_tag_give_one_reading():
     """H2: the newest fresh reading per tag over every tag source. Two RTLS readers reporting T-17 at the same
     instant are one reading of it, not an ambiguity and not an error: the exception holds."""
     text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
-    cell = started(CellConfig.from_toml(text + '\n[[sources]]\nid = "rtls2"\nrole = "rtls"\nintegrity = "crc32"\n'))
+    cell = started(CellConfig.from_toml(text + hmac_source("rtls2", "rtls", RTLS_KEY_HEX)))
     show_trolley(cell, ROUTE_X, 0.0)
     decision = cell.step()
     assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons

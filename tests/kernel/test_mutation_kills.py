@@ -21,7 +21,7 @@ from kernel.tables import RULES, TRANSITIONS, Matrix, Tables, Transition, defaul
 from models.geometry import Shape, distance, point_distance
 from models.grid import format_mask
 from tests.kernel.cells import MS, FakeCamera, design7, design7_text, person_at, started_arbiter
-from tests.kernel.seed_cells import (GATE_KEY_HEX, TROLLEY_TAG, Cell, ExceptionSpec, alg1_cell, alg2_cell,
+from tests.kernel.seed_cells import (AGV_KEY, GATE_KEY_HEX, HOG_KEY_HEX, RTLS_KEY, RTLS_KEY_HEX, hmac_source, TROLLEY_TAG, Cell, ExceptionSpec, alg1_cell, alg2_cell,
                                      blockade_cell, blockade_text, box, disc, layer_pairs_of, started, trolley,
                                      zones_cell, zones_text)
 
@@ -197,7 +197,7 @@ def machine_claim(seq: int, t: int, **body):
     base.update(body)
     for k in [k for k, v in base.items() if v is None]:
         del base[k]
-    return wire.seal(wire.envelope("machine_state", "agv", 0, seq, t, base), "crc32")
+    return wire.seal(wire.envelope("machine_state", "agv", 0, seq, t, base), "hmac", AGV_KEY)
 
 
 @pytest.mark.parametrize("body,reason,path", [
@@ -348,7 +348,7 @@ def test_a_tag_matches_its_trolley_iff_within_the_radius_the_design_states(insid
     cell.now += 50 * MS
     cell.send_all()                                                 # the camera samples now; the tag 100 ms ago
     tag_claim = wire.seal(wire.tags_claim("rtls", 0, 999, cell.now - round(age_s * 1e9),
-                                          [(TROLLEY_TAG, 3.9, 0.3 + gap, dispersion)]), "crc32")
+                                          [(TROLLEY_TAG, 3.9, 0.3 + gap, dispersion)]), "hmac", RTLS_KEY)
     assert cell.arb.submit(tag_claim, cell.now).accepted
     d = cell.arb.decide(cell.now)
     assert ("EXCEPTION_GRANTED" in names(d)) == inside, (gap, d.reasons)
@@ -500,8 +500,8 @@ def test_a_bad_people_count_is_rejected_with_its_reason_naming_the_field(body, r
 def blockade_exception_cell(zones=("warning",), allow_danger=False) -> CellConfig:
     """Seed 000's AGV cell with an RTLS, a person detector and an exception for tag T-17."""
     text = blockade_text()
-    text += '\n[[sources]]\nid = "rtls"\nrole = "rtls"\nintegrity = "crc32"\n'
-    text += '\n[[sources]]\nid = "hog"\nrole = "person_detector"\nintegrity = "crc32"\n'
+    text += hmac_source("rtls", "rtls", RTLS_KEY_HEX)
+    text += hmac_source("hog", "person_detector", HOG_KEY_HEX)
     text += ExceptionSpec(zones=tuple(zones), allow_danger=allow_danger).toml()
     return CellConfig.from_toml(text)
 
@@ -549,7 +549,7 @@ def test_a_tag_read_before_the_agv_is_heard_is_no_internal_error():
 
 def two_detector_cell() -> CellConfig:
     text = zones_text(rtls=True, person_detector=True, exceptions=(ExceptionSpec(),))
-    text += '\n[[sources]]\nid = "hog2"\nrole = "person_detector"\nintegrity = "crc32"\n'
+    text += hmac_source("hog2", "person_detector", HOG_KEY_HEX)
     return CellConfig.from_toml(text)
 
 
@@ -570,8 +570,8 @@ def test_where_two_fresh_person_detectors_together_cover_the_trolley_it_is_exemp
 # --- C1 for objects, tags and meta: the check's reason code, and the offending field named in the detail ---------
 
 def objects_cfg() -> CellConfig:
-    """DESIGN §7's cell (cam1, crc32) with an RTLS reader (crc32), as in WIRE_FORMAT's examples."""
-    return CellConfig.from_toml(design7_text() + '\n[[sources]]\nid = "rtls"\nrole = "rtls"\nintegrity = "crc32"\n')
+    """DESIGN §7's cell (cam1, crc32) with an RTLS reader (hmac, C4)."""
+    return CellConfig.from_toml(design7_text() + hmac_source("rtls", "rtls", RTLS_KEY_HEX))
 
 
 def good_object() -> dict:
@@ -593,7 +593,7 @@ def objects_raw(cfg, body_change=None, obj_change=None, meta=None, seq=1):
 
 
 def tags_raw(tags, seq=1):
-    return wire.seal(wire.envelope("tags", "rtls", 0, seq, 0, {"tags": tags}), "crc32")
+    return wire.seal(wire.envelope("tags", "rtls", 0, seq, 0, {"tags": tags}), "hmac", RTLS_KEY)
 
 
 def setter(key, value):
@@ -679,7 +679,7 @@ def test_tag_dispersions_inside_the_bounds_are_accepted(dispersion):
 
 
 def test_an_extra_body_field_of_a_tags_claim_is_refused():
-    raw = wire.seal(wire.envelope("tags", "rtls", 0, 1, 0, {"tags": [TAG], "x": 1}), "crc32")
+    raw = wire.seal(wire.envelope("tags", "rtls", 0, 1, 0, {"tags": [TAG], "x": 1}), "hmac", RTLS_KEY)
     v = Arbiter(objects_cfg()).submit(raw, 0)
     assert v.reason == Reason.SCHEMA and names_field(v.detail, "body.x"), v
 

@@ -11,6 +11,7 @@ import pytest
 import kernel.arbiter
 from kernel import Arbiter, CellConfig, Reason, Severity
 from tests.kernel.cells import KEY, MS, FakeCamera, design7, design7_text, person_at
+from tests.kernel.seed_cells import IN_PROCESS
 
 TTL, LOSS, HOLD, CYCLE, SKEW = 200, 1000, 1000, 50, 10      # ms, DESIGN §7
 
@@ -179,7 +180,8 @@ def test_a_claim_sampled_earlier_ages_from_its_sampling_time():
 
 
 def two_camera_cell() -> CellConfig:
-    return CellConfig.from_toml(design7_text() + '\n[[sources]]\nid = "cam2"\nrole = "depth"\nintegrity = "crc32"\n')
+    return CellConfig.from_toml(design7_text() + '\n[[sources]]\nid = "cam2"\nrole = "depth"\nintegrity = "crc32"\n'
+                                + IN_PROCESS)
 
 
 def test_restart_needs_new_evidence_from_every_required_source():

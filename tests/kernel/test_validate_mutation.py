@@ -5,6 +5,7 @@ Both ends of every range are pinned: the last accepted value and the first refus
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -16,7 +17,7 @@ from kernel.claims import Claim, DetectedObject
 from kernel.validate import MAX_SEQ, check_claim
 from models.geometry import Shape
 from tests.kernel.cells import design7, design7_text, sealed_cam1_claim
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, zones_cell
+from tests.kernel.seed_cells import AGV_KEY, GATE_KEY_HEX, RTLS_KEY_HEX, hmac_source, blockade_cell, zones_cell
 
 HOUR_NS = 3_600 * 10**9
 
@@ -106,9 +107,13 @@ def test_a_sequence_refusal_names_the_conflicting_numbers(epoch, seq, t_ns, reas
 # --- numbers that are not finite, and the envelope's integers, are refused naming the field -----------------------
 
 def unauthenticated_tags_cell():
-    """DESIGN §7's cell with an RTLS reader configured without integrity: only there can a NaN reach the field
-    checks (a sealed claim holding NaN has no canonical JSON and is refused before)."""
-    return CellConfig.from_toml(design7_text() + '\n[[sources]]\nid = "tag1"\nrole = "rtls"\nintegrity = "none"\n')
+    """DESIGN §7's cell with an RTLS reader without integrity: only there can a NaN reach the field checks (a sealed
+    claim holding NaN has no canonical JSON and is refused before). check-config refuses such a reader (tag sources
+    must use hmac, C4), so the cell is built from a valid one with that source's integrity replaced: the validation
+    must still hold for any configuration it is given."""
+    cfg = CellConfig.from_toml(design7_text() + hmac_source("tag1", "rtls", RTLS_KEY_HEX))
+    sources = tuple(dataclasses.replace(s, integrity="none", key=None) if s.id == "tag1" else s for s in cfg.sources)
+    return dataclasses.replace(cfg, sources=sources)
 
 
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
@@ -221,7 +226,7 @@ def test_integrity_mismatches_and_non_canonical_claims_are_refused_saying_so():
 ])
 def test_a_machine_heading_is_within_two_turns_either_way(heading, accepted):
     """WIRE_FORMAT machine_state: heading_rad is in [-4 pi, 4 pi]; beyond, BOUNDS naming the field."""
-    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, 0.0), "crc32")
+    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, 0.0), "hmac", AGV_KEY)
     v = Arbiter(blockade_cell()).submit(claim, 0)
     assert v.accepted is accepted, v
     if not accepted:
@@ -335,7 +340,7 @@ def _gate_claim(body) -> dict:
 def _agv_claim(**body_changes) -> dict:
     claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, 0.0)
     claim["body"].update(body_changes)
-    return wire.seal(claim, "crc32")
+    return wire.seal(claim, "hmac", AGV_KEY)
 
 
 DETAILS = [

@@ -24,8 +24,8 @@ KEY_BYTES = bytes.fromhex(KEY)
 WRONG_KEY = bytes.fromhex("ffeeddccbbaa99887766554433221100")
 
 # DESIGN §7's cell, plus one source of every integrity mode and kind the validation must tell apart:
-# an hmac person detector, an unauthenticated ('none') person detector, an unauthenticated tag reader and an hmac
-# entry gate. Small object/point limits make "too many" cheap to write.
+# an hmac person detector, an unauthenticated ('none') depth camera, an hmac tag reader and an hmac entry gate
+# (person detectors and tag readers must use hmac, C4). Small object/point limits make "too many" cheap to write.
 EXTRA_SOURCES = f"""
 [[sources]]
 id = "det1"
@@ -35,13 +35,15 @@ key_hex = "{KEY}"
 
 [[sources]]
 id = "det0"
-role = "person_detector"
+role = "depth"
 integrity = "none"
+masquerade_withdrawn_reason = "test cell: claims are submitted in-process"
 
 [[sources]]
 id = "tag1"
 role = "rtls"
-integrity = "none"
+integrity = "hmac"
+key_hex = "{KEY}"
 
 [[sources]]
 id = "gate1"
@@ -111,7 +113,7 @@ def senders(cfg: CellConfig) -> dict[str, Sender]:
     return {"cam1": Sender("cam1", "objects", "crc32", None, cfg),
             "det1": Sender("det1", "objects", "hmac", KEY_BYTES, cfg),
             "det0": Sender("det0", "objects", "none", None, cfg),
-            "tag1": Sender("tag1", "tags", "none", None, cfg),
+            "tag1": Sender("tag1", "tags", "hmac", KEY_BYTES, cfg),
             "gate1": Sender("gate1", "people_count", "hmac", KEY_BYTES, cfg)}
 
 
@@ -301,7 +303,8 @@ def test_a_claim_relabelled_as_another_source_is_refused(twin):
     ("det1", ()),                    # hmac source, unsealed
     ("det1", ("crc32",)),            # hmac source sealed with a crc
     ("det0", ("crc32",)),            # 'none' source carrying a crc
-    ("tag1", ("hmac",)),             # 'none' source carrying an hmac
+    ("det0", ("hmac",)),             # 'none' source carrying an hmac
+    ("tag1", ("crc32",)),            # hmac tag reader sealed with a crc
 ])
 def test_the_configured_integrity_field_is_mandatory_and_alone(twin, source, fields):
     s = twin.src[source]

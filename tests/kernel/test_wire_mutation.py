@@ -16,7 +16,7 @@ from kernel import Arbiter, Reason
 from kernel import wire
 from kernel.claims import Claim
 from kernel.validate import check_claim
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, zones_cell
+from tests.kernel.seed_cells import AGV_KEY, GATE_KEY_HEX, blockade_cell, zones_cell
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
@@ -26,7 +26,7 @@ def gate_claim(rezero: bool, meta=None) -> dict:
 
 
 def agv_claim(meta=None) -> dict:
-    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 1.0, -2.0, 0.5, 0.3, meta=meta), "crc32")
+    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 1.0, -2.0, 0.5, 0.3, meta=meta), "hmac", AGV_KEY)
 
 
 @pytest.mark.parametrize("rezero", [True, False])
