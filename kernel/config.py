@@ -459,8 +459,8 @@ class _Parser:
 
     def point(self, value, path) -> tuple[float, float]:
         if (not isinstance(value, list) or len(value) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                           and abs(v) <= MAX_COORD_M for v in value)):
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) <= MAX_COORD_M
+                           for v in value)):   # abs first: isfinite() of a 400-digit int overflows; NaN fails it
             raise ConfigError(path, f"must be [x, y] with finite numbers within +-{MAX_COORD_M:.0f} m")
         return (float(value[0]), float(value[1]))
 
@@ -660,9 +660,10 @@ class _Parser:
         if not isinstance(data, list) or not data:
             raise ConfigError("sources", "must list at least one [[sources]] entry")
         out, seen = [], set()
-        for i, raw in enumerate(data):
-            source = self.source(raw, f"sources[{i}]", timing, seen)
-            out.append(source)
+        entries = [self.attempt(self.source, raw, f"sources[{i}]", timing, seen) for i, raw in enumerate(data)]
+        if any(e is _FAILED for e in entries):
+            return _FAILED   # each entry's refusal is recorded; problems() lists them all
+        out = list(entries)
         if not any(s.role == "depth" for s in out):
             raise ConfigError("sources", "at least one depth (object) source must watch the cell")
         machines = [s for s in out if s.role == "machine"]

@@ -161,6 +161,8 @@ def _delegate(module: str, argv: list[str]) -> int:
 
 
 def cmd_check_config(ns) -> int:
+    """Validate a cell file: every refusal (key and rule, E2), or the ISO 13855 sizing, the sources with their key
+    fingerprints (never a key, C4), the restart mode (S3) and every withdrawn guarantee."""
     from kernel.config import describe
     path = Path(ns.config)
     try:
@@ -168,19 +170,21 @@ def cmd_check_config(ns) -> int:
     except OSError as exc:
         _err(f"{path}: cannot read: {exc.strerror}")
         return 2
-    try:
-        cfg = CellConfig.from_toml(text)
-    except ConfigError as exc:
-        _err(f"{path}: {exc.key}: {exc.rule}")
+    problems = CellConfig.problems(text)
+    if problems:
+        for exc in problems:
+            _err(f"{path}: {exc.key}: {exc.rule}")
+        _err(f"{path}: {len(problems)} problem{'s' if len(problems) > 1 else ''}; the cell is refused")
         return 1
+    cfg = CellConfig.from_toml(text)
     info = describe(cfg)
     t = cfg.timing
     print(f"{path}: valid ({cfg.profile} profile), configuration hash {cfg.hash}")
     print("ISO 13855 zone sizing (Z1):")
-    print(f"  response time sum T = TTL {t.ttl_ns / 1e6:.0f} + skew {t.skew_ns / 1e6:.0f} + max cycle "
-          f"{t.max_cycle_ns / 1e6:.0f} + output latency {t.output_latency_ns / 1e6:.0f} + stopping "
-          f"{t.stopping_time_ns / 1e6:.0f} + perception {t.perception_delay_ns / 1e6:.0f} ms = "
-          f"{t.response_time_s * 1000:.0f} ms")
+    print(f"  response time sum T = TTL {t.sigma_ttl_ns / 1e6:.0f} (largest required source) + skew "
+          f"{t.skew_ns / 1e6:.0f} + max cycle {t.max_cycle_ns / 1e6:.0f} + output latency "
+          f"{t.output_latency_ns / 1e6:.0f} + stopping {t.stopping_time_ns / 1e6:.0f} + perception "
+          f"{t.perception_delay_ns / 1e6:.0f} ms = {t.response_time_s * 1000:.0f} ms")
     approach = dict(cfg.approach)
     print(f"  approach {approach}")
     print(f"  minimum distance S = {cfg.danger_distance_mm:.0f} mm"
@@ -194,6 +198,14 @@ def cmd_check_config(ns) -> int:
               f"deceleration {m.deceleration_mps2} m/s2")
     print(f"  people's stop layer K x T = {cfg.person_speed_mps * cfg.person_response_s:.2f} m")
     print(f"required sources: {', '.join(info['required_sources'])}")
+    for s in info["sources"]:
+        key = f", key sha256 {s['key_sha256']}" if s["key_sha256"] else ""
+        print(f"source {s['id']} ({s['role']}{', required' if s['required'] else ''}): integrity "
+              f"{s['integrity']}{key}, ttl {s['ttl_ms']} ms, loss timeout {s['loss_timeout_ms']} ms")
+    places = cfg.person_hiding_places()
+    print(f"restart mode (S3): {cfg.restart_mode}"
+          + (f"; a person can stand unseen in {'; '.join(places)}" if places else
+             "; no unwatched region can hold a person"))
     for e in cfg.exceptions:
         print(f"exception {e.tag}: zones {', '.join(e.zones)}{' (danger zone allowed)' if e.allow_danger else ''}, "
               f"envelope {e.envelope_radius_m} m, shadow allowance {e.shadow_allowance_m} m (a bounded blind region "
@@ -202,7 +214,7 @@ def cmd_check_config(ns) -> int:
         print("people excluded by other means: declared (void unless every gate is fresh and reads 0, and while "
               "any human evidence exists)")
     for g in info["withdrawn_guarantees"]:
-        print(f"warning: {g}")
+        print(f"withdrawn guarantee: {g}")
     return 0
 
 
