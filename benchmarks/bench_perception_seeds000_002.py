@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from models.grid import Grid  # noqa: E402
-from models.omni_geometry import CameraPose, PanoramaGeometry  # noqa: E402
+from perception_adapters.geometry.omni_geometry import CameraPose, PanoramaGeometry  # noqa: E402
 from perception_adapters.depth_repair import (RepairSettings, repair_depth, telea_fill,  # noqa: E402
                                               valid_measurements)
 from perception_adapters.keypoint_fusion import (FusionSettings, KeypointFusionAdapter, PersonKeypoints,  # noqa: E402
@@ -60,7 +60,7 @@ def omni_setup():
 
 def baseline_omni_snapshot(grid, region, cams, adapter, frames):
     """Straightforward: nearest-neighbour unwrap by numpy indexing, then eq. 3 tested per grid cell in Python."""
-    from models.omni_geometry import inside_convex, zone_of_columns
+    from perception_adapters.geometry.omni_geometry import inside_convex, zone_of_columns
     per_camera = []
     for cam in cams:
         pano = cam.panorama

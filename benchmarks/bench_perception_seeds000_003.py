@@ -16,8 +16,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from models import scanline_geometry as sg  # noqa: E402
-from models import stereo_geometry as sgeo  # noqa: E402
+from perception_adapters.geometry import scanline_geometry as sg  # noqa: E402
+from perception_adapters.geometry import stereo_geometry as sgeo  # noqa: E402
 from models.grid import Grid  # noqa: E402
 from perception_adapters import elevation_map as em  # noqa: E402
 from perception_adapters import laminated as lam  # noqa: E402

@@ -2,7 +2,7 @@
 
 UNTRUSTED. A head on the machine at height h_c looks down at theta_c (seed 003 §4.1). Every scan line is matched by
 the Laminated Difference Method (perception_adapters/laminated.py); each measured pixel becomes a point ahead of the
-machine by eq. 1-9 (models/scanline_geometry.py, vectorised here):
+machine by eq. 1-9 (perception_adapters/geometry/scanline_geometry.py, vectorised here):
 
     c_k = sqrt(c^2 + v^2), f = c_k w / s (eq. 1), p = x w / s (eq. 2), g = f sin(theta) (eq. 7),
     h_g = h_c - f cos(theta) (eq. 8, 9), theta = theta_c + atan(v / c) for the row v above the principal point.

@@ -43,8 +43,8 @@ import numpy as np
 from kernel.wire import object_entry, objects_claim
 from models.geometry import Shape, point_distance
 from models.grid import Grid, format_mask
-from models.omni_geometry import clip_convex, convex_hull, minkowski_octagon
-from models.stereo_geometry import StereoPose
+from perception_adapters.geometry.omni_geometry import clip_convex, convex_hull, minkowski_octagon
+from perception_adapters.geometry.stereo_geometry import StereoPose
 from perception_adapters.depth_repair import RepairedDepth
 
 ADAPTER_NAME = "keypoint-fusion/seed002-5"

@@ -2,7 +2,7 @@
 
 Untrusted adapter: it describes, the kernel decides. Pipeline per camera (seed 000 §2.2, Fig. 3):
 
-1. unwrap the cone-mirror image into the panoramic ("evolved") image (``models.omni_geometry.PanoramaGeometry``);
+1. unwrap the cone-mirror image into the panoramic ("evolved") image (``perception_adapters.geometry.omni_geometry.PanoramaGeometry``);
 2. absolute difference against the evolved reference image taken of the empty scene, thresholded per pixel;
 3. columns with at least ``min_changed_pixels`` changed pixels are changed; neighbouring changed columns (gaps of
    up to ``merge_gap_columns`` merged) form one azimuth zone R_ci (eq. 1), which do not overlap (eq. 2);
@@ -41,7 +41,7 @@ import numpy as np
 from kernel.wire import object_entry, objects_claim
 from models.geometry import Shape
 from models.grid import Grid, format_mask
-from models.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, PresenceArea, cells_inside_convex,
+from perception_adapters.geometry.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, PresenceArea, cells_inside_convex,
                                   convex_hull, presence_areas, zone_of_columns)
 
 ADAPTER_NAME = "omni-presence/seed000-2.2"

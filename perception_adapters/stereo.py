@@ -35,7 +35,7 @@ import numpy as np
 from kernel.wire import object_entry, objects_claim
 from models.geometry import Shape
 from models.grid import Grid, format_mask
-from models.stereo_geometry import StereoPose
+from perception_adapters.geometry.stereo_geometry import StereoPose
 
 ADAPTER_NAME = "stereo-seed000"
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from models import scanline_geometry as sg
+from perception_adapters.geometry import scanline_geometry as sg
 from models.geometry import Shape, contains
 from models.grid import Grid
 from perception_adapters import elevation_map as em

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from models.grid import Grid
-from models.omni_geometry import AzimuthZone, CameraPose, PanoramaGeometry, polygon_area
+from perception_adapters.geometry.omni_geometry import AzimuthZone, CameraPose, PanoramaGeometry, polygon_area
 from perception_adapters.omni import OmniCamera, OmniPresenceAdapter, OmniSettings, column_runs
 from workcell.sim.omni_scene import Cylinder, OmniRig, render
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from models import stereo_geometry as sgeo
+from perception_adapters.geometry import stereo_geometry as sgeo
 from models.geometry import Shape, contains
 from models.grid import Grid
 from perception_adapters import stereo

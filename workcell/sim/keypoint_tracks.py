@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
-from models.stereo_geometry import StereoPose
+from perception_adapters.geometry.stereo_geometry import StereoPose
 
 # person frame: (lateral, forward, height) in metres, COCO order
 SKELETON = (

@@ -6,7 +6,7 @@ procedural texture fixed to the surface (so both cameras see the same texture, a
 sensor noise per image. The truth returned with the pair: the left image's disparity (f b / Z), which surface each
 left pixel sees, and where each left pixel's ray meets the world.
 
-The head frame and pose conventions are those of models/stereo_geometry.py (origin at the baseline midpoint, X right,
+The head frame and pose conventions are those of perception_adapters/geometry/stereo_geometry.py (origin at the baseline midpoint, X right,
 Y down, Z forward; the left camera at X = -b/2). Both cameras share the principal point, so ``doffs`` is 0.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from models.stereo_geometry import StereoPose
+from perception_adapters.geometry.stereo_geometry import StereoPose
 
 FLOOR = -1      # surface id of the floor
 NOTHING = -2    # surface id of a ray that meets nothing (sky, beyond the floor's horizon)

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from models import scanline_geometry as sg
+from perception_adapters.geometry import scanline_geometry as sg
 
 # Seed 003 Fig. 7 (h_c = 100 cm, theta_c = 45 deg, horizontal field 34 deg): theta, f_k, g_k, d_k per scan line.
 FIG7_THETA = (37.0, 43.0, 49.5, 54.5, 59.0)

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from models import stereo_geometry as sgeo
+from perception_adapters.geometry import stereo_geometry as sgeo
 
 F, B = 500.0, 0.1
 

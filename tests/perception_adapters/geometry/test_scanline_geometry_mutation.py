@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from models import scanline_geometry as sg
+from perception_adapters.geometry import scanline_geometry as sg
 
 
 def test_lengths_below_one_unit_are_valid_the_adapters_work_in_metres():

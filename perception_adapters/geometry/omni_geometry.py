@@ -1,6 +1,7 @@
 """Omni-directional camera geometry: panoramic unwrap and the N-eye presence area (seed 000 §2.1-2.2, eq. 1-3).
 
-Pure geometry for the trusted side; standard library only, no clock, no randomness, no I/O.
+Pure geometry serving the adapters (outside the trusted base: the kernel does not import it); standard library only,
+no clock, no randomness, no I/O.
 
 Conventions
 -----------

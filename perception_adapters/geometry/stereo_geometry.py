@@ -1,7 +1,7 @@
 """Stereo triangulation for a rectified pair (seed 000 §3.1, eq. 4-7) and the camera pose in the cell frame.
 
-Standard library only: the trusted side may reuse these to check an adapter's numbers. The adapters run the same
-formulas vectorised over whole images (perception_adapters/stereo.py); tests tie the two together.
+Standard library only; serves the adapters and the simulator (outside the trusted base: the kernel does not import
+it). The adapters run the same formulas vectorised over whole images (perception_adapters/stereo.py); tests tie the two together.
 
 Conventions
 -----------

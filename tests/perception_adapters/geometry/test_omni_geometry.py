@@ -1,4 +1,4 @@
-"""models.omni_geometry against independent oracles: atan2 on pixels, brute-force point sampling, seed 000 eq. 3."""
+"""perception_adapters.geometry.omni_geometry against independent oracles: atan2 on pixels, brute-force point sampling, seed 000 eq. 3."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import random
 import pytest
 
 from models.grid import Grid
-from models.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, cells_inside_convex, clip_convex,
+from perception_adapters.geometry.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, cells_inside_convex, clip_convex,
                                   convex_hull, presence_areas, wedge_pieces, zone_of_columns)
 
 TWO_PI = 2 * math.pi

@@ -1,4 +1,4 @@
-"""models.omni_geometry: boundaries, refusals naming the bad field, and hand-calculated values the main tests leave open."""
+"""perception_adapters.geometry.omni_geometry: boundaries, refusals naming the bad field, and hand-calculated values the main tests leave open."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,7 @@ import math
 import pytest
 
 from models.grid import Grid
-from models.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, azimuth_of, cells_inside_convex,
+from perception_adapters.geometry.omni_geometry import (AzimuthZone, CameraPose, PanoramaGeometry, azimuth_of, cells_inside_convex,
                                   clip_convex, convex_hull, inside_convex, minkowski_octagon, polygon_area,
                                   presence_areas, reach_to_cover, wedge_pieces, zone_of_columns)
 
