@@ -259,8 +259,8 @@ class CellConfig:
     def from_dict(data: Mapping[str, Any]) -> "CellConfig":
         parser = _Parser(data)
         cfg = parser.cell()
-        if parser.errors:
-            raise parser.errors[0]
+        if parser.errors or cfg is None:
+            raise parser.errors[0] if parser.errors else ConfigError("<root>", "not a valid cell")
         return cfg
 
     @staticmethod
