@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean recordings \
-        bench-live-frames
+        bench-live-frames bench-diagnostics
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,9 @@ crash-live: $(STAMP)
 
 bench-perception: $(STAMP)
 	$(PY) benchmarks/bench_perception.py
+
+bench-diagnostics: $(STAMP)
+	$(PY) benchmarks/bench_diagnostics.py
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
