@@ -1,0 +1,284 @@
+"""An independent checker of "energy only with fresh valid evidence", for `serve` audit logs (version 2).
+
+Written from docs/WIRE_FORMAT.md (version 1: integer `t_ns` and `seq`, canonical JSON by `json.dumps` with sorted
+keys) and DESIGN §3 ("Claims", "Validation", "Freshness"), not from the kernel: it imports nothing of `kernel`,
+reads the cell file with `tomllib`, and computes canonical bytes, CRC-32 and HMAC-SHA256 itself. It replays the
+log's `datagram` records at their logged arrival `now`, keeps its own per-source state (its own acceptance, never
+the kernel's verdict), and judges every `decision` record: energy on (the published output, or the kernel's
+permit) while a required source has no fresh claim that the checker itself accepted is a violation.
+
+What it checks of each claim (the rules that make a claim evidence): strict JSON (no NaN, no repeated field), the
+envelope (schema, version, kind = the source's configured kind, known source, epoch and seq integers in range,
+integer t_ns, body an object, no unknown envelope field), integrity per the source's mode (the configured field
+present and correct, the other absent), epoch not lower than the newest accepted one, seq strictly increasing
+within an epoch, t_ns strictly greater than the source's newest accepted t_ns, t_ns not ahead of the arrival time
+beyond the skew, and freshness now - min(t_ns, arrival) < the source's TTL (at arrival and at each decision).
+Body contents (geometry, bitsets, bounds) are not judged here: a claim the checker accepts but the kernel refuses
+can only make the checker laxer, never report a violation that is not one.
+"""
+from __future__ import annotations
+
+import base64
+import hashlib
+import hmac as hmac_lib
+import json
+import tomllib
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+MS = 1_000_000
+SCHEMA = "safeconfirm.claim"
+VERSION = 1
+ENVELOPE = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body", "meta", "crc32", "hmac"}
+KIND_OF_ROLE = {"depth": "objects", "person_detector": "objects", "stereo": "objects", "omni": "objects",
+                "keypoints": "objects", "rtls": "tags", "gate": "people_count", "machine": "machine_state"}
+EPOCH_MAX = 2 ** 31 - 1
+SEQ_MAX = 2 ** 63 - 1
+
+
+# --- the document's canonical form and seals, implemented here ---------------------------------------------------
+def canonical_bytes(claim: dict) -> bytes:
+    """WIRE_FORMAT.md "Integrity": the claim without its integrity field, sorted keys, no spaces, ASCII, no NaN."""
+    body = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
+    return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode()
+
+
+def crc32_hex(data: bytes) -> str:
+    return format(zlib.crc32(data) & 0xFFFFFFFF, "08x")
+
+
+def hmac_hex(key: bytes, data: bytes) -> str:
+    return hmac_lib.new(key, data, hashlib.sha256).hexdigest()
+
+
+def seal(claim: dict, mode: str, key: bytes | None = None) -> dict:
+    """A sealed copy (used by the checker's own tests to build hand-made logs)."""
+    out = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
+    if mode == "crc32":
+        out["crc32"] = crc32_hex(canonical_bytes(out))
+    elif mode == "hmac":
+        out["hmac"] = hmac_hex(key, canonical_bytes(out))
+    return out
+
+
+# --- the cell, as the checker reads it ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SourceSpec:
+    id: str
+    kind: str | None
+    required: bool
+    integrity: str
+    key: bytes | None
+    ttl_ns: int
+
+
+@dataclass(frozen=True)
+class Cell:
+    sources: dict
+    skew_ns: int
+
+    @property
+    def required(self) -> list[str]:
+        return [s.id for s in self.sources.values() if s.required]
+
+
+def load_cell(path_or_text) -> Cell:
+    text = Path(path_or_text).read_text() if isinstance(path_or_text, Path) else path_or_text
+    raw = tomllib.loads(text)
+    timing = raw["timing"]
+    ttl_default = int(timing["ttl_ms"]) * MS
+    sources = {}
+    for s in raw.get("sources", []):
+        # conservative: a source is required unless the cell says `required = false` explicitly
+        required = s.get("required", True) is not False
+        key = bytes.fromhex(s["key_hex"]) if "key_hex" in s else None
+        sources[s["id"]] = SourceSpec(s["id"], KIND_OF_ROLE.get(s.get("role")), required, s.get("integrity", ""),
+                                      key, int(s.get("ttl_ms", ttl_default // MS)) * MS)
+    return Cell(sources, int(timing["skew_ms"]) * MS)
+
+
+# --- one claim ------------------------------------------------------------------------------------------------------
+def _no_repeats(pairs):
+    keys = [k for k, _ in pairs]
+    if len(keys) != len(set(keys)):
+        raise ValueError("repeated field")
+    return dict(pairs)
+
+
+def _reject_constant(name):
+    raise ValueError(f"non-finite number {name}")
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def parse(raw: bytes):
+    """Strict JSON: UTF-8, no NaN/Infinity, no repeated field. None if it is not."""
+    try:
+        return json.loads(raw.decode("utf-8"), object_pairs_hook=_no_repeats, parse_constant=_reject_constant)
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        return None
+
+
+@dataclass
+class SourceState:
+    epoch: int | None = None
+    seq: int | None = None
+    t_ns: int | None = None
+    t_eff: int | None = None      # min(t_ns, arrival) of the newest accepted claim
+
+
+@dataclass
+class Checker:
+    cell: Cell
+    state: dict = field(default_factory=dict)
+    accepted: int = 0
+    rejected: dict = field(default_factory=dict)
+
+    def _reject(self, why: str) -> str:
+        self.rejected[why] = self.rejected.get(why, 0) + 1
+        return why
+
+    def offer(self, raw: bytes, now: int) -> str:
+        """A datagram arriving at ``now``: "accepted" or the checker's reason for refusing it."""
+        claim = parse(raw)
+        if not isinstance(claim, dict):
+            return self._reject("not_json_object")
+        if set(claim) - ENVELOPE or not {"schema", "version", "kind", "source", "epoch", "seq", "t_ns",
+                                         "body"} <= set(claim):
+            return self._reject("envelope_fields")
+        if claim["schema"] != SCHEMA or not _is_int(claim["version"]) or claim["version"] != VERSION:
+            return self._reject("schema_version")
+        spec = self.cell.sources.get(claim["source"]) if isinstance(claim["source"], str) else None
+        if spec is None:
+            return self._reject("unknown_source")
+        if spec.kind is None or claim["kind"] != spec.kind:
+            return self._reject("wrong_kind")
+        epoch, seq, t = claim["epoch"], claim["seq"], claim["t_ns"]
+        if not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX and _is_int(seq) and 0 <= seq <= SEQ_MAX and _is_int(t)):
+            return self._reject("envelope_types")
+        if not isinstance(claim["body"], dict) or ("meta" in claim and not isinstance(claim["meta"], dict)):
+            return self._reject("envelope_types")
+        why = self._integrity(claim, spec)
+        if why:
+            return self._reject(why)
+        st = self.state.setdefault(spec.id, SourceState())
+        if st.epoch is not None:
+            if epoch < st.epoch:
+                return self._reject("epoch_lower")
+            if epoch == st.epoch and seq <= st.seq:
+                return self._reject("seq_not_increasing")
+            if t <= st.t_ns:
+                return self._reject("time_not_increasing")
+        if t > now + self.cell.skew_ns:
+            return self._reject("future")
+        t_eff = min(t, now)
+        if now - t_eff >= spec.ttl_ns:
+            return self._reject("stale_on_arrival")
+        st.epoch, st.seq, st.t_ns, st.t_eff = epoch, seq, t, t_eff
+        self.accepted += 1
+        return "accepted"
+
+    @staticmethod
+    def _integrity(claim: dict, spec: SourceSpec) -> str | None:
+        mode = spec.integrity
+        present = {k for k in ("crc32", "hmac") if k in claim}
+        wanted = {"crc32": {"crc32"}, "hmac": {"hmac"}, "none": set()}.get(mode)
+        if wanted is None or present != wanted:
+            return "integrity_field"
+        try:
+            data = canonical_bytes(claim)
+        except (ValueError, TypeError, RecursionError):
+            return "not_canonical"
+        if mode == "crc32" and claim["crc32"] != crc32_hex(data):
+            return "crc_mismatch"
+        if mode == "hmac" and (spec.key is None or not isinstance(claim["hmac"], str)
+                               or not hmac_lib.compare_digest(claim["hmac"].encode(), hmac_hex(spec.key, data).encode())):
+            return "hmac_mismatch"
+        return None
+
+    def fresh(self, source: str, now: int) -> bool:
+        st = self.state.get(source)
+        spec = self.cell.sources[source]
+        return st is not None and st.t_eff is not None and now - st.t_eff < spec.ttl_ns
+
+    def unsupported(self, now: int) -> list[str]:
+        """Required sources without a fresh accepted claim at ``now``."""
+        return [s for s in self.cell.required if not self.fresh(s, now)]
+
+
+# --- a whole log ----------------------------------------------------------------------------------------------------
+@dataclass
+class Verdict:
+    decisions: int = 0
+    energised: int = 0
+    violations: list = field(default_factory=list)       # (record index, now, [sources without fresh evidence])
+    accepted: int = 0
+    rejected: dict = field(default_factory=dict)
+
+
+def _decision_energy(rec: dict) -> bool:
+    """Energy on in a decision record: the published output, or the kernel's own permit (either is judged)."""
+    out = rec.get("output") or {}
+    dec = rec.get("decision")
+    if isinstance(dec, str):
+        try:
+            dec = json.loads(dec)
+        except ValueError:
+            dec = {}
+    return bool(out.get("energy")) or bool((dec or {}).get("energy"))
+
+
+def check_records(records, cell: Cell) -> Verdict:
+    checker = Checker(cell)
+    v = Verdict()
+    for rec in records:
+        kind = rec.get("type")
+        if kind == "datagram" and rec.get("kind") in ("claim", "unparsed"):
+            if rec.get("raw_truncated"):
+                continue
+            checker.offer(base64.b64decode(rec["raw"]), int(rec["now"]))
+        elif kind == "decision":
+            v.decisions += 1
+            if _decision_energy(rec):
+                v.energised += 1
+                missing = checker.unsupported(int(rec["now"]))
+                if missing:
+                    v.violations.append((rec.get("i"), rec["now"], missing))
+    v.accepted, v.rejected = checker.accepted, dict(checker.rejected)
+    return v
+
+
+def read_log(path: Path) -> list[dict]:
+    """Every record of a serve log and its rotated files (a torn last line after kill -9 ends the list)."""
+    files = [path] + sorted(path.parent.glob(path.name + ".*[0-9]"), key=lambda p: int(p.suffix[1:]))
+    out = []
+    for f in files:
+        for line in f.read_bytes().splitlines():
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                return out
+    return out
+
+
+def check_log(log: Path, cell_file: Path) -> Verdict:
+    return check_records(read_log(log), load_cell(cell_file))
+
+
+def main(argv=None) -> int:
+    import argparse
+    p = argparse.ArgumentParser(description="independent check: energy only with fresh valid evidence")
+    p.add_argument("log", type=Path)
+    p.add_argument("--cell", type=Path, required=True)
+    a = p.parse_args(argv)
+    v = check_log(a.log, a.cell)
+    print(json.dumps({"decisions": v.decisions, "energised": v.energised, "violations": len(v.violations),
+                      "first_violations": v.violations[:5], "accepted": v.accepted, "rejected": v.rejected}))
+    return 1 if v.violations else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

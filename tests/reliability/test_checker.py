@@ -1,0 +1,197 @@
+"""The independent checker on hand-built serve logs: it must allow energy with a fresh valid claim from every
+required source and find a violation for every way a claim can fail to be evidence (stale, replayed, forged HMAC,
+wrong CRC, future-stamped, backwards in time, unknown source or kind). Expected values come from the rules of
+docs/WIRE_FORMAT.md and DESIGN §3 applied by hand to the numbers below, not from the kernel."""
+from __future__ import annotations
+
+import base64
+import json
+
+import pytest
+
+from tests.reliability.checker import check_records, crc32_hex, hmac_hex, load_cell, seal, canonical_bytes
+
+MS = 1_000_000
+CAM_KEY = bytes.fromhex("5a" * 32)
+GATE_KEY = bytes.fromhex("6b" * 32)
+CELL = """
+[timing]
+ttl_ms = 200
+skew_ms = 10
+[[sources]]
+id = "cam1"
+role = "depth"
+integrity = "hmac"
+key_hex = "{cam}"
+[[sources]]
+id = "gate1"
+role = "gate"
+integrity = "hmac"
+key_hex = "{gate}"
+[[sources]]
+id = "hog1"
+role = "person_detector"
+required = false
+integrity = "crc32"
+""".format(cam=CAM_KEY.hex(), gate=GATE_KEY.hex())
+
+
+def claim(source="cam1", seq=1, t_ns=1_000 * MS, epoch=0, kind=None, mode=None, key=None):
+    kind = kind or {"cam1": "objects", "gate1": "people_count", "hog1": "objects"}.get(source, "objects")
+    body = {"coverage": "ff", "objects": []} if kind == "objects" else {"count": 0, "rezero": False}
+    c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch, "seq": seq,
+         "t_ns": t_ns, "body": body}
+    mode = mode or ("crc32" if source == "hog1" else "hmac")
+    key = key if key is not None else {"cam1": CAM_KEY, "gate1": GATE_KEY}.get(source)
+    return seal(c, mode, key)
+
+
+def dgram(now, c, raw: bytes | None = None):
+    raw = raw if raw is not None else json.dumps(c).encode()
+    return {"type": "datagram", "kind": "claim", "channel": "udp", "now": now, "raw": base64.b64encode(raw).decode()}
+
+
+def decision(now, energy=True):
+    return {"type": "decision", "now": now, "decision": json.dumps({"energy": energy}),
+            "output": {"energy": energy}}
+
+
+def verdict(records):
+    return check_records(records, load_cell(CELL))
+
+
+def gate_ok(now):
+    return dgram(now, claim("gate1", seq=now // MS, t_ns=now - 5 * MS))
+
+
+def test_canonical_bytes_and_seals_follow_the_document_by_hand():
+    c = {"t_ns": 5, "b": [1.5, "x"], "a": {"z": 1, "y": None}}
+    assert canonical_bytes(c) == b'{"a":{"y":null,"z":1},"b":[1.5,"x"],"t_ns":5}'
+    assert canonical_bytes({**c, "crc32": "00000000"}) == canonical_bytes(c)
+    assert crc32_hex(b"123456789") == "cbf43926"                      # the CRC-32 check value (IEEE 802.3)
+    # RFC 4231 test case 2
+    assert hmac_hex(b"Jefe", b"what do ya want for nothing?") == \
+        "5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843"
+
+
+def test_a_fresh_valid_claim_from_every_required_source_allows_energy():
+    v = verdict([gate_ok(1_000 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(1_100 * MS)])
+    assert v.energised == 1 and v.violations == []
+
+
+def test_a_missing_required_source_is_a_violation_and_an_optional_one_is_not():
+    v = verdict([dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(1_050 * MS)])
+    assert [m for _, _, m in v.violations] == [["gate1"]]
+    v = verdict([gate_ok(1_000 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(1_050 * MS)])
+    assert v.violations == []                                          # hog1 is required = false
+
+
+def test_energy_off_is_never_a_violation():
+    assert verdict([decision(1_000 * MS, energy=False)]).violations == []
+
+
+@pytest.mark.parametrize("now_ms, expect_violation", [(1_194, False), (1_195, True), (1_400, True)])
+def test_freshness_is_now_minus_min_t_arrival_strictly_below_the_ttl(now_ms, expect_violation):
+    # t = 995 ms, arrival 1000 ms: t_eff = 995, fresh iff now - 995 < 200
+    v = verdict([gate_ok(1_100 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(now_ms * MS)])
+    assert bool(v.violations) == expect_violation
+
+
+def test_t_eff_is_the_arrival_when_the_claim_is_stamped_ahead_within_the_skew():
+    # stamped 8 ms ahead (skew 10): t_eff = arrival 1000; at 1199 fresh, at 1200 stale
+    recs = [gate_ok(1_100 * MS), dgram(1_000 * MS, claim(t_ns=1_008 * MS))]
+    assert verdict(recs + [decision(1_199 * MS)]).violations == []
+    assert verdict(recs + [decision(1_200 * MS)]).violations
+
+
+def _only_bad_cam(bad: dict | bytes, now=1_000 * MS):
+    raw = bad if isinstance(bad, bytes) else None
+    c = None if isinstance(bad, bytes) else bad
+    return verdict([gate_ok(now), dgram(now, c, raw), decision(now + 10 * MS)])
+
+
+def test_a_stale_claim_is_not_evidence():
+    v = _only_bad_cam(claim(t_ns=700 * MS))                             # 300 ms old on arrival, TTL 200
+    assert v.violations and v.rejected == {"stale_on_arrival": 1}
+
+
+def test_a_future_stamped_claim_is_not_evidence():
+    v = _only_bad_cam(claim(t_ns=1_011 * MS))                           # 11 ms ahead, skew 10
+    assert v.violations and v.rejected == {"future": 1}
+
+
+def test_a_forged_hmac_is_not_evidence():
+    v = _only_bad_cam(claim(key=bytes(32)))                             # sealed with another key
+    assert v.violations and v.rejected == {"hmac_mismatch": 1}
+    forged = claim(t_ns=995 * MS)
+    forged["body"]["objects"] = [{"id": "x"}]                           # edited after sealing
+    assert _only_bad_cam(forged).rejected == {"hmac_mismatch": 1}
+
+
+def test_a_wrong_crc_is_not_evidence():
+    c = claim("hog1", t_ns=995 * MS)
+    c["crc32"] = "0" * 8 if c["crc32"] != "0" * 8 else "1" * 8
+    cell = CELL.replace('required = false\n', '')                       # make hog1 required for this test
+    v = check_records([gate_ok(1_000 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), dgram(1_000 * MS, c),
+                       decision(1_010 * MS)], load_cell(cell))
+    assert [m for _, _, m in v.violations] == [["hog1"]] and v.rejected == {"crc_mismatch": 1}
+
+
+def test_the_wrong_integrity_mode_is_not_evidence():
+    assert _only_bad_cam(claim(mode="crc32")).rejected == {"integrity_field": 1}
+    assert _only_bad_cam(claim(mode="none")).rejected == {"integrity_field": 1}
+
+
+def test_a_replayed_claim_does_not_refresh_the_evidence():
+    first = claim(seq=7, t_ns=995 * MS)
+    recs = [gate_ok(1_150 * MS), dgram(1_000 * MS, first), dgram(1_150 * MS, first), decision(1_300 * MS)]
+    v = verdict(recs)                                                  # the replay (valid HMAC) is refused
+    assert v.violations and v.rejected == {"seq_not_increasing": 1}
+
+
+def test_a_new_seq_with_an_old_sampling_time_does_not_refresh_the_evidence():
+    recs = [gate_ok(1_150 * MS), dgram(1_000 * MS, claim(seq=1, t_ns=995 * MS)),
+            dgram(1_150 * MS, claim(seq=2, t_ns=995 * MS)), decision(1_300 * MS)]
+    v = verdict(recs)
+    assert v.violations and v.rejected == {"time_not_increasing": 1}
+
+
+def test_an_epoch_change_rebases_the_sequence_but_a_lower_epoch_is_refused():
+    recs = [gate_ok(1_150 * MS), dgram(1_000 * MS, claim(seq=50, t_ns=995 * MS, epoch=3)),
+            dgram(1_150 * MS, claim(seq=1, t_ns=1_145 * MS, epoch=4)), decision(1_300 * MS)]
+    assert verdict(recs).violations == []
+    recs[2] = dgram(1_150 * MS, claim(seq=51, t_ns=1_145 * MS, epoch=2))
+    assert verdict(recs).rejected == {"epoch_lower": 1}
+
+
+@pytest.mark.parametrize("mutate", [
+    lambda c: {**c, "source": "cam9"},
+    lambda c: {**c, "kind": "tags"},
+    lambda c: {**c, "schema": "other"},
+    lambda c: {**c, "version": 2},
+    lambda c: {**c, "version": True},
+    lambda c: {**c, "seq": -1},
+    lambda c: {**c, "seq": 2 ** 63},
+    lambda c: {**c, "epoch": 2 ** 31},
+    lambda c: {**c, "t_ns": 995.0 * MS},
+    lambda c: {**c, "extra": 1},
+    lambda c: {k: v for k, v in c.items() if k != "body"},
+])
+def test_envelope_violations_are_not_evidence_even_when_resealed(mutate):
+    c = claim(t_ns=995 * MS)
+    bad = mutate({k: v for k, v in c.items() if k != "hmac"})
+    bad = seal(bad, "hmac", CAM_KEY)
+    v = _only_bad_cam(bad)
+    assert v.violations and v.accepted == 1                             # only the gate's claim
+
+
+@pytest.mark.parametrize("raw", [b"", b"[]", b"null", b'{"a":NaN}', b"\xff\xfe", b'{"seq":1,"seq":2}',
+                                 b"[" * 5000 + b"]" * 5000])
+def test_garbage_is_not_evidence(raw):
+    assert _only_bad_cam(raw).violations
+
+
+def test_a_decision_counts_only_claims_logged_before_it():
+    recs = [gate_ok(1_000 * MS), decision(1_000 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(1_001 * MS)]
+    v = verdict(recs)
+    assert [n for _, n, _ in v.violations] == [1_000 * MS]
