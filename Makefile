@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean recordings \
-        bench-live-frames bench-diagnostics
+        bench-live-frames bench-diagnostics soak
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -46,6 +46,13 @@ bench-perception: $(STAMP)
 
 bench-diagnostics: $(STAMP)
 	$(PY) benchmarks/bench_diagnostics.py
+
+# Soak (issue 15 part 2, docs/RELIABILITY.md "Soak"): SOAK_MIN minutes (default 10) of a live cell with faults;
+# figures in out/soak.json and out/soak.txt.
+SOAK_MIN ?= 10
+soak: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[live]"
+	SOAK_MIN=$(SOAK_MIN) $(PY) benchmarks/soak.py --out out
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
