@@ -44,6 +44,86 @@ def canonical_bytes(claim: dict) -> bytes:
     return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode()
 
 
+# --- the format that lands with branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form -------------
+I_JSON_MAX = 2 ** 53 - 1
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _jcs_string(text: str) -> str:
+    out = []
+    for ch in text:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _jcs_number(x) -> str:
+    """ECMAScript Number::toString of a double (RFC 8785 §3.2.2.3), from Python's shortest round-trip digits."""
+    from decimal import Decimal
+    if isinstance(x, int):
+        if abs(x) > I_JSON_MAX:
+            raise ValueError("integer beyond the I-JSON range")
+        x = float(x)
+    if x != x or x in (float("inf"), float("-inf")):
+        raise ValueError("non-finite number")
+    if x == 0:
+        return "0"
+    sign = "-" if x < 0 else ""
+    t = Decimal(repr(abs(x))).as_tuple()
+    digits = "".join(map(str, t.digits)).rstrip("0")
+    exp = t.exponent + (len(t.digits) - len(digits))
+    k, n = len(digits), exp + len(digits)          # value = 0.digits x 10^n
+    if k <= n <= 21:
+        body = digits + "0" * (n - k)
+    elif 0 < n <= 21:
+        body = digits[:n] + "." + digits[n:]
+    elif -6 < n <= 0:
+        body = "0." + "0" * (-n) + digits
+    else:
+        e = n - 1
+        body = (digits if k == 1 else digits[0] + "." + digits[1:]) + "e" + ("+" if e >= 0 else "-") + str(abs(e))
+    return sign + body
+
+
+def jcs(value) -> str:
+    if value is None:
+        return "null"
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if isinstance(value, (int, float)):
+        return _jcs_number(value)
+    if isinstance(value, str):
+        return _jcs_string(value)
+    if isinstance(value, list):
+        return "[" + ",".join(jcs(v) for v in value) + "]"
+    if isinstance(value, dict):
+        keys = sorted(value, key=lambda k: k.encode("utf-16-be"))
+        return "{" + ",".join(_jcs_string(k) + ":" + jcs(value[k]) for k in keys) + "}"
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def canonical_bytes_jcs(claim: dict) -> bytes:
+    return jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}).encode("utf-8")
+
+
+def decimal_int(text, signed: bool) -> int | None:
+    """A 64-bit integer written as the wire branch's decimal string, or None where the text breaks its rule."""
+    if not isinstance(text, str) or not 1 <= len(text.lstrip("-")) <= 19 or not text.isascii():
+        return None
+    digits = text[1:] if (signed and text.startswith("-")) else text
+    if not digits.isdigit() or (digits[0] == "0" and len(digits) > 1) or text == "-0":
+        return None
+    value = int(text)
+    lo, hi = (-(2 ** 63), 2 ** 63 - 1) if signed else (0, 2 ** 63 - 1)
+    return value if lo <= value <= hi else None
+
+
 def crc32_hex(data: bytes) -> str:
     return format(zlib.crc32(data) & 0xFFFFFFFF, "08x")
 
@@ -52,13 +132,16 @@ def hmac_hex(key: bytes, data: bytes) -> str:
     return hmac_lib.new(key, data, hashlib.sha256).hexdigest()
 
 
-def seal(claim: dict, mode: str, key: bytes | None = None) -> dict:
+WIRES = {"int": canonical_bytes, "decimal": canonical_bytes_jcs}
+
+
+def seal(claim: dict, mode: str, key: bytes | None = None, wire: str = "int") -> dict:
     """A sealed copy (used by the checker's own tests to build hand-made logs)."""
     out = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
     if mode == "crc32":
-        out["crc32"] = crc32_hex(canonical_bytes(out))
+        out["crc32"] = crc32_hex(WIRES[wire](out))
     elif mode == "hmac":
-        out["hmac"] = hmac_hex(key, canonical_bytes(out))
+        out["hmac"] = hmac_hex(key, WIRES[wire](out))
     return out
 
 
@@ -132,7 +215,10 @@ class SourceState:
 
 @dataclass
 class Checker:
+    """``wire``: "int" (this tree's WIRE_FORMAT.md: integer t_ns and seq, json.dumps canonical form) or "decimal"
+    (the format of branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form)."""
     cell: Cell
+    wire: str = "int"
     state: dict = field(default_factory=dict)
     accepted: int = 0
     rejected: dict = field(default_factory=dict)
@@ -157,6 +243,10 @@ class Checker:
         if spec.kind is None or claim["kind"] != spec.kind:
             return self._reject("wrong_kind")
         epoch, seq, t = claim["epoch"], claim["seq"], claim["t_ns"]
+        if self.wire == "decimal":
+            seq, t = decimal_int(seq, signed=False), decimal_int(t, signed=True)
+            if seq is None or t is None:
+                return self._reject("envelope_types")
         if not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX and _is_int(seq) and 0 <= seq <= SEQ_MAX and _is_int(t)):
             return self._reject("envelope_types")
         if not isinstance(claim["body"], dict) or ("meta" in claim and not isinstance(claim["meta"], dict)):
@@ -181,15 +271,14 @@ class Checker:
         self.accepted += 1
         return "accepted"
 
-    @staticmethod
-    def _integrity(claim: dict, spec: SourceSpec) -> str | None:
+    def _integrity(self, claim: dict, spec: SourceSpec) -> str | None:
         mode = spec.integrity
         present = {k for k in ("crc32", "hmac") if k in claim}
         wanted = {"crc32": {"crc32"}, "hmac": {"hmac"}, "none": set()}.get(mode)
         if wanted is None or present != wanted:
             return "integrity_field"
         try:
-            data = canonical_bytes(claim)
+            data = WIRES[self.wire](claim)
         except (ValueError, TypeError, RecursionError):
             return "not_canonical"
         if mode == "crc32" and claim["crc32"] != crc32_hex(data):
@@ -231,8 +320,8 @@ def _decision_energy(rec: dict) -> bool:
     return bool(out.get("energy")) or bool((dec or {}).get("energy"))
 
 
-def check_records(records, cell: Cell) -> Verdict:
-    checker = Checker(cell)
+def check_records(records, cell: Cell, wire: str = "int") -> Verdict:
+    checker = Checker(cell, wire)
     v = Verdict()
     for rec in records:
         kind = rec.get("type")
@@ -264,8 +353,8 @@ def read_log(path: Path) -> list[dict]:
     return out
 
 
-def check_log(log: Path, cell_file: Path) -> Verdict:
-    return check_records(read_log(log), load_cell(cell_file))
+def check_log(log: Path, cell_file: Path, wire: str = "int") -> Verdict:
+    return check_records(read_log(log), load_cell(cell_file), wire)
 
 
 def main(argv=None) -> int:
@@ -273,8 +362,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="independent check: energy only with fresh valid evidence")
     p.add_argument("log", type=Path)
     p.add_argument("--cell", type=Path, required=True)
+    p.add_argument("--wire", choices=sorted(WIRES), default="int")
     a = p.parse_args(argv)
-    v = check_log(a.log, a.cell)
+    v = check_log(a.log, a.cell, a.wire)
     print(json.dumps({"decisions": v.decisions, "energised": v.energised, "violations": len(v.violations),
                       "first_violations": v.violations[:5], "accepted": v.accepted, "rejected": v.rejected}))
     return 1 if v.violations else 0

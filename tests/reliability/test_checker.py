@@ -195,3 +195,50 @@ def test_a_decision_counts_only_claims_logged_before_it():
     recs = [gate_ok(1_000 * MS), decision(1_000 * MS), dgram(1_000 * MS, claim(t_ns=995 * MS)), decision(1_001 * MS)]
     v = verdict(recs)
     assert [n for _, n, _ in v.violations] == [1_000 * MS]
+
+
+# --- the format of branch `wire`: decimal strings and RFC 8785 -------------------------------------------------------
+from tests.reliability.checker import decimal_int, jcs      # noqa: E402
+
+
+@pytest.mark.parametrize("value, text", [      # RFC 8785 appendix B and §3.2.2.3 (ECMAScript Number::toString)
+    (0.0, "0"), (-0.0, "0"), (5e-324, "5e-324"), (1.7976931348623157e308, "1.7976931348623157e+308"),
+    (9007199254740992.0, "9007199254740992"), (295147905179352830000.0, "295147905179352830000"),
+    (1e21, "1e+21"), (1e-7, "1e-7"), (0.000001, "0.000001"), (333333333.33333329, "333333333.3333333"),
+    (100.0, "100"), (-1.5, "-1.5"), (4.35, "4.35"), (1e23, "1e+23")])
+def test_jcs_numbers_follow_rfc_8785(value, text):
+    assert jcs(value) == text
+
+
+def test_jcs_strings_and_member_order_follow_rfc_8785():
+    assert jcs({"b": "\u20ac\n\x0f\"\\", "a": [True, None]}) == '{"a":[true,null],"b":"\u20ac\\n\\u000f\\"\\\\"}'
+    with pytest.raises(ValueError):
+        jcs(2 ** 53)                                   # beyond I-JSON: refused, never rounded
+
+
+@pytest.mark.parametrize("text, signed, value", [
+    ("0", False, 0), ("1500", False, 1500), ("9223372036854775807", False, 2 ** 63 - 1), ("-20", True, -20),
+    ("9223372036854775808", False, None), ("007", False, None), ("-0", True, None), ("-5", False, None),
+    ("1e3", False, None), ("+1", True, None), (1500, False, None), ("", False, None), ("\u0661", False, None),
+    ("-9223372036854775808", True, -(2 ** 63)), ("-9223372036854775809", True, None)])
+def test_decimal_strings_follow_the_wire_branch_rule(text, signed, value):
+    assert decimal_int(text, signed) == value
+
+
+def _decimal(source="cam1", seq=1, t_ns=995 * MS, key=None):
+    c = claim(source, seq=seq, t_ns=t_ns, key=key)
+    c = {k: v for k, v in c.items() if k != "hmac"}
+    c["seq"], c["t_ns"] = str(seq), str(t_ns)
+    return seal(c, "hmac", key or {"cam1": CAM_KEY, "gate1": GATE_KEY}[source], wire="decimal")
+
+
+def test_the_decimal_wire_allows_a_fresh_valid_claim_and_refuses_integers_and_replays():
+    cell = load_cell(CELL)
+    ok = [dgram(1_000 * MS, _decimal("gate1", t_ns=995 * MS)), dgram(1_000 * MS, _decimal())]
+    assert check_records(ok + [decision(1_100 * MS)], cell, wire="decimal").violations == []
+    assert check_records(ok + [decision(1_100 * MS)], cell, wire="int").violations    # the other format's rules
+    replay = ok + [dgram(1_150 * MS, _decimal()), decision(1_300 * MS)]
+    assert check_records(replay, cell, wire="decimal").rejected == {"seq_not_increasing": 1}
+    as_int = seal({**{k: v for k, v in _decimal().items() if k != "hmac"}, "seq": 1}, "hmac", CAM_KEY, wire="decimal")
+    v = check_records([ok[0], dgram(1_000 * MS, as_int), decision(1_010 * MS)], cell, wire="decimal")
+    assert v.violations and v.rejected == {"envelope_types": 1}
