@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean recordings \
-        bench-live-frames bench-diagnostics soak
+        bench-live-frames bench-diagnostics soak fuzz
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,12 @@ SOAK_MIN ?= 10
 soak: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[live]"
 	SOAK_MIN=$(SOAK_MIN) $(PY) benchmarks/soak.py --out out
+
+# Wire fuzz (issue 15 part 1): 10^6 hostile claims against the independent checker (FUZZ_EXAMPLES to change).
+FUZZ_EXAMPLES ?= 1000000
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest tests/reliability/test_wire_fuzz.py -q -p no:cacheprovider \
+		--hypothesis-show-statistics
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
