@@ -214,6 +214,20 @@ class Injector:
         return False
 
 
+class Deck:
+    """The seeded schedule: fault kinds drawn from a shuffled deck, reshuffled when empty, so every kind comes up
+    once in each run of len(kinds) draws (a short soak still sees them all)."""
+
+    def __init__(self, kinds, rng: random.Random):
+        self.kinds, self.rng, self.cards = list(kinds), rng, []
+
+    def draw(self) -> str:
+        if not self.cards:
+            self.cards = self.kinds[:]
+            self.rng.shuffle(self.cards)
+        return self.cards.pop()
+
+
 # --- the run -------------------------------------------------------------------------------------------------------
 def certificates(folder: Path) -> dict:
     import asyncio
@@ -250,6 +264,7 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
         if rtls:
             lc.rtls(RTLS_SCENARIO, certificates(work / "certs"))
         first = True
+        deck = Deck(fault_kinds, rng)
         while time.monotonic_ns() < t_end - 8_000 * MS:
             lc.depth_and_hog(with_hog=True, send_port=proxy.port)
             lc.adapter("gate", "gate", "gate1", "--start-at", "stdin")
@@ -259,8 +274,7 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
             inside_ns += [(t0 + a * MS, t0 + b * MS) for a, b in inside_ms]
             _until(t0 + 460 * MS)
             lc.press_reset()
-            plan = sorted((rng.uniform(2.0, duration_ms / 1000 - 1.0), rng.choice(fault_kinds))
-                          for _ in range(faults_per_loop))
+            plan = sorted((rng.uniform(2.0, duration_ms / 1000 - 1.0), deck.draw()) for _ in range(faults_per_loop))
             ended = False
             for at_s, fault in plan:
                 _until(t0 + int(at_s * 1e9))
