@@ -229,7 +229,10 @@ class Checker:
 
     def offer(self, raw: bytes, now: int) -> str:
         """A datagram arriving at ``now``: "accepted" or the checker's reason for refusing it."""
-        claim = parse(raw)
+        return self.offer_claim(parse(raw), now)
+
+    def offer_claim(self, claim, now: int) -> str:
+        """A claim already parsed (any Python value): "accepted" or the checker's reason for refusing it."""
         if not isinstance(claim, dict):
             return self._reject("not_json_object")
         if set(claim) - ENVELOPE or not {"schema", "version", "kind", "source", "epoch", "seq", "t_ns",
