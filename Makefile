@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics recordings bench-live-frames bench-view chromium
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics recordings bench-live-frames bench-view chromium soak fuzz
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -59,6 +59,19 @@ bench-diagnostics: $(STAMP)
 
 bench-view: $(STAMP) chromium
 	$(PY) benchmarks/bench_view.py
+
+# Soak (issue 15 part 2, docs/RELIABILITY.md "Soak"): SOAK_MIN minutes (default 10) of a live cell with faults;
+# figures in out/soak.json and out/soak.txt.
+SOAK_MIN ?= 10
+soak: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[live]"
+	SOAK_MIN=$(SOAK_MIN) $(PY) benchmarks/soak.py --out out
+
+# Wire fuzz (issue 15 part 1): 10^6 hostile claims against the independent checker (FUZZ_EXAMPLES to change).
+FUZZ_EXAMPLES ?= 1000000
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest tests/reliability/test_wire_fuzz.py -q -p no:cacheprovider \
+		--hypothesis-show-statistics
 
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
