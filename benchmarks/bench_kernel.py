@@ -1,9 +1,14 @@
-"""decide() latency with 1, 8, 32 and 128 objects from 4 sources (make bench).
+"""decide() latency with 1, 8, 32 and 128 objects from 4 sources, and submit() cost on hostile claims (make bench).
 
-Each run builds a seed-001-like zones cell and a seed-000-like blockade (AGV) cell with four depth cameras, feeds
+Each decide run builds a seed-001-like zones cell and a seed-000-like blockade (AGV) cell with four depth cameras, feeds
 fresh claims every cycle and times decide() alone. It prints p50 and p99 per object count, the ratio against the
 1-object run of the same profile (measured in the same process), and what the p99 costs in danger-zone radius at
 ISO 13855's K = 1600 mm/s (1.6 mm per ms of response time).
+
+The submit part (C4, bounded work) times ``submit`` on a fixed set of hostile claims (oversized lists, 1 MB
+strings, deep nesting, huge integers, ...) sent to sources with each integrity mode (hmac: keyed; crc32 and none:
+no key), beside a valid claim of the configured maximum size (``[limits] max_claim_bytes``). It prints median and
+p99 per case and the worst p99 over the hostile set. ``--submit`` runs only this part.
 """
 from __future__ import annotations
 
@@ -132,5 +137,169 @@ def main() -> None:
             print(f"{name:<9} {n:>7} {p50:>8.3f} {p99:>8.3f} {p50 / base:>9.1f} {1.6 * p99:>12.2f}")
 
 
+# --- submit() on hostile input (C4) ----------------------------------------------------------------------------
+SUBMIT_REPEATS = 25
+NOW = 10**12
+HOSTILE_KEY = "5c" * 16
+
+SUBMIT_CELL = """
+schema_version = 1
+name = "bench-submit"
+profile = "zones"
+[timing]
+ttl_ms = 200
+loss_timeout_ms = 1000
+hold_ms = 1000
+max_cycle_ms = 50
+skew_ms = 10
+stopping_time_ms = 300
+perception_delay_ms = 100
+[speeds]
+safe = 1.0
+warn = 0.5
+[approach]
+kind = "horizontal"
+S_R_mm = 540
+S_T_mm = 100
+S_W_mm = 50
+[cell]
+floor = [-8.0, -8.0, 8.0, 8.0]
+grid_resolution_m = 0.1
+[[zones]]
+name = "danger"
+kind = "danger"
+circle = [0.0, 0.0, 3.2]
+[[zones]]
+name = "warning"
+kind = "warning"
+circle = [0.0, 0.0, 4.5]
+[[sources]]
+id = "cam_h"
+role = "depth"
+integrity = "hmac"
+key_hex = "KEY"
+[[sources]]
+id = "cam_c"
+role = "depth"
+integrity = "crc32"
+[[sources]]
+id = "cam_n"
+role = "depth"
+integrity = "none"
+""".replace("KEY", HOSTILE_KEY)
+MODES = (("cam_h", "hmac"), ("cam_c", "crc32"), ("cam_n", "none"))
+
+
+def _nested(depth: int):
+    value: list = []
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+def _square(i: int, n_points: int = 4):
+    x, y = -7.5 + (i % 50) * 0.3, -7.5 + (i // 50) * 0.3
+    return [[x + 0.1 * (k % 2), y + 0.1 * (k // 2 % 2)] for k in range(n_points)]
+
+
+def hostile_cases(source: str) -> dict:
+    """name -> claim dict. Each case is what the issue or an attacker would send; none of them is valid."""
+    def base(**changes):
+        claim = wire.objects_claim(source, 0, 1, NOW, "0", [])
+        claim.update(changes)
+        return claim
+
+    def body(**changes):
+        b = {"coverage": "0", "objects": []}
+        b.update(changes)
+        return base(body=b)
+
+    entry = wire.object_entry("o", _square(0))
+    mb = 2**20
+    return {
+        "10^5 objects": body(objects=[dict(entry, id=f"o{i}") for i in range(10**5)]),
+        "10^5 empty objects": body(objects=[{}] * 10**5),
+        "10^5 footprint points": body(objects=[dict(entry, footprint=[[0.0, 0.0]] * 10**5)]),
+        "10^5 keys in body": base(body={f"k{i}": 0 for i in range(10**5)}),
+        "source [0]*10^6 (issue)": {"schema": "safeconfirm.claim", "version": 1, "source": [0] * 10**6},
+        "source 1 MB string": base(source="s" * mb),
+        "object id 1 MB": body(objects=[dict(entry, id="i" * mb)]),
+        "coverage 1 MB": body(coverage="f" * mb),
+        "unknown field 1 MB": base(extra="x" * mb),
+        "lists nested 1,000 deep": body(objects=_nested(1000)),
+        "meta nested 1,000 deep": base(meta={"adapter": _nested(1000)}),
+        "seq of 5,000 digits": base(seq=10**4999),
+        "radius of 5,000 digits": body(objects=[dict(entry, radius=10**4999)]),
+        "radius 10**400": body(objects=[dict(entry, radius=10**400)]),
+        "meta null": base(meta=None),
+    }
+
+
+def _seal_or_forge(claim: dict, mode: str) -> dict:
+    """Seal like an adapter would; where the claim has no canonical form, carry a well-formed but wrong value."""
+    if mode == "none":
+        return claim
+    try:
+        return wire.seal(claim, mode, bytes.fromhex(HOSTILE_KEY))
+    except (ValueError, TypeError, RecursionError):
+        return dict(claim, **{mode: "0" * (8 if mode == "crc32" else 64)})
+
+
+def largest_valid_claim(cfg, source: str, seq: int, mode: str) -> dict:
+    """A valid objects claim as close to max_claim_bytes as max_objects and max_points allow."""
+    lim = cfg.limits
+    objects = []
+    for i in range(lim.max_objects):
+        objects.append(wire.object_entry(f"o{i}", _square(i, lim.max_points), radius=0.05))
+        claim = wire.objects_claim(source, 0, seq, NOW, "0", objects)
+        if len(wire.canonical_bytes(claim)) > lim.max_claim_bytes - 200:
+            objects.pop()
+            break
+    claim = wire.objects_claim(source, 0, seq, NOW, "0", objects)
+    return wire.seal(claim, mode, bytes.fromhex(HOSTILE_KEY))
+
+
+def _time_submit(arb, claim) -> tuple[float, object]:
+    start = time.perf_counter_ns()
+    verdict = arb.submit(claim, NOW)
+    return (time.perf_counter_ns() - start) / 1e6, verdict
+
+
+def submit_main() -> None:
+    cfg = CellConfig.from_toml(SUBMIT_CELL)
+    print(f"submit() on hostile claims, {SUBMIT_REPEATS} repeats per case and source (median / p99 ms)")
+    print(f"{'case':<26} " + " ".join(f"{m + ' med':>10} {m + ' p99':>10}" for _, m in MODES) + "  reason")
+    worst = (0.0, "")
+    for name in hostile_cases("cam_h"):
+        cells, reasons = [], set()
+        for source, mode in MODES:
+            claim = _seal_or_forge(hostile_cases(source)[name], mode)
+            arb = Arbiter(cfg)
+            samples = []
+            for _ in range(SUBMIT_REPEATS):
+                ms, verdict = _time_submit(arb, claim)
+                samples.append(ms)
+                reasons.add("accepted" if verdict.accepted else verdict.reason.name)
+            p50, p99 = statistics.median(samples), percentile(samples, 0.99)
+            worst = max(worst, (p99, f"{name} ({mode})"))
+            cells.append(f"{p50:>10.3f} {p99:>10.3f}")
+        print(f"{name:<26} " + " ".join(cells) + "  " + ",".join(sorted(reasons)))
+    print(f"worst hostile p99: {worst[0]:.3f} ms ({worst[1]})")
+    for source, mode in MODES:
+        arb = Arbiter(cfg)
+        samples, sizes, reasons = [], set(), set()
+        for seq in range(1, SUBMIT_REPEATS + 1):
+            claim = largest_valid_claim(cfg, source, seq, mode)
+            sizes.add(len(wire.canonical_bytes(claim)))
+            ms, verdict = _time_submit(arb, claim)
+            samples.append(ms)
+            reasons.add("accepted" if verdict.accepted else verdict.reason.name)
+        print(f"valid claim of {max(sizes)} canonical bytes (max_claim_bytes {cfg.limits.max_claim_bytes}), {mode}: "
+              f"median {statistics.median(samples):.3f} ms, p99 {percentile(samples, 0.99):.3f} ms "
+              f"({','.join(sorted(reasons))})")
+
+
 if __name__ == "__main__":
-    main()
+    if "--submit" not in sys.argv[1:]:
+        main()
+    submit_main()

@@ -1,9 +1,15 @@
-"""Claim validation: the IEC 61784-3 "black channel" measures, one reason code per check (C1, C3).
+"""Claim validation: the IEC 61784-3 "black channel" measures, one reason code per check (C1, C3, C4).
 
 ``check_claim`` is pure: it reads the raw dict, ``now`` and the source's sequence memory, and returns either a
 ``Claim`` or a rejection. A rejection changes nothing, so a rejected claim has exactly the effect of a lost one (C1).
-The order matters: integrity is checked before anything in the body is trusted, and before the sequence number is
-believed (a corrupted claim must not advance or block the sequence).
+The order matters:
+1. bounded work first (C4): one walk writes the canonical bytes and checks every size, length, depth and integer
+   magnitude on the way, stopping at the first node beyond its bound; nothing is hashed, converted or formatted
+   before it, and everything after it reads bounded data;
+2. integrity before anything in the body is trusted, and before the sequence number is believed (a corrupted claim
+   must not advance or block the sequence);
+3. sequence and sampling time last: both must strictly increase per source (C3, DESIGN §3 "Claims").
+Error texts name fields, never keys or expected seals (C4: keys only as SHA-256 fingerprints).
 """
 from __future__ import annotations
 
@@ -22,6 +28,7 @@ from models.geometry import Shape, contains
 ENVELOPE_KEYS = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body", "meta"}
 MAX_EPOCH = 2**31 - 1
 MAX_SEQ = 2**63 - 1
+MIN_T_NS, MAX_T_NS = -(2**63), 2**63 - 1
 META_KEYS = {"processing_ns", "adapter", "frame"}
 
 
@@ -53,6 +60,28 @@ def check_claim(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | No
         return Rejection(rej.reason, rej.detail)
 
 
+def wire_bounds(cfg: CellConfig) -> wire.WireBounds:
+    """C4: the walk's bounds, from the cell's [limits] and grid. The longest legitimate string is a bitset."""
+    lim = cfg.limits
+    longest_bitset = (cfg.grid.ncells + 3) // 4 + 1
+    return wire.WireBounds(max_bytes=lim.max_claim_bytes,
+                           max_list=max(lim.max_objects, lim.max_points, lim.max_tags, 2),
+                           max_string=max(lim.max_id_len, longest_bitset, 64, len(wire.SCHEMA)))
+
+
+def seq_of(raw: Any) -> int | None:
+    """The sequence number a claim states, for the verdict of a rejected one (audit); None unless well-formed.
+
+    Bounded: a non-string or one longer than 19 characters is never converted."""
+    text = raw.get("seq") if isinstance(raw, dict) else None
+    if not (isinstance(text, str) and 0 < len(text) <= 19 and text.isascii() and text.isdigit()):
+        return None
+    if text != "0" and text[0] == "0":
+        return None
+    value = int(text)
+    return value if value <= MAX_SEQ else None
+
+
 def gap_of(claim: Claim, memory: SequenceMemory | None) -> int:
     """Deletion (C3): how many sequence numbers were skipped; counted, logged, never fatal by itself."""
     if memory is None or claim.epoch != memory.epoch:
@@ -62,72 +91,98 @@ def gap_of(claim: Claim, memory: SequenceMemory | None) -> int:
 
 # --- the checks, in order --------------------------------------------------------------------------------------
 def _check(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | None) -> Claim:
-    if not isinstance(raw, Mapping):
+    if not isinstance(raw, dict):
         raise _Reject(Reason.NOT_A_CLAIM, f"expected a JSON object, got {type(raw).__name__}")
+    canonical = _canonical(raw, cfg)
     if raw.get("schema") != wire.SCHEMA:
         raise _Reject(Reason.SCHEMA, f"schema must be {wire.SCHEMA!r}")
     if type(raw.get("version")) is not int or raw.get("version") != wire.VERSION:
         raise _Reject(Reason.VERSION, f"version must be {wire.VERSION}")
     source = cfg.source(raw.get("source")) if isinstance(raw.get("source"), str) else None
     if source is None:
-        raise _Reject(Reason.UNKNOWN_SOURCE, f"source {str(raw.get('source'))[:64]!r} is not configured")
-    _check_integrity(raw, source)
+        named = repr(raw["source"][:64]) if isinstance(raw.get("source"), str) else f"of type {_type(raw.get('source'))}"
+        raise _Reject(Reason.UNKNOWN_SOURCE, f"source {named} is not configured")
+    _check_integrity(raw, source, canonical)
     unknown = set(raw) - ENVELOPE_KEYS - set(wire.INTEGRITY_FIELDS)
     if unknown:
         raise _Reject(Reason.SCHEMA, f"unknown field {sorted(unknown)[0]!r}")
     if raw.get("kind") != source.kind:
-        raise _Reject(Reason.WRONG_KIND, f"source {source.id} sends {source.kind!r}, not {raw.get('kind')!r}")
+        kind = repr(raw["kind"][:64]) if isinstance(raw.get("kind"), str) else f"a {_type(raw.get('kind'))}"
+        raise _Reject(Reason.WRONG_KIND, f"source {source.id} sends {source.kind!r}, not {kind}")
     epoch = _int(raw, "epoch", 0, MAX_EPOCH)
-    seq = _int(raw, "seq", 0, MAX_SEQ)
-    t_ns = _int(raw, "t_ns", -(2**63), 2**63 - 1)
-    processing = _meta(raw.get("meta"))
+    seq = _decimal(raw, "seq", 0, MAX_SEQ)
+    t_ns = _decimal(raw, "t_ns", MIN_T_NS, MAX_T_NS)
+    processing = _meta(raw)
     body = _BODY[source.kind](_table(raw.get("body"), "body"), cfg)
-    _check_time(t_ns, now, cfg)
+    _check_time(t_ns, now, source.ttl_ns or cfg.timing.ttl_ns, cfg)
     _check_sequence(epoch, seq, t_ns, memory)
     return Claim(source.id, source.kind, epoch, seq, t_ns, min(t_ns, now), body, processing)
 
 
-def _check_integrity(raw: Mapping, source) -> None:
+def _type(value: Any) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+def _canonical(raw: dict, cfg: CellConfig) -> bytes:
+    """C4: the one bounded walk over the claim; everything later reads data it has bounded."""
+    try:
+        return wire.canonical_bytes(raw, wire_bounds(cfg))
+    except wire.WireError as exc:
+        where = exc.path.lstrip(".") or "claim"
+        if exc.bounds:
+            raise _Reject(Reason.BOUNDS, f"{where}: {exc.detail} (C4)") from None
+        raise _Reject(Reason.SCHEMA, f"claim is not canonical JSON: {where}: {exc.detail}") from None
+
+
+def _check_integrity(raw: Mapping, source, canonical: bytes) -> None:
     """C3: corruption (crc32, hmac) and masquerade (hmac). The configured field is mandatory, others refused."""
     present = [f for f in wire.INTEGRITY_FIELDS if f in raw]
     expected = [] if source.integrity == "none" else [source.integrity]
     if present != expected:
         raise _Reject(Reason.INTEGRITY_MISSING,
                       f"source {source.id} is configured {source.integrity!r}; claim carries {present or 'none'}")
-    value = raw.get(source.integrity)
-    try:
-        if source.integrity == "crc32":
-            ok = isinstance(value, str) and _hmac.compare_digest(value, wire.crc32_of(raw))
-            if not ok:
-                raise _Reject(Reason.CRC_MISMATCH, f"crc32 does not match the claim of {source.id}")
-        elif source.integrity == "hmac":
-            ok = isinstance(value, str) and _hmac.compare_digest(value, wire.hmac_of(raw, source.key))
-            if not ok:
-                raise _Reject(Reason.HMAC_MISMATCH, f"hmac does not match the claim of {source.id}")
-    except (TypeError, ValueError) as exc:  # e.g. NaN or a non-JSON value: cannot be canonical, cannot be sealed
-        raise _Reject(Reason.SCHEMA, f"claim is not canonical JSON: {exc}") from None
+    if source.integrity == "none":
+        return
+    value = raw[source.integrity]
+    well_formed = (isinstance(value, str) and len(value) == wire.INTEGRITY_LENGTH[source.integrity]
+                   and value.isascii())
+    if source.integrity == "crc32":
+        if not (well_formed and _hmac.compare_digest(value, wire.crc32_hex(canonical))):
+            raise _Reject(Reason.CRC_MISMATCH, f"crc32 does not match the claim of {source.id}")
+    elif not (well_formed and _hmac.compare_digest(value, wire.hmac_hex(canonical, source.key))):
+        # C4: the key shows only as its fingerprint, and the expected seal never shows at all.
+        raise _Reject(Reason.HMAC_MISMATCH, f"hmac does not match the claim of {source.id} (key "
+                      f"{wire.key_fingerprint(source.key)[:23]})")
 
 
-def _check_time(t_ns: int, now: int, cfg: CellConfig) -> None:
+def _check_time(t_ns: int, now: int, ttl_ns: int, cfg: CellConfig) -> None:
     if t_ns - now > cfg.timing.skew_ns:
         raise _Reject(Reason.FUTURE_TIMESTAMP, f"t_ns is {t_ns - now} ns ahead of now (skew bound "
                       f"{cfg.timing.skew_ns} ns)")
-    if now - min(t_ns, now) >= cfg.timing.ttl_ns:
-        raise _Reject(Reason.DELAYED, f"claim is {now - t_ns} ns old on arrival (TTL {cfg.timing.ttl_ns} ns)")
+    if now - min(t_ns, now) >= ttl_ns:
+        raise _Reject(Reason.DELAYED, f"claim is {now - t_ns} ns old on arrival (TTL {ttl_ns} ns)")
 
 
 def _check_sequence(epoch: int, seq: int, t_ns: int, memory: SequenceMemory | None) -> None:
-    if memory is None or epoch > memory.epoch:
-        return  # a first claim, or an adapter restart re-basing the sequence (logged by the arbiter)
+    """C3 and DESIGN §3 "Claims": seq strictly increases within an epoch, t_ns strictly increases per source.
+
+    The sampling time is on the one host clock, so it must exceed the source's newest accepted t_ns within an
+    epoch and across epochs: a second snapshot "of the same instant", or a restarted adapter re-sending an old
+    frame under a new epoch, is resequencing, never a replacement (issue 11 item 4).
+    """
+    if memory is None:
+        return  # a first claim
     if epoch < memory.epoch:
         raise _Reject(Reason.EPOCH_BACKWARDS, f"epoch {epoch} after epoch {memory.epoch}")
-    if seq == memory.seq:
-        raise _Reject(Reason.SEQ_REPEATED, f"seq {seq} repeated")
-    if seq < memory.seq:
-        raise _Reject(Reason.SEQ_OUT_OF_ORDER, f"seq {seq} after seq {memory.seq}")
-    if t_ns < memory.t_ns:
-        raise _Reject(Reason.TIME_BACKWARDS, f"seq {seq} sampled at {t_ns}, before seq {memory.seq} at "
-                      f"{memory.t_ns}")
+    if epoch == memory.epoch:
+        if seq == memory.seq:
+            raise _Reject(Reason.SEQ_REPEATED, f"seq {seq} repeated")
+        if seq < memory.seq:
+            raise _Reject(Reason.SEQ_OUT_OF_ORDER, f"seq {seq} after seq {memory.seq}")
+    # epoch > memory.epoch re-bases the sequence (logged by the arbiter), never the clock.
+    if t_ns <= memory.t_ns:
+        raise _Reject(Reason.TIME_BACKWARDS, f"seq {seq} sampled at t_ns {t_ns}, not after the newest accepted claim of this "
+                      f"source (epoch {memory.epoch}, seq {memory.seq}) at t_ns {memory.t_ns}")
 
 
 # --- field readers --------------------------------------------------------------------------------------------
@@ -150,6 +205,22 @@ def _int(data: Mapping, key: str, lo: int, hi: int, path: str = "") -> int:
         raise _Reject(Reason.SCHEMA, f"{path}{key} must be an integer")
     if not lo <= value <= hi:
         raise _Reject(Reason.BOUNDS, f"{path}{key} = {value} outside {lo}..{hi}")
+    return value
+
+
+def _decimal(data: Mapping, key: str, lo: int, hi: int) -> int:
+    """A 64-bit integer carried as a decimal string: optional '-', no leading zeros, at most 19 digits."""
+    text = data.get(key)
+    if not isinstance(text, str):
+        raise _Reject(Reason.SCHEMA, f"{key} must be a decimal string")
+    digits = text[1:] if text.startswith("-") else text
+    if not (digits.isascii() and digits.isdigit() and (digits == "0" or digits[0] != "0") and text != "-0"):
+        raise _Reject(Reason.SCHEMA, f"{key} must be a decimal string (digits, optional '-', no leading zeros)")
+    if len(digits) > 19:
+        raise _Reject(Reason.BOUNDS, f"{key} has {len(digits)} digits, outside {lo}..{hi}")
+    value = int(text)
+    if not lo <= value <= hi:
+        raise _Reject(Reason.BOUNDS, f"{key} = {value} outside {lo}..{hi}")
     return value
 
 
@@ -198,15 +269,16 @@ def _mask(value: Any, path: str, cfg: CellConfig) -> int:
         raise _Reject(Reason.BOUNDS if isinstance(value, str) else Reason.SCHEMA, f"{path}: {exc}") from None
 
 
-def _meta(value: Any) -> int | None:
-    """Informational only (never read for a decision), but bounded like everything else."""
-    if value is None:
+def _meta(raw: Mapping) -> int | None:
+    """Informational only (never read for a decision), but bounded like everything else; optional, and when
+    present an object ("meta": null is refused like any other non-object)."""
+    if "meta" not in raw:
         return None
-    meta = _table(value, "meta", META_KEYS)
+    meta = _table(raw["meta"], "meta", META_KEYS)
     if "adapter" in meta:
         _text(meta["adapter"], "meta.adapter", 64)
     if "frame" in meta:
-        _int(meta, "frame", 0, MAX_SEQ, "meta.")
+        _int(meta, "frame", 0, wire.MAX_SAFE_INTEGER, "meta.")
     if "processing_ns" in meta:
         return _int(meta, "processing_ns", 0, 3_600 * 10**9, "meta.")
     return None

@@ -3,6 +3,10 @@
 A set of grid cells is a Python ``int`` used as a bitset: bit ``row * ncols + col`` is the cell whose square is
 ``[xmin + col*res, xmin + (col+1)*res) x [ymin + row*res, ymin + (row+1)*res)``. Unions and intersections are single
 integer operations, which keeps the coverage rule (every watched cell must be observed by a fresh source) cheap.
+
+Exact for any language (docs/WIRE_FORMAT.md "Grid bitsets"): the floor bounds and the resolution are whole numbers
+of millimetres (each given as the double nearest to one), the grid's size is integer arithmetic on those, and a
+point's cell is two IEEE 754 double operations and a floor, which every language computes identically.
 """
 from __future__ import annotations
 
@@ -15,6 +19,16 @@ MASK_EPS = 1e-6  # metres: mask_of widens every interval by this (>> geometry.EP
 
 _HEX_DIGITS = frozenset("0123456789abcdef")
 MAX_GRID_CELLS = 1_000_000  # a larger grid is a configuration error, not a slow decide()
+MAX_FLOOR_MM = 10**9        # 1000 km: beyond any cell, and far inside a double's exact integers
+
+
+def whole_millimetres(value: float, name: str) -> int:
+    """The integer number of millimetres ``value`` (metres) stands for; ValueError unless value is the double
+    nearest to a whole number of millimetres (e.g. 6.9 -> 6900, 0.3 -> 300; 0.0005 is refused)."""
+    mm = round(value * 1000)
+    if abs(mm) > MAX_FLOOR_MM or mm / 1000 != value:
+        raise ValueError(f"grid {name} = {value!r} m is not a whole number of millimetres")
+    return mm
 
 
 @dataclass(frozen=True)
@@ -26,21 +40,34 @@ class Grid:
     res: float
     ncols: int = field(init=False)
     nrows: int = field(init=False)
+    xmin_mm: int = field(init=False, repr=False)
+    ymin_mm: int = field(init=False, repr=False)
+    res_mm: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         values = (self.xmin, self.ymin, self.xmax, self.ymax, self.res)
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
             raise ValueError("grid bounds and resolution must be finite numbers")
         if self.res <= 0:
             raise ValueError("grid resolution must be > 0")
         if self.xmax <= self.xmin or self.ymax <= self.ymin:
             raise ValueError("grid area must have xmax > xmin and ymax > ymin")
-        ncols = math.ceil((self.xmax - self.xmin) / self.res - 1e-9)
-        nrows = math.ceil((self.ymax - self.ymin) / self.res - 1e-9)
+        xmin, ymin, xmax, ymax, res = (whole_millimetres(float(v), n) for v, n in
+                                       zip(values, ("xmin", "ymin", "xmax", "ymax", "resolution")))
+        if res == 0:
+            raise ValueError("grid resolution must be at least 1 mm")
+        ncols = -(-(xmax - xmin) // res)   # ceil((xmax - xmin) / res) in integer millimetres
+        nrows = -(-(ymax - ymin) // res)
         if ncols * nrows > MAX_GRID_CELLS:
             raise ValueError(f"grid has {ncols * nrows} cells, more than {MAX_GRID_CELLS}")
+        for name, value in (("xmin", xmin / 1000), ("ymin", ymin / 1000), ("xmax", xmax / 1000),
+                            ("ymax", ymax / 1000), ("res", res / 1000)):
+            object.__setattr__(self, name, value)
         object.__setattr__(self, "ncols", ncols)
         object.__setattr__(self, "nrows", nrows)
+        object.__setattr__(self, "xmin_mm", xmin)
+        object.__setattr__(self, "ymin_mm", ymin)
+        object.__setattr__(self, "res_mm", res)
 
     @property
     def ncells(self) -> int:
@@ -51,10 +78,12 @@ class Grid:
         return (1 << self.ncells) - 1
 
     def col_of(self, x: float) -> int:
-        return math.floor((x - self.xmin) / self.res)
+        """floor((x - xmin) / res) in IEEE 754 binary64 (round to nearest), subtraction first: every language with
+        doubles computes the same column (WIRE_FORMAT "Grid bitsets"); no tolerance term."""
+        return math.floor((float(x) - self.xmin) / self.res)
 
     def row_of(self, y: float) -> int:
-        return math.floor((y - self.ymin) / self.res)
+        return math.floor((float(y) - self.ymin) / self.res)
 
     def cell_index(self, x: float, y: float) -> int | None:
         """Index of the cell containing (x, y), or None outside the grid."""
@@ -65,9 +94,8 @@ class Grid:
 
     def cell_bounds(self, index: int) -> tuple[float, float, float, float]:
         row, col = divmod(index, self.ncols)
-        x0 = self.xmin + col * self.res
-        y0 = self.ymin + row * self.res
-        return (x0, y0, x0 + self.res, y0 + self.res)
+        x0, y0 = self.xmin_mm + col * self.res_mm, self.ymin_mm + row * self.res_mm
+        return (x0 / 1000, y0 / 1000, (x0 + self.res_mm) / 1000, (y0 + self.res_mm) / 1000)
 
     def cell_center(self, index: int) -> tuple[float, float]:
         x0, y0, x1, y1 = self.cell_bounds(index)

@@ -230,7 +230,7 @@ def run(scen: Scenario, out_dir: Path | None = None, progress=None, log_name: st
             claim = None
             replay_fault = _replaying(scen, name, t)
             if replay_fault is not None:
-                history = [c for c in sent.get(name, []) if c["t_ns"] < replay_fault["from_ms"] * MS]
+                history = [c for c in sent.get(name, []) if int(c["t_ns"]) < replay_fault["from_ms"] * MS]
                 if history:
                     k = replay_pos.get(name, 0) % len(history)
                     replay_pos[name] = k + 1

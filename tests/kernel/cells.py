@@ -22,8 +22,12 @@ def design7() -> CellConfig:
 
 def sealed_cam1_claim(**envelope) -> dict:
     """DESIGN §7's camera claim (cam1, epoch 0, seq 1, t 0, no coverage, no objects) with ``envelope``'s fields set
-    as given, then sealed with crc32: a claim that only the changed fields can get refused."""
+    as given, then sealed with crc32: a claim that only the changed fields can get refused. An int ``seq`` or
+    ``t_ns`` is written in its wire form, a decimal string; any other value is set as given."""
     claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
+    for key in ("seq", "t_ns"):
+        if type(envelope.get(key)) is int:
+            envelope[key] = str(envelope[key])
     claim.update(envelope)
     return wire.seal(claim, "crc32")
 

@@ -47,7 +47,8 @@ def test_a_fully_observed_empty_cell_accepts_a_rezero_of_its_count():
     """F2 / WIRE_FORMAT: re-zeroing is accepted while the cell is observed empty; a camera that sees the whole
     floor and no object is exactly that, so an unobserved patch must not be invented there."""
     cell = started(zones_cell(gate=True))
-    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now, 0, rezero=True), "hmac",
+    # sampled 1 ns after the gate's last claim: a source's sampling times strictly increase (C3)
+    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now + 1, 0, rezero=True), "hmac",
                        bytes.fromhex(GATE_KEY_HEX))
     verdict = cell.arb.submit(rezero, cell.now)
     assert verdict.accepted and verdict.reason == Reason.ACCEPTED, verdict
@@ -65,7 +66,8 @@ def test_a_rezero_is_refused_unless_the_cell_is_both_empty_and_fully_observed(sc
     else:
         cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(4.0, 0.0))   # in the warning zone
     cell.step()
-    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now, 0, rezero=True), "hmac",
+    # sampled 1 ns after the gate's last claim: a source's sampling times strictly increase (C3)
+    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now + 1, 0, rezero=True), "hmac",
                        bytes.fromhex(GATE_KEY_HEX))
     verdict = cell.arb.submit(rezero, cell.now)
     assert (verdict.accepted, verdict.reason) == (False, Reason.REZERO_REFUSED), verdict

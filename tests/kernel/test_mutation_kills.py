@@ -351,7 +351,9 @@ def test_a_tag_matches_its_trolley_iff_within_the_radius_the_design_states(insid
     cell.step()                                                     # the last tag reading (50 ms old) still fresh
     cell.now += 50 * MS
     cell.send_all()                                                 # the camera samples now; the tag 100 ms ago
-    tag_claim = wire.seal(wire.tags_claim("rtls", 0, 999, cell.now - round(age_s * 1e9),
+    # 1 ns younger than age_s: the last accepted reading was sampled exactly age_s ago, and a source's sampling
+    # times strictly increase (C3); 1 ns moves the radius by far less than the 0.02 m margin.
+    tag_claim = wire.seal(wire.tags_claim("rtls", 0, 999, cell.now - round(age_s * 1e9) + 1,
                                           [(TROLLEY_TAG, 3.9, 0.3 + gap, dispersion)]), "crc32")
     assert cell.arb.submit(tag_claim, cell.now).accepted
     d = cell.arb.decide(cell.now)

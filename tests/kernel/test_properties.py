@@ -97,9 +97,9 @@ def corrupted(claim: dict, how: str) -> dict:
     c = copy.deepcopy(claim)
     objects = c["body"]["objects"]
     if how == "seq":
-        c["seq"] += 1
+        c["seq"] = str(int(c["seq"]) + 1)        # 64-bit values travel as decimal strings
     elif how == "t_ns":
-        c["t_ns"] += 1
+        c["t_ns"] = str(int(c["t_ns"]) + 1)
     elif how == "x" and objects:
         objects[0]["footprint"][0][0] -= 2.0
     elif how == "class" and objects:
@@ -132,7 +132,7 @@ def play(trace: list[Step], claims: list[dict | None], drop_corrupted: bool = Fa
             verdict = arb.submit(copy.deepcopy(claim), now)
             o.submitted = True
             if verdict.accepted:
-                o.accepted_t_eff = min(claim["t_ns"], now)
+                o.accepted_t_eff = min(int(claim["t_ns"]), now)
         if s.button is not None:
             arb.set_reset_input(s.button, now)
             o.button = s.button

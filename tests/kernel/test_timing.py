@@ -402,7 +402,7 @@ def test_after_a_clock_fault_reset_is_refused_until_now_passes_the_largest_now_s
     fault = cell.arb.decide((high - 30) * MS)
     assert fault.state == Severity.INTERLOCK
     cell.at(high)                                             # equal to the largest now seen: not past it
-    cell.see()
+    # (no new claim: the one sampled at `high` is still the newest, and a second one of that instant is refused)
     cell.press(True)
     d = cell.decide()
     assert d.state == Severity.INTERLOCK and "RESET_REFUSED" in d.reason_names()

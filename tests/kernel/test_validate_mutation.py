@@ -31,7 +31,7 @@ def names_field(detail: str, path: str) -> bool:
     ({"adapter": "a"}, None),
     ({"adapter": "a" * 64}, None),                      # ids and names: 1..64 characters
     ({"frame": 0}, None),
-    ({"frame": MAX_SEQ}, None),                          # a frame counter as wide as seq
+    ({"frame": 2**53 - 1}, None),                        # a frame counter: any integer JSON keeps exactly
     ({"processing_ns": 0}, 0),
     ({"processing_ns": HOUR_NS}, HOUR_NS),               # at most an hour per frame
     ({"processing_ns": 12_000_000, "adapter": "depth_change", "frame": 42}, 12_000_000),
@@ -45,7 +45,7 @@ def test_meta_at_its_bounds_is_accepted_and_the_processing_time_kept(meta, proce
 @pytest.mark.parametrize("meta,reason,path", [
     ({"adapter": "a" * 65}, Reason.BOUNDS, "meta.adapter"),
     ({"adapter": 7}, Reason.SCHEMA, "meta.adapter"),
-    ({"frame": MAX_SEQ + 1}, Reason.BOUNDS, "meta.frame"),
+    ({"frame": 2**53}, Reason.BOUNDS, "meta.frame"),
     ({"frame": "42"}, Reason.SCHEMA, "meta.frame"),
     ({"frame": True}, Reason.SCHEMA, "meta.frame"),
     ({"processing_ns": HOUR_NS + 1}, Reason.BOUNDS, "meta.processing_ns"),
@@ -55,7 +55,11 @@ def test_meta_at_its_bounds_is_accepted_and_the_processing_time_kept(meta, proce
     ({"processing_ns": 1, "adapter": ""}, Reason.BOUNDS, "meta.adapter"),
 ])
 def test_meta_out_of_its_bounds_is_refused_naming_the_field(meta, reason, path):
-    v = Arbiter(design7()).submit(sealed_cam1_claim(meta=meta), 0)
+    try:
+        claim = sealed_cam1_claim(meta=meta)
+    except ValueError:   # no canonical form (an integer beyond 2^53): sent with a well-formed crc32 value
+        claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", [], meta), crc32="00000000")
+    v = Arbiter(design7()).submit(claim, 0)
     assert not v.accepted and v.reason == reason, v
     assert names_field(v.detail, path), v.detail
 
@@ -122,14 +126,15 @@ def test_a_number_that_is_not_finite_is_out_of_bounds_naming_the_field(value, fi
         entry["dispersion"] = value
     raw = wire.envelope("tags", "tag1", 0, 1, 0, {"tags": [entry]})
     v = Arbiter(unauthenticated_tags_cell()).submit(raw, 0)
-    assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
-    assert names_field(v.detail, path) and "finite" in v.detail, v.detail
+    # C4: the bounded walk meets the value first; NaN and Infinity are not JSON, whatever the integrity mode.
+    assert (v.accepted, v.reason) == (False, Reason.SCHEMA), v
+    assert names_field(v.detail, path) and "NaN and Infinity" in v.detail, v.detail
 
 
 @pytest.mark.parametrize("field,value,reason", [
-    ("seq", "7", Reason.SCHEMA), ("seq", -1, Reason.BOUNDS),
+    ("seq", 7, Reason.SCHEMA), ("seq", "-1", Reason.BOUNDS), ("seq", "07", Reason.SCHEMA),
     ("epoch", 1.0, Reason.SCHEMA), ("epoch", 2**31, Reason.BOUNDS),
-    ("t_ns", None, Reason.SCHEMA), ("t_ns", 2**63, Reason.BOUNDS),
+    ("t_ns", None, Reason.SCHEMA), ("t_ns", str(2**63), Reason.BOUNDS), ("t_ns", 5, Reason.SCHEMA),
 ])
 def test_an_envelope_integer_is_refused_naming_the_field(field, value, reason):
     claim = wire.objects_claim("cam1", 0, 1, 0, "0", [])
@@ -176,7 +181,7 @@ def test_a_body_that_is_not_an_object_is_refused_naming_the_body(body):
     (sealed_cam1_claim(version=2), Reason.VERSION, f"version must be {wire.VERSION}"),
     (sealed_cam1_claim(source="cam9"), Reason.UNKNOWN_SOURCE, "source 'cam9' is not configured"),
     (sealed_cam1_claim(source="c" * 80), Reason.UNKNOWN_SOURCE, f"source {'c' * 64!r} is not configured"),
-    (sealed_cam1_claim(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source \"['cam1']\" is not configured"),
+    (sealed_cam1_claim(source=["cam1"]), Reason.UNKNOWN_SOURCE, "source of type list is not configured"),
     (wire.objects_claim("cam1", 0, 1, 0, "0", []), Reason.INTEGRITY_MISSING,
      "source cam1 is configured 'crc32'; claim carries none"),
     (dict(sealed_cam1_claim(), hmac="00"), Reason.INTEGRITY_MISSING,
@@ -207,7 +212,8 @@ def test_integrity_mismatches_and_non_canonical_claims_are_refused_saying_so():
     gate = wire.seal(wire.people_count_claim("gate", 0, 1, 0, 0), "hmac", bytes.fromhex(GATE_KEY_HEX))
     gate["hmac"] = "0" * 64
     v = Arbiter(zones_cell(gate=True)).submit(gate, 0)
-    assert (v.reason, v.detail) == (Reason.HMAC_MISMATCH, "hmac does not match the claim of gate"), v
+    assert v.reason == Reason.HMAC_MISMATCH, v
+    assert v.detail.startswith("hmac does not match the claim of gate (key sha256:"), v
     nan = dict(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [(0, 0), (1, 0), (1, 1)])]),
                crc32="00000000")
     nan["body"]["objects"][0]["radius"] = math.nan
@@ -340,14 +346,15 @@ def _agv_claim(**body_changes) -> dict:
 
 DETAILS = [
     # integers (_int): type, then range with the value
-    (lambda: sealed_cam1_claim(seq="7"), design7, Reason.SCHEMA, "seq must be an integer"),
+    (lambda: sealed_cam1_claim(seq=7.0), design7, Reason.SCHEMA, "seq must be a decimal string"),
     (lambda: sealed_cam1_claim(seq=-1), design7, Reason.BOUNDS, f"seq = -1 outside 0..{MAX_SEQ}"),
-    (lambda: sealed_cam1_claim(meta={"frame": -1}), design7, Reason.BOUNDS, f"meta.frame = -1 outside 0..{MAX_SEQ}"),
+    (lambda: sealed_cam1_claim(meta={"frame": -1}), design7, Reason.BOUNDS,
+     f"meta.frame = -1 outside 0..{2**53 - 1}"),
     # numbers (_num): type, finiteness, range
     (lambda: _objects_claim({"radius": "big"}), design7, Reason.SCHEMA, "body.objects[0].radius must be a number"),
     (lambda: _objects_claim({"radius": 5.5}), design7, Reason.BOUNDS, "body.objects[0].radius = 5.5 outside 0.0..5.0"),
-    (lambda: _tags_claim(_tag(dispersion=math.inf)), unauthenticated_tags_cell, Reason.BOUNDS,
-     "body.tags[0].dispersion must be finite"),
+    (lambda: _tags_claim(_tag(dispersion=math.inf)), unauthenticated_tags_cell, Reason.SCHEMA,
+     "claim is not canonical JSON: body.tags[0].dispersion: NaN and Infinity are not JSON numbers"),
     (lambda: _tags_claim(_tag(dispersion=0.0)), unauthenticated_tags_cell, Reason.BOUNDS,
      "body.tags[0].dispersion = 0.0 outside 1e-06..10.0"),
     # text, booleans, lists, points

@@ -215,8 +215,8 @@ def flipped(claim: dict, path: tuple, value) -> dict:
 
 # --- corruption (C3) --------------------------------------------------------------------------------------------
 CORRUPTIONS = {
-    "seq": (("seq",), lambda v: v + 1),
-    "t_ns": (("t_ns",), lambda v: v - 1),
+    "seq": (("seq",), lambda v: str(int(v) + 1)),       # 64-bit values travel as decimal strings
+    "t_ns": (("t_ns",), lambda v: str(int(v) - 1)),
     "epoch": (("epoch",), lambda v: v + 1),
     "coverage": (("body", "coverage"), lambda v: "0"),
     "object_x": (("body", "objects", 0, "footprint", 0, 0), lambda v: v + 0.25),
@@ -583,8 +583,10 @@ def test_bitsets_must_be_lowercase_hex_inside_the_grid(twin):
         body["coverage"] = coverage
         twin.reject_then_follow(cam.claim(twin.now, body), Reason.BOUNDS, 1)
     body = cam.clear_body()
-    body["coverage"] = twin.cfg.grid.full_mask             # an int, not the wire form
+    body["coverage"] = 5                                   # an int, not the wire form
     twin.reject_then_follow(cam.claim(twin.now, body), Reason.SCHEMA, 1)
+    body["coverage"] = twin.cfg.grid.full_mask             # and one beyond 2^53: refused before it is converted (C4)
+    twin.reject_then_follow(dict(cam.raw(twin.now, body), crc32="00000000"), Reason.BOUNDS, 1)
 
 
 def test_a_coverage_that_drops_one_bit_beyond_the_grid_is_refused():

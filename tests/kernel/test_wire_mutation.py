@@ -74,11 +74,11 @@ def test_a_builder_without_meta_sends_no_meta_field(kind, build, cell):
 
 
 # --- the bytes an integrity value covers (WIRE_FORMAT "Integrity"), written out by hand from the documented rule ---
-# sorted keys, no spaces, non-ASCII escaped, the claim without its crc32 / hmac field. Adapters in other languages
-# must produce exactly these bytes, so they are pinned as a literal, not recomputed.
-DOC_CLAIM_BYTES = (b'{"body":{"count":2,"rezero":false},"epoch":0,"kind":"people_count",'
-                   b'"meta":{"adapter":"porte-\\u00e9","frame":3},"schema":"safeconfirm.claim","seq":7,'
-                   b'"source":"gate","t_ns":1500,"version":1}')
+# RFC 8785: sorted keys, no spaces, non-ASCII as raw UTF-8, seq and t_ns as decimal strings, the claim without its
+# crc32 / hmac field. Adapters in other languages must produce exactly these bytes, so they are pinned as a literal.
+DOC_CLAIM_BYTES = ('{"body":{"count":2,"rezero":false},"epoch":0,"kind":"people_count",'
+                   '"meta":{"adapter":"porte-\u00e9","frame":3},"schema":"safeconfirm.claim","seq":"7",'
+                   '"source":"gate","t_ns":"1500","version":1}').encode("utf-8")
 
 
 def doc_claim() -> dict:
@@ -86,8 +86,9 @@ def doc_claim() -> dict:
 
 
 def test_the_canonical_bytes_are_the_documented_json():
-    """Keys sorted at every level, separators without spaces, ASCII only; an integrity field already present
-    is not part of them."""
+    """Keys sorted at every level, separators without spaces, UTF-8 (the é is the two bytes c3 a9); an integrity
+    field already present is not part of them."""
+    assert b"porte-\xc3\xa9" in DOC_CLAIM_BYTES
     claim = doc_claim()
     assert wire.canonical_bytes(claim) == DOC_CLAIM_BYTES
     assert wire.canonical_bytes(dict(claim, crc32="0badf00d", hmac="00")) == DOC_CLAIM_BYTES

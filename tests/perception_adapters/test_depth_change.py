@@ -295,7 +295,7 @@ def test_claims_pass_the_kernels_validation(cam, rng):
         claim = wire.seal(snap.claim, "crc32")
         checked = check_claim(claim, t + 20_000_000, cfg, None)
         assert not isinstance(checked, Rejection), checked
-        assert claim["meta"]["processing_ns"] > 0 and claim["t_ns"] == t
+        assert claim["meta"]["processing_ns"] > 0 and claim["t_ns"] == str(t)
         t += 100_000_000
     assert ad.seq == 3
 

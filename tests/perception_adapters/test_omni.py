@@ -201,7 +201,7 @@ def test_a_missing_camera_reduces_cameras_not_safety_and_no_camera_means_no_cove
     assert all(covered_by_some_footprint(claim, x, y) for x, y in disc_samples(person))
     blind = ad.snapshot({"omni-0": None, "omni-1": None, "omni-2": None}, t_ns=2)
     assert blind["body"]["coverage"] == "0" and blind["body"]["objects"] == []
-    assert blind["seq"] > claim["seq"]
+    assert int(blind["seq"]) > int(claim["seq"])
 
 
 def test_a_blind_sector_is_never_cleared():
@@ -239,7 +239,7 @@ def test_bad_configuration_and_bad_frames_are_refused():
 def test_claim_is_a_wire_format_objects_claim():
     claim = adapter([0, 1]).snapshot(frames_of([0, 1], [Cylinder(4.0, 3.0)], seed=10), t_ns=123)
     assert (claim["schema"], claim["version"], claim["kind"], claim["t_ns"]) == ("safeconfirm.claim", 1,
-                                                                                   "objects", 123)
+                                                                                   "objects", "123")
     assert isinstance(claim["meta"]["processing_ns"], int) and claim["meta"]["processing_ns"] > 0
     for obj in claim["body"]["objects"]:
         assert obj["class"] == "unknown" and obj["human_evidence"] is False

@@ -92,7 +92,7 @@ def test_rezero_clears_the_error_and_the_anomalies_and_asks_the_kernel():
     claim = g.rezero_claim(t_ns=50_000)
     assert claim["body"] == {"count": 0, "rezero": True} and "hmac" in claim
     assert g.count() == 0 and g.anomalies == () and g.error is None
-    assert g.claim(t_ns=60_000)["seq"] == claim["seq"] + 1
+    assert int(g.claim(t_ns=60_000)["seq"]) == int(claim["seq"]) + 1
 
 
 def test_bad_input_is_refused():

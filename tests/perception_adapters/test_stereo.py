@@ -203,7 +203,7 @@ def test_claim_follows_the_wire_format(person_frame):
     _, result = person_frame
     claim = result.claim
     json.dumps(claim, allow_nan=False)
-    assert claim["kind"] == "objects" and claim["source"] == "stereo-1" and claim["seq"] == 1
+    assert claim["kind"] == "objects" and claim["source"] == "stereo-1" and claim["seq"] == "1"
     assert isinstance(claim["meta"]["processing_ns"], int) and claim["meta"]["processing_ns"] > 0
     coverage = GRID.parse_mask(claim["body"]["coverage"])
     for entry in claim["body"]["objects"]:

@@ -60,11 +60,14 @@ class ArbiterMachine(RuleBasedStateMachine):
         verdict = self.arb.submit(raw, self.now)
         self.called = self.now
         if verdict.accepted:
-            self.seq = raw["seq"]
+            self.seq = int(raw["seq"])                     # 64-bit values travel as decimal strings
             self.twin.submit(raw, self.now)
-            self.newest_t_eff = min(raw["t_ns"], self.now)
+            self.newest_t_eff = min(int(raw["t_ns"]), self.now)
+            self.newest_t = int(raw["t_ns"])
         else:
-            assert corrupt is not None or raw["t_ns"] < (self.newest_t_eff or -1) or lag >= TTL, verdict
+            # C3: a sampling time not after the newest accepted one is refused (resequencing), as is a stale one
+            not_newer = "t_ns" in raw and int(raw["t_ns"]) <= getattr(self, "newest_t", -(2**63))
+            assert corrupt is not None or not_newer or lag >= TTL, verdict
             self.twin.set_reset_input(self.level, self.now)   # the same clock touch, nothing else
 
     @rule(pressed=st.booleans())
