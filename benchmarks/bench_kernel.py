@@ -8,10 +8,12 @@ ISO 13855's K = 1600 mm/s (1.6 mm per ms of response time).
 The submit part (C4, bounded work) times ``submit`` on a fixed set of hostile claims (oversized lists, 1 MB
 strings, deep nesting, huge integers, ...) sent to sources with each integrity mode (hmac: keyed; crc32 and none:
 no key), beside a valid claim of the configured maximum size (``[limits] max_claim_bytes``). It prints median and
-p99 per case and the worst p99 over the hostile set. ``--submit`` runs only this part.
+p99 per case (wall clock, and thread CPU time: the work itself, without the preemptions of a shared machine) and
+the worst p99 over the hostile set. ``--submit`` runs only this part, ``--repeats N`` sets the repeats per case.
 """
 from __future__ import annotations
 
+import gc
 import statistics
 import sys
 import time
@@ -111,7 +113,8 @@ def run(text: str, n_objects: int, blockade: bool) -> list[float]:
             arb.submit(wire.seal(wire.objects_claim(src, 0, seqs[src], t, cover, objs), "crc32"), t)
         if blockade:
             seqs["agv"] += 1
-            arb.submit(wire.seal(wire.machine_state_claim("agv", 0, seqs["agv"], t, 3.0, 3.0, 0.0, (0.5, 0.0)), "crc32"), t)
+            claim = wire.machine_state_claim("agv", 0, seqs["agv"], t, 3.0, 3.0, 0.0, (0.5, 0.0))
+            arb.submit(wire.seal(claim, "crc32"), t)
         if cycle == 2:
             arb.set_reset_input(True, t)
         start = time.perf_counter_ns()
@@ -138,7 +141,7 @@ def main() -> None:
 
 
 # --- submit() on hostile input (C4) ----------------------------------------------------------------------------
-SUBMIT_REPEATS = 25
+SUBMIT_REPEATS = 100
 NOW = 10**12
 HOSTILE_KEY = "5c" * 16
 
@@ -245,58 +248,80 @@ def _seal_or_forge(claim: dict, mode: str) -> dict:
         return dict(claim, **{mode: "0" * (8 if mode == "crc32" else 64)})
 
 
-def largest_valid_claim(cfg, source: str, seq: int, mode: str) -> dict:
+def largest_valid_claim(cfg, source: str, seq: int, mode: str, _count: dict = {}) -> dict:
     """A valid objects claim as close to max_claim_bytes as max_objects and max_points allow."""
     lim = cfg.limits
-    objects = []
-    for i in range(lim.max_objects):
-        objects.append(wire.object_entry(f"o{i}", _square(i, lim.max_points), radius=0.05))
-        claim = wire.objects_claim(source, 0, seq, NOW, "0", objects)
-        if len(wire.canonical_bytes(claim)) > lim.max_claim_bytes - 200:
-            objects.pop()
-            break
-    claim = wire.objects_claim(source, 0, seq, NOW, "0", objects)
-    return wire.seal(claim, mode, bytes.fromhex(HOSTILE_KEY))
+
+    def build(n: int) -> dict:
+        objects = [wire.object_entry(f"o{i}", _square(i, lim.max_points), radius=0.05) for i in range(n)]
+        return wire.objects_claim(source, 0, seq, NOW, "0", objects)
+
+    if source not in _count:
+        one = len(wire.canonical_bytes(build(1))) - len(wire.canonical_bytes(build(0)))
+        n = min(lim.max_objects, (lim.max_claim_bytes - 200) // one)
+        while n > 0 and len(wire.canonical_bytes(build(n))) > lim.max_claim_bytes - 64:
+            n -= 1
+        _count[source] = n
+    return wire.seal(build(_count[source]), mode, bytes.fromhex(HOSTILE_KEY))
 
 
-def _time_submit(arb, claim) -> tuple[float, object]:
-    start = time.perf_counter_ns()
+def _time_submit(arb, claim) -> tuple[float, float, object]:
+    """(wall ms, thread CPU ms, verdict): CPU time is the work itself, without the shared machine's preemptions."""
+    wall, cpu = time.perf_counter_ns(), time.thread_time_ns()
     verdict = arb.submit(claim, NOW)
-    return (time.perf_counter_ns() - start) / 1e6, verdict
+    return (time.perf_counter_ns() - wall) / 1e6, (time.thread_time_ns() - cpu) / 1e6, verdict
+
+
+def _repeats() -> int:
+    args = sys.argv[1:]
+    return int(args[args.index("--repeats") + 1]) if "--repeats" in args else SUBMIT_REPEATS
 
 
 def submit_main() -> None:
     cfg = CellConfig.from_toml(SUBMIT_CELL)
-    print(f"submit() on hostile claims, {SUBMIT_REPEATS} repeats per case and source (median / p99 ms)")
-    print(f"{'case':<26} " + " ".join(f"{m + ' med':>10} {m + ' p99':>10}" for _, m in MODES) + "  reason")
-    worst = (0.0, "")
-    for name in hostile_cases("cam_h"):
+    repeats = _repeats()
+    cases = {source: {name: _seal_or_forge(c, mode) for name, c in hostile_cases(source).items()}
+             for source, mode in MODES}
+    print(f"submit() on hostile claims, {repeats} repeats per case and source: wall-clock median / p99 and thread "
+          f"CPU p99 (ms)")
+    print(f"{'case':<26} " + " ".join(f"{m + ' wall':>17} {'cpu':>7}" for _, m in MODES) + "  reason")
+    worst_wall, worst_cpu, walls = (0.0, ""), (0.0, ""), []
+    for name in cases["cam_h"]:
         cells, reasons = [], set()
         for source, mode in MODES:
-            claim = _seal_or_forge(hostile_cases(source)[name], mode)
+            claim = cases[source][name]
             arb = Arbiter(cfg)
-            samples = []
-            for _ in range(SUBMIT_REPEATS):
-                ms, verdict = _time_submit(arb, claim)
-                samples.append(ms)
+            gc.collect()
+            wall, cpu = [], []
+            for _ in range(repeats):
+                w, c, verdict = _time_submit(arb, claim)
+                wall.append(w)
+                cpu.append(c)
                 reasons.add("accepted" if verdict.accepted else verdict.reason.name)
-            p50, p99 = statistics.median(samples), percentile(samples, 0.99)
-            worst = max(worst, (p99, f"{name} ({mode})"))
-            cells.append(f"{p50:>10.3f} {p99:>10.3f}")
+            walls += wall
+            p99, cpu99 = percentile(wall, 0.99), percentile(cpu, 0.99)
+            worst_wall = max(worst_wall, (p99, f"{name} ({mode})"))
+            worst_cpu = max(worst_cpu, (cpu99, f"{name} ({mode})"))
+            cells.append(f"{statistics.median(wall):>8.3f} {p99:>8.3f} {cpu99:>7.3f}")
         print(f"{name:<26} " + " ".join(cells) + "  " + ",".join(sorted(reasons)))
-    print(f"worst hostile p99: {worst[0]:.3f} ms ({worst[1]})")
+    print(f"worst hostile p99: wall {worst_wall[0]:.3f} ms ({worst_wall[1]}), thread CPU {worst_cpu[0]:.3f} ms "
+          f"({worst_cpu[1]}); over all {len(walls)} hostile submits: median {statistics.median(walls):.3f} ms, "
+          f"p99 {percentile(walls, 0.99):.3f} ms")
+    del cases
+    gc.collect()
     for source, mode in MODES:
         arb = Arbiter(cfg)
-        samples, sizes, reasons = [], set(), set()
-        for seq in range(1, SUBMIT_REPEATS + 1):
+        wall, cpu, sizes, reasons = [], [], set(), set()
+        for seq in range(1, min(repeats, 25) + 1):
             claim = largest_valid_claim(cfg, source, seq, mode)
             sizes.add(len(wire.canonical_bytes(claim)))
-            ms, verdict = _time_submit(arb, claim)
-            samples.append(ms)
+            w, c, verdict = _time_submit(arb, claim)
+            wall.append(w)
+            cpu.append(c)
             reasons.add("accepted" if verdict.accepted else verdict.reason.name)
         print(f"valid claim of {max(sizes)} canonical bytes (max_claim_bytes {cfg.limits.max_claim_bytes}), {mode}: "
-              f"median {statistics.median(samples):.3f} ms, p99 {percentile(samples, 0.99):.3f} ms "
-              f"({','.join(sorted(reasons))})")
+              f"wall median {statistics.median(wall):.3f} ms, p99 {percentile(wall, 0.99):.3f} ms, thread CPU "
+              f"median {statistics.median(cpu):.3f} ms ({','.join(sorted(reasons))})")
 
 
 if __name__ == "__main__":

@@ -100,7 +100,8 @@ def _check(raw: Any, now: int, cfg: CellConfig, memory: SequenceMemory | None) -
         raise _Reject(Reason.VERSION, f"version must be {wire.VERSION}")
     source = cfg.source(raw.get("source")) if isinstance(raw.get("source"), str) else None
     if source is None:
-        named = repr(raw["source"][:64]) if isinstance(raw.get("source"), str) else f"of type {_type(raw.get('source'))}"
+        given = raw.get("source")
+        named = repr(given[:64]) if isinstance(given, str) else f"of type {_type(given)}"
         raise _Reject(Reason.UNKNOWN_SOURCE, f"source {named} is not configured")
     _check_integrity(raw, source, canonical)
     unknown = set(raw) - ENVELOPE_KEYS - set(wire.INTEGRITY_FIELDS)
@@ -181,8 +182,8 @@ def _check_sequence(epoch: int, seq: int, t_ns: int, memory: SequenceMemory | No
             raise _Reject(Reason.SEQ_OUT_OF_ORDER, f"seq {seq} after seq {memory.seq}")
     # epoch > memory.epoch re-bases the sequence (logged by the arbiter), never the clock.
     if t_ns <= memory.t_ns:
-        raise _Reject(Reason.TIME_BACKWARDS, f"seq {seq} sampled at t_ns {t_ns}, not after the newest accepted claim of this "
-                      f"source (epoch {memory.epoch}, seq {memory.seq}) at t_ns {memory.t_ns}")
+        raise _Reject(Reason.TIME_BACKWARDS, f"seq {seq} sampled at t_ns {t_ns}, not after the newest accepted claim "
+                      f"of this source (epoch {memory.epoch}, seq {memory.seq}) at t_ns {memory.t_ns}")
 
 
 # --- field readers --------------------------------------------------------------------------------------------

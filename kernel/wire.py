@@ -68,67 +68,80 @@ def canonical_bytes(claim: Mapping[str, Any], bounds: WireBounds = PRODUCER_BOUN
     if not isinstance(claim, dict):
         raise WireError("a claim must be a JSON object", bounds=False)
     body = {k: v for k, v in claim.items() if k not in INTEGRITY_FIELDS}
-    writer = _CanonicalWriter(bounds)
-    writer.value(body, 1)
-    return b"".join(writer.parts)
+    return _CanonicalWriter(bounds).value(body, 1).encode("utf-8")
 
 
 class _CanonicalWriter:
-    """RFC 8785 serialisation with a bound checked at every node, before the node is converted (C4)."""
+    """RFC 8785 serialisation with a bound checked at every node, before the node is converted (C4).
+
+    ``size`` counts the UTF-8 bytes written so far (each scalar, bracket and separator once), so the walk stops
+    within one node of ``max_bytes``; a container is checked for its length and depth before any child is visited.
+    """
 
     def __init__(self, bounds: WireBounds):
-        self.bounds, self.parts, self.size = bounds, [], 0
+        self.bounds, self.size = bounds, 0
 
-    def emit(self, data: bytes) -> None:
-        self.size += len(data)
+    def grow(self, n: int) -> None:
+        self.size += n
         if self.size > self.bounds.max_bytes:
             raise WireError(f"canonical form longer than {self.bounds.max_bytes} bytes", bounds=True)
-        self.parts.append(data)
 
-    def value(self, v: Any, depth: int) -> None:
-        if v is None:
-            self.emit(b"null")
+    def value(self, v: Any, depth: int) -> str:
+        kind = type(v)
+        if kind is float:
+            text = number_text(v)
+        elif kind is str:
+            text = self.string(v)
+        elif kind is list:
+            return self.array(v, depth)
+        elif kind is dict:
+            return self.object(v, depth)
+        elif v is None:
+            text = "null"
         elif v is True or v is False:
-            self.emit(b"true" if v else b"false")
-        elif isinstance(v, str):
-            self.string(v)
+            text = "true" if v else "false"
         elif isinstance(v, int):
             # Compared, never converted: a 5,000-digit integer costs one comparison (C4).
             if not -MAX_SAFE_INTEGER <= v <= MAX_SAFE_INTEGER:
                 raise WireError("integer beyond +-(2^53 - 1); 64-bit values travel as decimal strings", bounds=True)
-            self.emit(str(int(v)).encode())
+            text = str(int(v))
         elif isinstance(v, float):
-            self.emit(number_text(float(v)).encode())
-        elif isinstance(v, list):
-            self.array(v, depth)
-        elif isinstance(v, dict):
-            self.object(v, depth)
-        else:
+            text = number_text(float(v))
+        elif isinstance(v, str):
+            text = self.string(str(v))
+        else:   # tuples, sets, bytes, list and dict subclasses, objects: not what a JSON parser produces
             raise WireError(f"a {type(v).__name__} is not a JSON value", bounds=False)
+        if kind is not str:
+            self.grow(len(text))
+        return text
 
-    def string(self, s: str) -> None:
+    def string(self, s: str) -> str:
         if len(s) > self.bounds.max_string:
             raise WireError(f"string of {len(s)} characters, more than {self.bounds.max_string}", bounds=True)
-        try:
-            self.emit(_json_string(str(s)).encode("utf-8"))
-        except UnicodeEncodeError:
-            raise WireError("string is not valid Unicode (a lone surrogate)", bounds=False) from None
+        text = _json_string(s)
+        if text.isascii():
+            self.grow(len(text))
+        else:
+            try:
+                self.grow(len(text.encode("utf-8")))
+            except UnicodeEncodeError:
+                raise WireError("string is not valid Unicode (a lone surrogate)", bounds=False) from None
+        return text
 
-    def array(self, items: list, depth: int) -> None:
+    def array(self, items: list, depth: int) -> str:
         self.nest(depth)
         if len(items) > self.bounds.max_list:
             raise WireError(f"list of {len(items)} entries, more than {self.bounds.max_list}", bounds=True)
-        self.emit(b"[")
+        self.grow(2 + max(len(items) - 1, 0))               # brackets and commas
+        parts = []
         for i, item in enumerate(items):
-            if i:
-                self.emit(b",")
             try:
-                self.value(item, depth + 1)
+                parts.append(self.value(item, depth + 1))
             except WireError as exc:
                 raise exc.at(f"[{i}]") from None
-        self.emit(b"]")
+        return "[" + ",".join(parts) + "]"
 
-    def object(self, members: dict, depth: int) -> None:
+    def object(self, members: dict, depth: int) -> str:
         self.nest(depth)
         if len(members) > self.bounds.max_keys:
             raise WireError(f"object of {len(members)} fields, more than {self.bounds.max_keys}", bounds=True)
@@ -137,18 +150,16 @@ class _CanonicalWriter:
                 raise WireError(f"a field name must be a string, not a {type(key).__name__}", bounds=False)
             if not (0 < len(key) <= MAX_KEY_LENGTH and key.isascii()):
                 raise WireError(f"field names are 1..{MAX_KEY_LENGTH} ASCII characters", bounds=False)
-        self.emit(b"{")
+        self.grow(2 + 2 * len(members) - (1 if members else 0))   # braces, colons and commas
+        parts = []
         # RFC 8785 sorts by UTF-16 code units; for ASCII names that is the order of str comparison.
-        for i, key in enumerate(sorted(members)):
-            if i:
-                self.emit(b",")
-            self.string(key)
-            self.emit(b":")
+        for key in sorted(members):
+            name = self.string(key)
             try:
-                self.value(members[key], depth + 1)
+                parts.append(name + ":" + self.value(members[key], depth + 1))
             except WireError as exc:
                 raise exc.at(f".{key}") from None
-        self.emit(b"}")
+        return "{" + ",".join(parts) + "}"
 
     def nest(self, depth: int) -> None:
         if depth > self.bounds.max_depth:

@@ -98,7 +98,8 @@ def contract_grid_over_approximation(cx: float, cy: float, r: float, px: float, 
 
 
 def contract_claim_validation(seq: int, t_ms: int, now_ms: int) -> bool:
-    """C1, C3: an accepted claim is never from the future beyond the skew and never repeats a sequence number."""
+    """C1, C3: an accepted claim is never from the future beyond the skew, never repeats a sequence number, and is
+    sampled after the source's newest accepted claim (DESIGN §3 "Claims": sampling times strictly increase)."""
     assert 0 <= seq <= 100 and 0 <= t_ms <= 10_000 and 0 <= now_ms <= 10_000
     cfg = _design7()
     raw = wire.seal(wire.objects_claim("cam1", 0, seq, t_ms * 1_000_000, _COVER[0], []), "crc32")
@@ -107,6 +108,7 @@ def contract_claim_validation(seq: int, t_ms: int, now_ms: int) -> bool:
     accepted = not isinstance(result, Rejection)
     if accepted:
         assert seq > 50
+        assert t_ms * 1_000_000 > memory.t_ns
         assert t_ms * 1_000_000 <= now_ms * 1_000_000 + cfg.timing.skew_ns
         assert result.t_eff <= now_ms * 1_000_000
     return accepted
