@@ -9,7 +9,8 @@ The submit part (C4, bounded work) times ``submit`` on a fixed set of hostile cl
 strings, deep nesting, huge integers, ...) sent to sources with each integrity mode (hmac: keyed; crc32 and none:
 no key), beside a valid claim of the configured maximum size (``[limits] max_claim_bytes``). It prints median and
 p99 per case (wall clock, and thread CPU time: the work itself, without the preemptions of a shared machine) and
-the worst p99 over the hostile set. ``--submit`` runs only this part, ``--repeats N`` sets the repeats per case.
+the worst p99 over the hostile set. ``--submit`` runs only this part, ``--repeats N`` sets the repeats per case,
+``--valid-only`` times only the valid claims.
 """
 from __future__ import annotations
 
@@ -254,7 +255,7 @@ def largest_valid_claim(cfg, source: str, seq: int, mode: str, _count: dict = {}
 
     def build(n: int) -> dict:
         objects = [wire.object_entry(f"o{i}", _square(i, lim.max_points), radius=0.05) for i in range(n)]
-        return wire.objects_claim(source, 0, seq, NOW, "0", objects)
+        return wire.objects_claim(source, 0, seq, NOW - 50 * MS + seq, "0", objects)   # sampling times increase
 
     if source not in _count:
         one = len(wire.canonical_bytes(build(1))) - len(wire.canonical_bytes(build(0)))
@@ -280,6 +281,12 @@ def _repeats() -> int:
 def submit_main() -> None:
     cfg = CellConfig.from_toml(SUBMIT_CELL)
     repeats = _repeats()
+    if "--valid-only" not in sys.argv[1:]:
+        hostile_main(cfg, repeats)
+    valid_main(cfg, repeats)
+
+
+def hostile_main(cfg, repeats: int) -> None:
     cases = {source: {name: _seal_or_forge(c, mode) for name, c in hostile_cases(source).items()}
              for source, mode in MODES}
     print(f"submit() on hostile claims, {repeats} repeats per case and source: wall-clock median / p99 and thread "
@@ -307,7 +314,9 @@ def submit_main() -> None:
     print(f"worst hostile p99: wall {worst_wall[0]:.3f} ms ({worst_wall[1]}), thread CPU {worst_cpu[0]:.3f} ms "
           f"({worst_cpu[1]}); over all {len(walls)} hostile submits: median {statistics.median(walls):.3f} ms, "
           f"p99 {percentile(walls, 0.99):.3f} ms")
-    del cases
+
+
+def valid_main(cfg, repeats: int) -> None:
     gc.collect()
     for source, mode in MODES:
         arb = Arbiter(cfg)

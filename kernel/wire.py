@@ -132,6 +132,10 @@ class _CanonicalWriter:
         self.nest(depth)
         if len(items) > self.bounds.max_list:
             raise WireError(f"list of {len(items)} entries, more than {self.bounds.max_list}", bounds=True)
+        if len(items) == 2 and type(items[0]) is float and type(items[1]) is float:   # a point: the common case
+            text = "[" + number_text(items[0]) + "," + number_text(items[1]) + "]"
+            self.grow(len(text))
+            return text
         self.grow(2 + max(len(items) - 1, 0))               # brackets and commas
         parts = []
         for i, item in enumerate(items):
@@ -172,13 +176,13 @@ def number_text(x: float) -> str:
     Python's repr gives the same shortest digits; only the layout differs: ECMAScript writes integral values without
     ".0" and uses an exponent only outside 1e-7 < |x| < 1e21.
     """
+    text = repr(x)
+    if "e" not in text and "n" not in text:          # 1e-4 <= |x| < 1e16 or 0 ("inf", "nan" hold an n)
+        if text.endswith(".0"):                       # the layouts agree but for ".0"
+            return "0" if text == "-0.0" else text[:-2]
+        return text
     if not math.isfinite(x):
         raise WireError("NaN and Infinity are not JSON numbers", bounds=False)
-    if x == 0:
-        return "0"                                   # -0 too
-    text = repr(x)
-    if "e" not in text:                              # 1e-4 <= |x| < 1e16: the layouts agree but for ".0"
-        return text[:-2] if text.endswith(".0") else text
     sign, text = ("-", text[1:]) if text[0] == "-" else ("", text)
     mantissa, exponent = text.split("e")
     digits = mantissa.replace(".", "")
