@@ -133,9 +133,13 @@ class _CanonicalWriter:
         if len(items) > self.bounds.max_list:
             raise WireError(f"list of {len(items)} entries, more than {self.bounds.max_list}", bounds=True)
         if len(items) == 2 and type(items[0]) is float and type(items[1]) is float:   # a point: the common case
-            text = "[" + number_text(items[0]) + "," + number_text(items[1]) + "]"
-            self.grow(len(text))
-            return text
+            try:
+                text = "[" + number_text(items[0]) + "," + number_text(items[1]) + "]"
+            except WireError:
+                pass      # NaN or Infinity: the general path below names the entry
+            else:
+                self.grow(len(text))
+                return text
         self.grow(2 + max(len(items) - 1, 0))               # brackets and commas
         parts = []
         for i, item in enumerate(items):
