@@ -142,7 +142,18 @@ class _CanonicalWriter:
                 return text
         self.grow(2 + max(len(items) - 1, 0))               # brackets and commas
         parts = []
+        inner = depth + 1 <= self.bounds.max_depth
         for i, item in enumerate(items):
+            if inner and type(item) is list and len(item) == 2 and type(item[0]) is float \
+                    and type(item[1]) is float:              # a footprint's point, inline (the bulk of a claim)
+                try:
+                    text = "[" + number_text(item[0]) + "," + number_text(item[1]) + "]"
+                except WireError:
+                    pass      # NaN or Infinity: the general path names the entry
+                else:
+                    self.grow(len(text))
+                    parts.append(text)
+                    continue
             try:
                 parts.append(self.value(item, depth + 1))
             except WireError as exc:
