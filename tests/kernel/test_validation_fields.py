@@ -14,7 +14,7 @@ from kernel.claims import Claim
 from kernel.validate import NONHOLONOMIC_ANGLE_TOL_RAD, check_claim
 from models.geometry import Shape
 from tests.kernel.cells import design7
-from tests.kernel.seed_cells import blockade_cell, blockade_text
+from tests.kernel.seed_cells import AGV_KEY, blockade_cell, blockade_text
 
 SQUARE = [(1.0, 1.0), (1.6, 1.0), (1.6, 1.6), (1.0, 1.6)]
 
@@ -83,7 +83,7 @@ HOLONOMIC = blockade_text().replace("warning_time_ms = 2000", "warning_time_ms =
 
 
 def _machine(heading, velocity, yaw=0.0):
-    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, velocity, yaw), "crc32")
+    return wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, velocity, yaw), "hmac", AGV_KEY)
 
 
 def _at_angle(heading, offset, speed):
@@ -131,10 +131,10 @@ def test_the_yaw_rate_is_bounded_by_the_configured_machine(yaw, accepted):
 def test_the_old_speed_field_is_refused_and_the_new_ones_are_required():
     claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, (0.0, 0.0))
     claim["body"]["speed_mps"] = 0.0
-    v = _check(wire.seal(claim, "crc32"), blockade_cell())
+    v = _check(wire.seal(claim, "hmac", AGV_KEY), blockade_cell())
     assert (v.reason, v.detail) == (Reason.SCHEMA, "unknown field body.speed_mps"), v
     for field in ("velocity", "yaw_rate_rps"):
         claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, 0.0, (0.0, 0.0))
         del claim["body"][field]
-        v = _check(wire.seal(claim, "crc32"), blockade_cell())
+        v = _check(wire.seal(claim, "hmac", AGV_KEY), blockade_cell())
         assert (v.reason, v.detail) == (Reason.SCHEMA, f"missing field body.{field}"), v

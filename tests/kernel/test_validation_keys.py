@@ -12,8 +12,9 @@ from kernel import wire
 from tests.kernel.cells import MS, design7_text
 
 KEY = bytes.fromhex("9f8e7d6c5b4a39281706f5e4d3c2b1a0" * 2)
+_CAM1 = design7_text().split('[[sources]]\nid = "cam1"', 1)[1].split("\n\n", 1)[0]   # cam1's entry, as bundled
 CELL = CellConfig.from_toml(design7_text().replace(
-    '[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "crc32"',
+    '[[sources]]\nid = "cam1"' + _CAM1,
     f'[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "hmac"\nkey_hex = "{KEY.hex()}"'))
 
 

@@ -101,10 +101,11 @@ def test_the_time_rule_does_not_depend_on_the_integrity_mode():
     """The rule is in validation, after integrity: a claim sealed correctly by a keyed source is refused alike."""
     cfg = design7()
     key = bytes(range(16))
-    text = ('[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "crc32"',
-            f'[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "hmac"\nkey_hex = "{key.hex()}"')
     from kernel import CellConfig
     from tests.kernel.cells import design7_text
+    cam1 = design7_text().split('[[sources]]\nid = "cam1"', 1)[1].split("\n\n", 1)[0]   # as bundled
+    text = ('[[sources]]\nid = "cam1"' + cam1,
+            f'[[sources]]\nid = "cam1"\nrole = "depth"\nintegrity = "hmac"\nkey_hex = "{key.hex()}"')
     cfg = CellConfig.from_toml(design7_text().replace(*text))
     camera = FakeCamera(mode="hmac", key=key, cfg=cfg)
     arb, now = started_arbiter(cfg, camera)

@@ -75,6 +75,7 @@ circle = [0.0, 0.0, 4.5]
 id = "cam1"
 role = "depth"
 integrity = "crc32"
+masquerade_withdrawn_reason = "a conformance example of a crc32 source: corruption detected, masquerade not"
 
 [[sources]]
 id = "cam2"
@@ -122,6 +123,7 @@ deceleration_mps2 = 0.5
 id = "cam1"
 role = "depth"
 integrity = "crc32"
+masquerade_withdrawn_reason = "a conformance example of a crc32 source: corruption detected, masquerade not"
 
 [[sources]]
 id = "agv"
