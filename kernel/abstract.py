@@ -1,9 +1,16 @@
-"""abstract(): validated claims + geometry -> the finite facts that ``kernel.step`` decides on (DESIGN §4).
+"""abstract(): validated claims + geometry -> the measured facts that ``kernel.step`` judges (DESIGN §4).
 
-Everything safety-relevant that needs geometry is judged here, by the kernel itself, never by an adapter: which
-machine layers each object meets (T1, T2), self-detection versus merge (T3), unobserved watched cells (V1), tag to
-object matching and the exception's configured limits (H2), person-detector coverage (H3), who stands beside whom
-(H1), freshness (C2) and the people count (F2). Only fresh claims are evidence for anything.
+``abstract()`` measures, ``step`` judges. Everything that needs geometry is measured here, by the kernel itself,
+never by an adapter: which machine layers each object meets (T1, T2), how far a detection lies from and reaches
+beyond the machine's own body (T3, H4), unobserved watched cells (V1), tag-to-object candidate matches (H2), the
+envelope an object needs, person-detector coverage (H3), distances between objects (H1), the age of every source's
+newest claim (C2) and the counts it reports (F2). Nothing here compares a measurement with a configured threshold
+(TTL, loss timeout, hold, tolerance, reach, envelope, duration, speeds): ``kernel.step`` does, where the proofs
+see it. Configured margins only build shapes (the layers, the shadow allowance).
+
+Claims of every age are measured: freshness is the step's judgement. That is sound because every depth source is
+required (C2): while one has no fresh claim the step demands at least STOP, whatever its objects and coverage
+show; the step ignores the objects of every source it does not judge fresh.
 """
 from __future__ import annotations
 
@@ -12,7 +19,7 @@ from dataclasses import dataclass, field
 
 from kernel.claims import Claim, DetectedObject, MachineReport, ObjectSnapshot, PeopleCount, TagSnapshot
 from kernel.config import CellConfig
-from kernel.facts import NO_ZONE, AbstractInput, ObjectFacts
+from kernel.facts import NO_ZONE, AbstractInput, ExceptionLimit, Limits, ObjectFacts, SourceFacts, SourceLimit
 from models.blockade import Blockade, machine_blockade, person_blockade
 from models.geometry import EPS, Shape, contains, distance, point_distance
 from models.geometry import overlaps as exact_overlaps
@@ -31,33 +38,30 @@ def overlaps(a: Shape, b: Shape) -> bool:
 
 # --- what the arbiter remembers between decisions and hands in ---------------------------------------------------
 @dataclass(frozen=True)
-class ExceptionMemory:
-    """Per tag: first exempt decision, and since when the tag has been seen outside all zones (H2)."""
-
-    started: tuple[tuple[str, int], ...] = ()
-
-    def started_at(self, tag: str) -> int | None:
-        return dict(self.started).get(tag)
-
-
-@dataclass(frozen=True)
 class Context:
     now: int
     claims: dict                       # source id -> newest accepted Claim
-    permitted_speed_mps: float         # what the current state lets a mobile machine do
-    allowed_speed_mps: float           # permitted speed, or the previous one while the ramp time runs
+    permitted_speed_mps: float         # what the current state lets a mobile machine do (builds its layers)
     clock_fault: bool
-    exceptions: ExceptionMemory = ExceptionMemory()
-    expired_tags: frozenset[str] = frozenset()
 
 
 @dataclass
 class Abstraction:
     facts: AbstractInput
-    evidence_since: int | None
     tag_of: dict[str, str] = field(default_factory=dict)        # object ident -> matched exception tag
-    tag_outside: dict[str, bool] = field(default_factory=dict)  # fresh exception tags: outside every zone?
-    observed_empty: bool = False                                 # no object, no unobserved watched cell
+    # exception tags read by some tag source: tag -> (outside every zone?, the source of its newest reading)
+    tag_outside: dict[str, tuple[bool, str]] = field(default_factory=dict)
+    unobserved: bool = False                                     # some watched cell is unobserved
+
+
+def limits_of(cfg: CellConfig) -> Limits:
+    """The configured thresholds ``kernel.step`` compares the measurements with (C2, T3, H1, H2, H4)."""
+    names = layer_names(cfg)
+    exceptions = tuple(ExceptionLimit(r.tag, frozenset(i for i, n in enumerate(names) if n in r.zones),
+                                      r.envelope_radius_m, r.max_duration_ns) for r in cfg.exceptions)
+    standstill = cfg.machine.standstill_tolerance_mps if cfg.machine is not None else 0.0
+    return Limits(tuple(SourceLimit(s.id, s.ttl_ns, s.loss_timeout_ns) for s in cfg.sources),
+                  cfg.self_tolerance_m, cfg.person_speed_mps * cfg.person_response_s, exceptions, standstill)
 
 
 def cells_inside_circle(grid, cx: float, cy: float, r: float) -> int:
@@ -97,7 +101,7 @@ class CellGeometry:
             self.zone_masks = tuple(grid.mask_of(z.shape) for z in cfg.zones)
             self.unwatched = self._cells_inside(cfg.mask) if cfg.mask is not None else 0
             self.watched = (self.zone_masks[-1] if self.zone_masks else 0) & ~self.unwatched
-            self.own_area = cfg.mask.dilate(cfg.self_tolerance_m) if cfg.mask is not None else None
+            self.own_body = cfg.mask
         self.extra_watched = 0
         for shape in cfg.watched:
             self.extra_watched |= grid.mask_of(shape)
@@ -123,7 +127,7 @@ class CellGeometry:
 # --- the machine's layers ----------------------------------------------------------------------------------------
 class MachineLayers:
     """The machine side of the matrix: shapes (innermost first), their cell masks dilated per object layer, the
-    machine's own area for self-detection, and the watched cells."""
+    machine's own body (self-detection is measured against it, T3), and the watched cells."""
 
     def __init__(self, geo: CellGeometry, ctx: Context):
         cfg, grid = geo.cfg, geo.cfg.grid
@@ -131,12 +135,12 @@ class MachineLayers:
         if cfg.profile == "zones":
             self.shapes = tuple(z.shape for z in cfg.zones)
             self._masks = tuple((m,) for m in geo.zone_masks)
-            self.own_area = geo.own_area
+            self.own_body = geo.own_body
             self._watched = geo.watched | geo.extra_watched
             return
         report = machine_report(cfg, ctx)
         if report is None:   # never heard: the machine source is lost, which demands INTERLOCK (C2)
-            self.shapes, self._masks, self.own_area, self._watched = (), (), None, geo.extra_watched
+            self.shapes, self._masks, self.own_body, self._watched = (), (), None, geo.extra_watched
             return
         spec = cfg.machine
         body = oriented_rectangle(report.x, report.y, report.heading_rad, spec.length_m, spec.width_m)
@@ -148,7 +152,7 @@ class MachineLayers:
                                   spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s)
         self.shapes = (layers.object, layers.stop, layers.warning)
         self._masks = None   # computed on first use: only cells (shadows, unobserved regions) need them
-        self.own_area = body.dilate(cfg.self_tolerance_m)
+        self.own_body = body
         self._warning = layers.warning
         self._watched = None
 
@@ -197,36 +201,25 @@ def oriented_rectangle(x: float, y: float, heading: float, length: float, width:
                        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
 
 
-# --- freshness (C2) ---------------------------------------------------------------------------------------------
-def is_fresh(claim: Claim | None, now: int, ttl_ns: int) -> bool:
-    """A claim is fresh at now iff now - t_eff < TTL (DESIGN §3 "Freshness")."""
-    return claim is not None and now - claim.t_eff < ttl_ns
-
-
-def source_health(cfg: CellConfig, ctx: Context):
-    stale, lost, fresh_times = [], [], []
-    for src in cfg.required_sources:
-        claim = ctx.claims.get(src.id)
-        if claim is None or ctx.now - claim.t_eff >= cfg.timing.loss_timeout_ns:
-            lost.append(src.id)
-        elif not is_fresh(claim, ctx.now, cfg.timing.ttl_ns):
-            stale.append(src.id)
-        else:
-            fresh_times.append(claim.t_eff)
-    evidence_since = min(fresh_times) if not stale and not lost and fresh_times else None
-    return tuple(stale), tuple(lost), evidence_since
-
-
-def fresh_claims(cfg: CellConfig, ctx: Context, role: str) -> list[Claim]:
+# --- sources: ages and reports (C2, F2) ------------------------------------------------------------------------
+def source_facts(cfg: CellConfig, ctx: Context) -> tuple[SourceFacts, ...]:
+    """Every configured source, measured: the age of its newest accepted claim (now - t_eff) and its report."""
     out = []
     for src in cfg.sources:
         claim = ctx.claims.get(src.id)
-        if src.role == role and is_fresh(claim, ctx.now, cfg.timing.ttl_ns):
-            out.append(claim)
-    return out
+        age = ctx.now - claim.t_eff if claim is not None else None
+        count = claim.body.count if claim is not None and claim.kind == "people_count" else None
+        speed = claim.body.speed_mps if claim is not None and claim.kind == "machine_state" else None
+        out.append(SourceFacts(src.id, src.role, src.required, age, count, speed))
+    return tuple(out)
 
 
-# --- per-object judgement -----------------------------------------------------------------------------------------
+def claims_of(cfg: CellConfig, ctx: Context, role: str) -> list[Claim]:
+    """The newest accepted claim of every source with this role, whatever its age (the step judges freshness)."""
+    return [ctx.claims[src.id] for src in cfg.sources if src.role == role and src.id in ctx.claims]
+
+
+# --- per-object measurement -----------------------------------------------------------------------------------------
 @dataclass
 class Seen:
     """A detection being abstracted."""
@@ -235,39 +228,45 @@ class Seen:
     source: str
     obj: DetectedObject
     t_eff: int
-    merged: bool = False
-    human: bool = False
+    human: bool = False                       # the claim's own human evidence
+    human_from: frozenset[str] = frozenset()  # person detectors with an overlapping detection
+    own_gap: float | None = None
+    own_excess: float = 0.0
     tag: str = ""
-    candidate: bool = False
+    tag_source: str = ""
     cells: int = 0
     shadow: int = 0
 
 
-def own_detection(body: Shape, layers: MachineLayers) -> str:
-    """T3 (seed 000 §2.4): 'self' inside the machine's own area (+ tolerance), 'merged' if it extends beyond it."""
-    if layers.own_area is None or not overlaps(layers.own_area, body):   # bounding boxes first: cheap
-        return ""
-    if contains(layers.own_area, body):
-        return "self"
-    return "merged"
+def farthest_from(outer: Shape, inner: Shape) -> float:
+    """How far ``inner`` reaches beyond ``outer``: an upper bound of the distance of inner's farthest point from
+    outer (distance to a convex set is convex, so its maximum over inner's core is at a vertex; inner's radius is
+    added whole). 0.0 when inner lies inside outer."""
+    return max(point_distance(outer, x, y) for x, y in inner.core) + inner.radius if inner.core else inner.radius
+
+
+def own_measurement(body: Shape, layers: MachineLayers) -> tuple[float | None, float]:
+    """T3, H4 (seed 000 §2.4): the detection's distance from the machine's own body and how far it reaches beyond
+    it. The step compares both with the self band; a cell without an own body measures None."""
+    if layers.own_body is None:
+        return None, 0.0
+    return distance(layers.own_body, body), farthest_from(layers.own_body, body)
 
 
 def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
     seen: list[Seen] = []
     for role in ("depth", "person_detector"):
-        for claim in fresh_claims(cfg, ctx, role):
+        for claim in claims_of(cfg, ctx, role):
             for obj in claim.body.objects:
-                own = own_detection(obj.body, layers)
-                if own == "self":
-                    continue
+                gap, excess = own_measurement(obj.body, layers)
                 human = obj.cls == "human" or obj.human_evidence or role == "person_detector"
-                seen.append(Seen(f"{claim.source}/{obj.ident}", claim.source, obj, claim.t_eff,
-                                 merged=own == "merged", human=human, cells=obj.cells))
+                seen.append(Seen(f"{claim.source}/{obj.ident}", claim.source, obj, claim.t_eff, human=human,
+                                 own_gap=gap, own_excess=excess, cells=obj.cells))
     detector_ids = person_detector_ids(cfg)
     detections = [s for s in seen if s.source in detector_ids]
     for s in seen:   # H1: human evidence from any source: a person detection overlapping this object
-        if not s.human and any(overlaps(d.obj.body, s.obj.body) for d in detections):
-            s.human = True
+        s.human_from = frozenset(d.source for d in detections
+                                 if d.source != s.source and overlaps(d.obj.body, s.obj.body))
     return seen
 
 
@@ -297,22 +296,19 @@ def layer_pairs(body: Shape, cells: int, cls: str, geo: CellGeometry, layers: Ma
     return frozenset(pairs)
 
 
-def innermost_zone(pairs: frozenset) -> int:
-    return min((m for m, _ in pairs), default=NO_ZONE)
-
-
 def layer_names(cfg: CellConfig) -> tuple[str, ...]:
     return tuple(z.name for z in cfg.zones) if cfg.profile == "zones" else ("object", "stop", "warning")
 
 
 # --- exceptions (H2) --------------------------------------------------------------------------------------------
-def fresh_tags(cfg: CellConfig, ctx: Context) -> dict:
-    """Newest fresh reading per tag over every tag source: tag -> (reading, t_eff)."""
+def newest_tags(cfg: CellConfig, ctx: Context) -> dict:
+    """Newest reading per tag over every tag source: tag -> (reading, t_eff, source). The step judges whether
+    the source is fresh; an older reading of a tag from another source can only make a match ambiguous."""
     best: dict = {}
-    for claim in fresh_claims(cfg, ctx, "rtls"):
+    for claim in claims_of(cfg, ctx, "rtls"):
         for reading in claim.body.tags:
             if reading.tag not in best or best[reading.tag][1] < claim.t_eff:
-                best[reading.tag] = (reading, claim.t_eff)
+                best[reading.tag] = (reading, claim.t_eff, claim.source)
     return best
 
 
@@ -323,7 +319,7 @@ def match_exception_tags(cfg: CellConfig, seen: list[Seen], tags: dict) -> None:
         source = cfg.source(src)
         objects = [s for s in seen if s.source == src]
         entries = []
-        for tag, (reading, t_eff) in sorted(tags.items()):
+        for tag, (reading, t_eff, _) in sorted(tags.items()):
             rng = math.hypot(reading.x - source.origin[0], reading.y - source.origin[1])
             age_s = abs(t_eff - objects[0].t_eff) / 1e9
             radius = match_radius(reading.dispersion, camera_error_m(source.position_error_m,
@@ -332,12 +328,13 @@ def match_exception_tags(cfg: CellConfig, seen: list[Seen], tags: dict) -> None:
         matches = match_tags(entries, [(s.ident, s.obj.body) for s in objects])
         for tag, ident in matches.items():
             target = next(s for s in objects if s.ident == ident)
-            target.tag = tag
+            target.tag, target.tag_source = tag, tags[tag][2]
 
 
-def judge_candidate(s: Seen, cfg: CellConfig, ctx: Context, geo: CellGeometry, layers: MachineLayers) -> None:
-    """H2: the configured exception's zones, envelope and maximum duration; the shadow beyond its allowance
-    stays unknown (DESIGN §3 "Coverage")."""
+def attribute_shadow(s: Seen, cfg: CellConfig) -> None:
+    """H2, V1: the cells a tagged vehicle occludes within its configured envelope plus shadow allowance are its
+    own (a bounded blind region, like a light curtain's muting); the shadow beyond stays unknown (DESIGN §3
+    "Coverage"). Whether the exception holds is the step's judgement."""
     rule = cfg.exception_for(s.tag)
     if rule is None:
         return
@@ -345,18 +342,18 @@ def judge_candidate(s: Seen, cfg: CellConfig, ctx: Context, geo: CellGeometry, l
     allowance = cells_inside_circle(cfg.grid, cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m)
     s.shadow = s.obj.cells & ~allowance
     s.cells = s.obj.cells & allowance
-    fits = contains(Shape.circle(cx, cy, rule.envelope_radius_m), s.obj.body)
-    zone = innermost_zone(layer_pairs(s.obj.body, s.cells, s.obj.cls, geo, layers))
-    zone_ok = zone == NO_ZONE or layer_names(cfg)[zone] in rule.zones
-    started = ctx.exceptions.started_at(s.tag)
-    duration_ok = s.tag not in ctx.expired_tags and (started is None or ctx.now - started < rule.max_duration_ns)
-    s.candidate = fits and zone_ok and duration_ok   # human evidence and merges are judged by the step (H1)
+
+
+def envelope_needed(body: Shape) -> float:
+    """H2: the radius of the smallest disc about the body's centroid that holds the body (the envelope fit)."""
+    cx, cy = body.centroid()
+    return max(math.hypot(x - cx, y - cy) for x, y in body.core) + body.radius
 
 
 # --- unknown regions (V1) -----------------------------------------------------------------------------------------
 def observed_cells(cfg: CellConfig, ctx: Context) -> int:
     observed = 0
-    for claim in fresh_claims(cfg, ctx, "depth"):
+    for claim in claims_of(cfg, ctx, "depth"):
         observed |= claim.body.coverage
     return observed
 
@@ -372,31 +369,31 @@ def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
 
 # --- the abstraction -------------------------------------------------------------------------------------------
 def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
-    stale, lost, evidence_since = source_health(cfg, ctx)
+    """Measure everything one decision needs (DESIGN §4); ``kernel.step`` judges it with ``limits_of(cfg)``."""
     layers = MachineLayers(geo, ctx)
     seen = collect_detections(cfg, ctx, layers)
-    tags = fresh_tags(cfg, ctx)
+    tags = newest_tags(cfg, ctx)
     if seen and tags:
         match_exception_tags(cfg, seen, tags)
     for s in seen:
         if s.tag:
-            judge_candidate(s, cfg, ctx, geo, layers)
+            attribute_shadow(s, cfg)
     observed = observed_cells(cfg, ctx)
     regions = unknown_regions(cfg, ctx, seen, layers, observed)
     objects = [object_facts(s, seen, regions, cfg, ctx, geo, layers) for s in seen]
     objects += [ObjectFacts(ident, "", region_pairs(mask, layers), unobserved=True)
                 for ident, mask in regions]
-    count, counts_zero = people_counts(cfg, ctx)
-    facts = AbstractInput(tuple(objects), stale, lost, ctx.clock_fault, overspeed(cfg, ctx), count, counts_zero,
-                          cfg.people_excluded)
-    outside = {tag: tag_outside(reading, layers) for tag, (reading, _) in tags.items() if cfg.exception_for(tag)}
-    empty = not seen and not regions
-    return Abstraction(facts, evidence_since, {s.ident: s.tag for s in seen if s.candidate}, outside, empty)
+    facts = AbstractInput(tuple(objects), source_facts(cfg, ctx), ctx.clock_fault, cfg.people_excluded)
+    outside = {tag: (tag_outside(reading, layers), source) for tag, (reading, _, source) in tags.items()
+               if cfg.exception_for(tag)}
+    return Abstraction(facts, {s.ident: s.tag for s in seen if s.tag and cfg.exception_for(s.tag)}, outside,
+                       bool(regions))
 
 
 def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: MachineLayers, observed: int):
-    """V1: watched cells no fresh source observes, and an exempt candidate's shadow beyond its allowance that no
-    other fresh source observes, each count as occupied by an unknown object."""
+    """V1: watched cells no source observes, and a tagged vehicle's shadow beyond its allowance that no other
+    source observes, each count as occupied by an unknown object. (Coverage of every age counts here: every depth
+    source is required, so one without a fresh claim demands STOP in the step whatever its coverage shows.)"""
     regions = []
     unobserved = layers.watched_mask(observed)
     if unobserved:
@@ -404,7 +401,7 @@ def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: Mac
     for s in seen:
         if s.shadow:
             elsewhere = 0
-            for claim in fresh_claims(cfg, ctx, "depth"):
+            for claim in claims_of(cfg, ctx, "depth"):
                 if claim.source != s.source:
                     elsewhere |= claim.body.coverage
             beyond = s.shadow & ~elsewhere & layers.watched
@@ -415,56 +412,60 @@ def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: Mac
 
 def object_facts(s: Seen, seen: list[Seen], regions, cfg, ctx, geo: CellGeometry, layers) -> ObjectFacts:
     pairs = layer_pairs(s.obj.body, s.cells, s.obj.cls, geo, layers)
-    near: frozenset[str] = frozenset()
-    covers = False
-    if s.candidate:
-        near = near_objects(s, seen, regions, geo)
-        covers = detector_covers(s, cfg, ctx)
-    return ObjectFacts(s.ident, s.source, pairs, merged=s.merged, human=s.human, candidate=s.candidate,
-                       tag=s.tag, detector_covers=covers, near=near,
-                       counts_as_person=s.human or s.obj.cls == "unknown")
+    distances: tuple = ()
+    needed, covered = 0, ()
+    envelope = 0.0
+    tagged = bool(s.tag) and cfg.exception_for(s.tag) is not None
+    if tagged:   # what the step needs to judge the exception (H1, H2, H3)
+        distances = distances_from(s, seen, regions, cfg.grid)
+        needed, covered = covering_detectors(s, cfg, ctx)
+        envelope = envelope_needed(s.obj.body)
+    return ObjectFacts(s.ident, s.source, pairs, human=s.human, human_from=s.human_from, own_gap_m=s.own_gap,
+                       own_excess_m=s.own_excess, tag=s.tag if tagged else "",
+                       tag_source=s.tag_source if tagged else "", envelope_m=envelope, needed_cells=needed,
+                       covered_by=covered,
+                       distances=distances, counts_as_person=s.human or s.obj.cls == "unknown")
 
 
-def near_objects(s: Seen, seen: list[Seen], regions, geo: CellGeometry) -> frozenset[str]:
-    """H1: anyone within the human stop-layer distance (K x T) of the exempt object walks beside it."""
-    reach = geo.person_stop_m
-    near = {o.ident for o in seen if o is not s and distance(o.obj.body, s.obj.body) <= reach}
-    around = geo.cfg.grid.mask_of(s.obj.body.dilate(reach))
-    near |= {ident for ident, mask in regions if mask & around}
-    return frozenset(near)
+def distances_from(s: Seen, seen: list[Seen], regions, grid) -> tuple[tuple[str, float], ...]:
+    """H1: the distance from the object to every other detection and to the nearest cell of every unknown
+    region (the step compares them with the human stop-layer distance)."""
+    out = [(o.ident, distance(o.obj.body, s.obj.body)) for o in seen if o is not s]
+    out += [(ident, distance_to_cells(grid, s.obj.body, mask)) for ident, mask in regions]
+    return tuple(sorted(out))
 
 
-def detector_covers(s: Seen, cfg: CellConfig, ctx: Context) -> bool:
-    """H3: a fresh person detector covers the object: every cell wholly inside its body, and the cell of its
-    centroid (so the requirement is never empty). Its shadow is not part of it: the shadow within the configured
-    allowance is the stated blind region of the exception, and beyond it stays unknown (V1)."""
-    covered = 0
-    for claim in fresh_claims(cfg, ctx, "person_detector"):
-        covered |= claim.body.coverage
+def distance_to_cells(grid, body: Shape, mask: int) -> float:
+    """The distance from a shape to the nearest cell of a mask (each cell a closed square), exactly: cells are
+    visited nearest bounding box first, and the search stops once no remaining box can be nearer."""
+    bx0, by0, bx1, by1 = body.bbox()
+    candidates = []
+    for index in grid.cells_of(mask):
+        x0, y0, x1, y1 = grid.cell_bounds(index)
+        dx, dy = max(x0 - bx1, bx0 - x1, 0.0), max(y0 - by1, by0 - y1, 0.0)
+        candidates.append((math.hypot(dx, dy), index))
+    candidates.sort()
+    best = math.inf
+    for lower, index in candidates:
+        if lower > best:
+            break
+        best = min(best, distance(body, Shape.rectangle(*grid.cell_bounds(index))))
+    return best
+
+
+def covering_detectors(s: Seen, cfg: CellConfig, ctx: Context) -> tuple[int, tuple[tuple[str, int], ...]]:
+    """H3: the cells a person detector must cover: every cell wholly inside its body, and the cell of its centroid
+    (so the requirement is never empty); and what each person detector covers of them. Its shadow is not part of
+    it: the shadow within the configured allowance is the stated blind region of the exception, and beyond it
+    stays unknown (V1)."""
     centre = cfg.grid.cell_index(*s.obj.body.centroid())
-    needed = cells_inside(cfg.grid, s.obj.body) | (1 << centre if centre is not None else 0)
-    return centre is not None and needed & ~covered == 0
+    if centre is None:
+        return 0, ()
+    needed = cells_inside(cfg.grid, s.obj.body) | (1 << centre)
+    return needed, tuple(sorted((claim.source, needed & claim.body.coverage)
+                                for claim in claims_of(cfg, ctx, "person_detector")))
 
 
 def tag_outside(reading, layers: MachineLayers) -> bool:
     outer = layers.outermost()
     return outer is not None and point_distance(outer, reading.x, reading.y) > 0
-
-
-# --- counts and the machine's own report ----------------------------------------------------------------------------
-def people_counts(cfg: CellConfig, ctx: Context):
-    """F2: the highest fresh count; and whether every count source is fresh and reads zero."""
-    gates = [s for s in cfg.sources if s.role == "gate"]
-    fresh = [ctx.claims[s.id].body.count for s in gates if is_fresh(ctx.claims.get(s.id), ctx.now, cfg.timing.ttl_ns)]
-    count = max(fresh) if fresh else None
-    return count, bool(gates) and len(fresh) == len(gates) and all(c == 0 for c in fresh)
-
-
-def overspeed(cfg: CellConfig, ctx: Context) -> bool:
-    """A mobile machine reporting more than the permitted speed after the ramp time demands STOP."""
-    if cfg.machine is None:
-        return False
-    claim = ctx.claims.get(cfg.machine.source)
-    if not is_fresh(claim, ctx.now, cfg.timing.ttl_ns):
-        return False   # its staleness already demands STOP (C2)
-    return claim.body.speed_mps > ctx.allowed_speed_mps + 1e-9

@@ -6,16 +6,18 @@ with a reason, an internal error yields a latched INTERLOCK.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from typing import Any
 
-from kernel.abstract import Abstraction, CellGeometry, Context, ExceptionMemory, abstract
+from kernel.abstract import Abstraction, CellGeometry, Context, abstract, layer_names, limits_of
 from kernel.claims import Claim
 from kernel.config import SCHEMA_VERSION, CellConfig
-from kernel.facts import NO_ZONE, MachineState, TimingInput
+from kernel.facts import NO_ZONE, MachineState, StepResult, TimingInput
 from kernel.severity import Reason, ReasonCode, Severity
-from kernel.step import step, zone_of
+from kernel.step import step
+from kernel.tables import Tables
 from kernel.validate import Rejection, SequenceMemory, check_claim, gap_of
 
 
@@ -36,6 +38,19 @@ class Verdict:
 
 
 @dataclass(frozen=True)
+class ActiveException:
+    """An exception in force in this decision (DESIGN §3: the host's muting lamp, IEC 62046)."""
+
+    tag: str
+    object: str
+    zone: str                 # the configured layer it is in ("" when outside every zone)
+    time_left_ns: int         # until its maximum duration runs out
+
+    def to_json(self) -> dict:
+        return {"tag": self.tag, "object": self.object, "zone": self.zone, "time_left_ns": self.time_left_ns}
+
+
+@dataclass(frozen=True)
 class Decision:
     """One decision for the host: energy only while ``energy`` and before ``valid_until`` (E1, W1)."""
 
@@ -49,12 +64,15 @@ class Decision:
     demand: Severity
     config_hash: str
     schema_version: int = SCHEMA_VERSION
+    exceptions: tuple[ActiveException, ...] = ()   # the active exceptions (H2): the muting lamp
+    withdrawn: tuple[str, ...] = ()                # guarantees the configuration withdraws (S3, C3)
 
     def to_json(self) -> dict:
         return {"state": self.state.name, "speed": self.speed, "energy": self.energy,
                 "reasons": [r.to_json() for r in self.reasons], "counter": self.counter, "now": self.now,
                 "valid_until": self.valid_until, "demand": self.demand.name, "config_hash": self.config_hash,
-                "schema_version": self.schema_version}
+                "schema_version": self.schema_version, "exceptions": [e.to_json() for e in self.exceptions],
+                "withdrawn": list(self.withdrawn)}
 
     def canonical(self) -> str:
         """Byte-stable text of the decision (D1): replay compares these."""
@@ -70,6 +88,10 @@ class Arbiter:
             raise TypeError("Arbiter needs a CellConfig (use CellConfig.from_toml or from_dict)")
         self.config = config
         self.geometry = CellGeometry(config)
+        self.tables = decision_tables(config)
+        self.limits = limits_of(config)
+        self.withdrawn = withdrawn_guarantees(config)
+        self._layer_names = layer_names(config)
         self._claims: dict[str, Claim] = {}
         self._sequence: dict[str, SequenceMemory] = {}
         self._gaps: dict[str, int] = {}
@@ -89,9 +111,11 @@ class Arbiter:
 
     # --- the clock (M1) ------------------------------------------------------------------------------------------
     def _clock(self, now: Any) -> bool:
-        """Record now; False (and a latched fault) if it is not an int or went backwards."""
+        """Record now; False (and a latched fault) if it is not an int or went backwards. After any clock fault a
+        reset is refused until now passes the largest now seen (M1, S2)."""
         if not isinstance(now, int) or isinstance(now, bool):
             self._clock_fault = True
+            self._fault_high_water = self._max_now if self._max_now is not None else self._fault_high_water
             return False
         if self._max_now is not None and now < self._max_now:
             self._clock_fault = True
@@ -104,6 +128,10 @@ class Arbiter:
     def submit(self, claim: Any, now_ns: int) -> Verdict:
         """Validate and keep a claim (C1, C3). Never raises."""
         try:
+            if not _is_int(now_ns):
+                self._clock(now_ns)
+                return Verdict(False, Reason.CLOCK_NOT_INTEGER,
+                               f"now must be an int of nanoseconds, got {type(now_ns).__name__} {now_ns!r:.40}")
             if not self._clock(now_ns):
                 return Verdict(False, Reason.CLOCK_BACKWARDS, f"now {now_ns!r} is before {self._max_now}")
             result = check_claim(claim, now_ns, self.config, self._sequence.get(_source_of(claim)))
@@ -127,17 +155,26 @@ class Arbiter:
         self._claims[claim.source] = claim            # the newest accepted snapshot replaces the older ones
         return Verdict(True, Reason.ACCEPTED, detail, claim.source, claim.seq, gap)
 
-    def set_reset_input(self, pressed: bool, now_ns: int) -> None:
-        """The reset button as a level input; only a FALSE->TRUE edge can reset (S2). Never raises."""
+    def set_reset_input(self, pressed: bool, now_ns: int) -> bool:
+        """The reset button as a level input, reading FALSE until first set; returns whether this call registered a
+        FALSE->TRUE edge (S2, S3). Never raises.
+
+        An edge is only registered here; it is judged at the first ``decide`` at or after it, against that
+        decide's demand: accepted iff the demand is at most WARN, every required source is fresh and now has
+        passed the largest now seen before any clock fault. In INTERLOCK an accepted reset leads to STOP; in STOP
+        (manual restart mode) it is recorded for the current clear run. A reset never grants energy by itself."""
         try:
             if not self._clock(now_ns):
-                return
+                return False
             level = pressed is True
-            if level and not self._reset_level:
+            edge = level and not self._reset_level
+            if edge:
                 self._reset_edge = True
             self._reset_level = level
+            return edge
         except Exception:
             self._clock_fault = True   # E2: fail towards INTERLOCK
+            return False
 
     # --- the decision ----------------------------------------------------------------------------------------------
     def decide(self, now_ns: int) -> Decision:
@@ -149,37 +186,66 @@ class Arbiter:
             return self._internal_error(now_ns, exc)
 
     def _decide(self, now: int) -> Decision:
-        clock_ok = self._clock(now)
-        if not clock_ok and not isinstance(now, int):
-            raise TypeError(f"now must be an integer of nanoseconds, got {type(now).__name__}")
+        if not _is_int(now):
+            self._clock(now)
+            return self._clock_not_integer(now)
+        self._clock(now)
         cfg = self.config
         abstraction = abstract(cfg, self.geometry, self._context(now))
-        timing = TimingInput(now, self._reset_edge, self._reset_clock_ok(now), abstraction.evidence_since,
-                             cfg.timing.hold_ns, cfg.timing.max_cycle_ns)
-        result = step(self._machine, abstraction.facts, timing, cfg.tables)   # the context carried the clock fault
+        timing = TimingInput(now, self._reset_edge, self._reset_clock_ok(now), cfg.timing.hold_ns,
+                             cfg.timing.max_cycle_ns, self._allowed_speed(now),
+                             tuple(sorted(self._exceptions.items())), frozenset(self._expired))
+        result = step(self._machine, abstraction.facts, timing, self.tables, self.limits)
         previous_state = Severity(self._machine.state)
         self._machine = result.machine
         self._reset_edge = False
         self._clock_fault = False
-        self._last_empty = abstraction.observed_empty
-        self._remember_exceptions(now, result.exempt, abstraction)
+        self._last_empty = result.objects_judged == 0 and not abstraction.unobserved
+        active = self._active_exceptions(now, result, abstraction)
+        self._remember_exceptions(now, result, abstraction)
         self._remember_speed(now, previous_state, Severity(result.state))
-        return self._decision(now, Severity(result.state), Severity(result.demand), result.reasons)
+        return self._decision(now, Severity(result.state), Severity(result.demand), result.reasons, active)
 
     def _context(self, now: int) -> Context:
         return Context(now, dict(self._claims), self._permitted_speed(Severity(self._machine.state)),
-                       self._allowed_speed(now), self._clock_fault,
-                       ExceptionMemory(tuple(sorted(self._exceptions.items()))), frozenset(self._expired))
+                       self._clock_fault)
+
+    def _active_exceptions(self, now: int, result: StepResult, abstraction: Abstraction):
+        """Each exempt object with its tag, zone and the time left of its maximum duration (H2, IEC 62046)."""
+        out = []
+        for ident, zone in result.exempt_zones:
+            tag = abstraction.tag_of.get(ident, "")
+            rule = self.config.exception_for(tag)
+            if rule is None:
+                continue
+            started = self._exceptions.get(tag, now)
+            name = self._layer_names[zone] if 0 <= zone < len(self._layer_names) else ""
+            out.append(ActiveException(tag, ident, name, rule.max_duration_ns - (now - started)))
+        return tuple(out)
+
+    def _clock_not_integer(self, now: Any) -> Decision:
+        """M1: a now that is not an int is a clock fault of its own kind: INTERLOCK, latched like any clock fault."""
+        self._machine = MachineState(int(Severity.INTERLOCK), None, self._machine.last_decide,
+                                     self._machine.ever_reset)
+        self._reset_edge = False
+        self._clock_fault = False
+        stamp = self._max_now or 0
+        reason = ReasonCode(Severity.INTERLOCK, Reason.CLOCK_NOT_INTEGER, "clock",
+                            f"now must be an int of nanoseconds, got {type(now).__name__}")
+        return Decision(Severity.INTERLOCK, 0.0, False, (reason,), self._counter, stamp,
+                        stamp + self.config.timing.max_cycle_ns, Severity.INTERLOCK, self.config.hash,
+                        withdrawn=self.withdrawn)
 
     def _reset_clock_ok(self, now: int) -> bool:
         return self._fault_high_water is None or now > self._fault_high_water
 
-    def _decision(self, now: int, state: Severity, demand: Severity, reasons) -> Decision:
+    def _decision(self, now: int, state: Severity, demand: Severity, reasons, active=()) -> Decision:
         speed = {Severity.SAFE: self.config.safe_speed, Severity.WARN: self.config.warn_speed}.get(state, 0.0)
         if not reasons:
             reasons = (ReasonCode(Severity.SAFE, Reason.CLEAR, "cell"),)
         return Decision(state, speed, state.energy, tuple(reasons), self._counter, now,
-                        now + self.config.timing.max_cycle_ns, demand, self.config.hash)
+                        now + self.config.timing.max_cycle_ns, demand, self.config.hash,
+                        exceptions=tuple(active), withdrawn=self.withdrawn)
 
     def _internal_error(self, now: Any, exc: Exception) -> Decision:
         """E2: latch INTERLOCK; the arbiter keeps its memory and can be reset once the cause is gone."""
@@ -189,27 +255,29 @@ class Arbiter:
         stamp = now if isinstance(now, int) and not isinstance(now, bool) else (self._max_now or 0)
         reason = ReasonCode(Severity.INTERLOCK, Reason.INTERNAL_ERROR, type(exc).__name__, str(exc)[:200])
         return Decision(Severity.INTERLOCK, 0.0, False, (reason,), self._counter, stamp,
-                        stamp + self.config.timing.max_cycle_ns, Severity.INTERLOCK, self.config.hash)
+                        stamp + self.config.timing.max_cycle_ns, Severity.INTERLOCK, self.config.hash,
+                        withdrawn=self.withdrawn)
 
     # --- memories updated after each decision -----------------------------------------------------------------------
-    def _remember_exceptions(self, now: int, exempt: frozenset[str], abstraction: Abstraction) -> None:
+    def _remember_exceptions(self, now: int, result: StepResult, abstraction: Abstraction) -> None:
         """H2: the maximum duration runs per tag from its first exempt decision; after it, no exception until the
-        tag has been seen outside all zones for the hold time."""
-        inside = {o.ident for o in abstraction.facts.objects if zone_of(o) != NO_ZONE}
-        for ident in sorted(exempt & inside):   # the duration runs once the exempt vehicle is in a zone
+        tag has been seen (by a fresh tag source) outside all zones for the hold time."""
+        for ident, zone in result.exempt_zones:   # the duration runs once the exempt vehicle is in a zone
+            tag = abstraction.tag_of.get(ident)
+            if tag and zone != NO_ZONE:
+                self._exceptions.setdefault(tag, now)
+        for ident in sorted(result.human):
             tag = abstraction.tag_of.get(ident)
             if tag:
-                self._exceptions.setdefault(tag, now)
-        for obj in abstraction.facts.objects:
-            if obj.human and obj.tag and self.config.exception_for(obj.tag):
-                self._expired.add(obj.tag)      # H1: a tag matched to a human loses its exception until it leaves
+                self._expired.add(tag)          # H1: a tag matched to a human loses its exception until it leaves
         for tag, started in sorted(self._exceptions.items()):
             rule = self.config.exception_for(tag)
             if rule is not None and now - started >= rule.max_duration_ns:
                 self._expired.add(tag)
-        for tag in sorted(set(self._outside_since) - set(abstraction.tag_outside)):
+        read = {tag: outside for tag, (outside, source) in abstraction.tag_outside.items() if source in result.fresh}
+        for tag in sorted(set(self._outside_since) - set(read)):
             del self._outside_since[tag]        # unread is not outside: the hold restarts at the next reading
-        for tag, outside in sorted(abstraction.tag_outside.items()):
+        for tag, outside in sorted(read.items()):
             if not outside:
                 self._outside_since.pop(tag, None)
                 continue
@@ -243,6 +311,29 @@ class Arbiter:
 
     def sequence_gaps(self) -> dict[str, int]:
         return dict(sorted(self._gaps.items()))
+
+
+def decision_tables(cfg: CellConfig) -> Tables:
+    """The tables as loaded, in the cell's restart mode (S3), with the zones' configured names in the reasons."""
+    tables = cfg.tables.with_restart_mode(cfg.restart_mode)
+    if cfg.profile == "zones":
+        names = tuple(z.name for z in cfg.zones)
+        if len(names) == len(tables.matrix.machine_layers):
+            tables = dataclasses.replace(tables, matrix=dataclasses.replace(tables.matrix, machine_layers=names))
+    return tables
+
+
+def withdrawn_guarantees(cfg: CellConfig) -> tuple[str, ...]:
+    """What the configuration withdraws, carried by every decision (S3, C3)."""
+    out = list(cfg.withdrawn_guarantees())
+    if cfg.restart_mode == "automatic" and cfg.automatic_reason and not any("restart" in g for g in out):
+        out.append(f"restart: automatic restart withdraws the restart interlock (S3): a person who stands unseen "
+                   f"in an unwatched region is not guarded against; reason: {cfg.automatic_reason}")
+    return tuple(out)
+
+
+def _is_int(now: Any) -> bool:
+    return isinstance(now, int) and not isinstance(now, bool)
 
 
 def _source_of(claim: Any) -> str:

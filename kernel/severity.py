@@ -65,6 +65,8 @@ class Reason(Enum):
     FUTURE_TIMESTAMP = "C3"           # t ahead of now beyond the skew bound
     DELAYED = "C3"                    # already stale on arrival
     REZERO_REFUSED = "F2"
+    # --- added later (names are stable; appended so that no existing name moves) --------------------------
+    CLOCK_NOT_INTEGER = "M1"          # a now that is not an int of nanoseconds: a clock fault of its own kind
 
     # Enum members with equal values would alias; make every member unique by its name.
     def __new__(cls, requirement: str):

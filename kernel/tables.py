@@ -89,7 +89,10 @@ RULE_FLOOR = {"clock_fault": I, "source_lost": I, "source_stale": P, "cycle_gap"
 
 # --- the state machine ---------------------------------------------------------------------------------------
 FOLLOW_DEMAND = "demand"  # a transition target meaning "the demanded state" (only SAFE or WARN can reach it)
-GUARDS = ("demand_interlock", "demand_stop", "reset_accepted", "restart_ok", "otherwise")
+# restart_ok: the restart rule (S2); restart_and_reset: the restart rule and a reset edge accepted at or after t_c
+# (S3, manual restart mode).
+GUARDS = ("demand_interlock", "demand_stop", "reset_accepted", "restart_ok", "restart_and_reset", "otherwise")
+RESTART_MODES = ("manual", "automatic")
 
 
 @dataclass(frozen=True)
@@ -106,7 +109,7 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition(I, "otherwise", I, "S2"),          # latched: clear condition "never"
     Transition(P, "demand_interlock", I, "C2"),
     Transition(P, "demand_stop", P, "S2"),
-    Transition(P, "restart_ok", FOLLOW_DEMAND, "S2"),
+    Transition(P, "restart_and_reset", FOLLOW_DEMAND, "S3"),   # manual restart mode, the default (S3)
     Transition(P, "otherwise", P, "S2"),
     Transition(W, "demand_interlock", I, "C2"),
     Transition(W, "demand_stop", P, "E1"),
@@ -117,6 +120,19 @@ TRANSITIONS: tuple[Transition, ...] = (
 )
 
 
+
+
+def restart_transitions(mode: str, transitions: Sequence[Transition] = TRANSITIONS) -> tuple[Transition, ...]:
+    """S3: 'manual' leaves STOP by the restart rule and a reset edge accepted at or after t_c; 'automatic' by the
+    restart rule alone (seed 001's behaviour). Only the STOP row that leads to the demanded state differs."""
+    if mode not in RESTART_MODES:
+        raise ValueError(f"unknown restart mode {mode!r}")
+    guard = "restart_and_reset" if mode == "manual" else "restart_ok"
+    requirement = "S3" if mode == "manual" else "S2"
+    return tuple(Transition(t.source, guard, t.target, requirement)
+                 if t.source == P and t.guard in ("restart_ok", "restart_and_reset") else t for t in transitions)
+
+
 @dataclass(frozen=True)
 class Tables:
     matrix: Matrix
@@ -125,6 +141,13 @@ class Tables:
 
     def rows_from(self, state: Severity) -> tuple[Transition, ...]:
         return tuple(t for t in self.transitions if t.source == state)
+
+    def with_restart_mode(self, mode: str) -> "Tables":
+        return Tables(self.matrix, self.rules, restart_transitions(mode, self.transitions))
+
+    @property
+    def restart_mode(self) -> str:
+        return "manual" if any(t.guard == "restart_and_reset" for t in self.transitions) else "automatic"
 
 
 def transition_problems(transitions: Sequence[Transition]) -> list[str]:

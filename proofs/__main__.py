@@ -40,7 +40,7 @@ class Report:
         return all(line.status == "proved" for line in self.lines)
 
 
-PROFILES = ("zones-3", "zones-2", "blockade")
+PROFILES = ("zones-3", "zones-2", "blockade", "zones-3-auto")
 
 
 def _prove_task(args):
@@ -58,8 +58,10 @@ def _prove_task(args):
 def run_properties(report: Report, profiles, workers: int) -> None:
     from proofs import properties as P
     # every proof on every profile; the negative controls on the first profile here, on all of them in the tests
+    from proofs.enumerate import tables_for
     tasks = [(p.name, prof, prof == profiles[0])
-             for p in P.ALL_PROPS for prof in (profiles if p.kind != "fresh" else profiles[:1])]
+             for p in P.ALL_PROPS for prof in (profiles if p.kind != "fresh" else profiles[:1])
+             if P.applies(p, tables_for(prof)[0])]
     with multiprocessing.get_context("fork").Pool(workers) as pool:
         results = pool.map(_prove_task, tasks, chunksize=1)
     for prop in P.ALL_PROPS:

@@ -17,47 +17,45 @@ from proofs.spec import INTERLOCK, SAFE, STOP, WARN, Outcome, Point
 FOLLOW = "demand"
 
 
-def conditions(ops, pt: Point, exempt):
-    gap = ops.And(pt.has_last, pt.now - pt.last > pt.max_cycle)
-    return {
-        "clock_fault": pt.clock_fault,
-        "source_lost": pt.lost,
-        "source_stale": pt.stale,
-        "cycle_gap": gap,
-        "overspeed": pt.overspeed,
-        "count_error": ops.And(pt.has_count, pt.count > spec.persons_seen(ops, pt, exempt)),
-    }
+def conditions(ops, pt: Point, jd, faults=frozenset()):
+    """The named conditions of the rule lines, with the meaning DESIGN §3 gives them (``proofs.spec``)."""
+    return spec.global_rules(ops, pt, jd, faults)
 
 
-def guard_meaning(ops, name: str, pt: Point, demand, fresh, tc, has_tc):
+def guard_meaning(ops, name: str, pt: Point, demand, fresh, tc, has_tc, faults=frozenset()):
+    reset = ops.And(pt.reset_edge, demand <= WARN, fresh, pt.clock_ok)
+    restart = ops.And(pt.state == STOP, has_tc, pt.now - tc >= pt.hold, spec.evidence_after(ops, pt, tc + pt.hold,
+                                                                                           faults))
     if name == "demand_interlock":
         return demand == INTERLOCK
     if name == "demand_stop":
         return demand >= STOP
     if name == "reset_accepted":
-        return ops.And(pt.reset_edge, demand <= WARN, fresh, pt.clock_ok)
+        return reset
     if name == "restart_ok":
-        return ops.And(pt.state == STOP, has_tc, pt.now - tc >= pt.hold, fresh, pt.has_ev, pt.ev >= tc + pt.hold)
+        return restart
+    if name == "restart_and_reset":   # S3: and a reset edge accepted at or after t_c (this decide's included)
+        return ops.And(restart, ops.Or(ops.And(pt.state == STOP, pt.has_rs, pt.reset_in_run), reset))
     if name == "otherwise":
         return True
     return False  # an unknown guard never holds (the kernel's validator refuses it)
 
 
-def table_step(ops, pt: Point, tables, faults=frozenset()) -> Outcome:
+def table_step(ops, pt: Point, tables, faults=frozenset(), jd=None) -> Outcome:
     rows = tables.matrix.rows
     n_m, n_o = len(rows), len(rows[0])
 
     def at(m, o):
         return int(rows[m][o])
 
-    elig, exempt = spec.exemptions(ops, pt, faults)
-    sev = [spec.matrix_severity(ops, o, at, n_m, n_o) for o in pt.objects]
-    demand = ops.Max(SAFE, *[ops.If(exempt[i], SAFE, sev[i]) for i in range(len(pt.objects))])
-    conds = conditions(ops, pt, exempt)
+    jd = jd or spec.judge(ops, pt, faults)
+    sev = [spec.matrix_severity(ops, o, j, at, n_m, n_o) for o, j in zip(pt.objects, jd.judged)]
+    demand = ops.Max(SAFE, *[ops.If(jd.exempt[i], SAFE, sev[i]) for i in range(len(pt.objects))])
+    conds = conditions(ops, pt, jd, faults)
     for rule in tables.rules:
         demand = ops.Max(demand, ops.If(conds.get(rule.condition, False), int(rule.severity), SAFE))
 
-    fresh = ops.And(ops.Not(pt.stale), ops.Not(pt.lost))
+    fresh = spec.all_required_fresh(ops, pt, faults)
     # t_c: the run memory of the state machine (S2); carried only in STOP, started by a clear decide in STOP or
     # by the decide that leaves INTERLOCK.
     clear_latched = ops.And(demand < STOP, ops.Or(pt.state == STOP, pt.state == INTERLOCK))
@@ -69,7 +67,7 @@ def table_step(ops, pt: Point, tables, faults=frozenset()) -> Outcome:
         guards = []
         for t in reversed(state_rows):
             target = demand if t.target == FOLLOW else int(t.target)
-            g = guard_meaning(ops, t.guard, pt, demand, fresh, tc, clear_latched)
+            g = guard_meaning(ops, t.guard, pt, demand, fresh, tc, clear_latched, faults)
             guards.append(g)
             result = ops.If(g, target, result)
         return result, ops.Not(ops.Or(*guards))
@@ -78,10 +76,15 @@ def table_step(ops, pt: Point, tables, faults=frozenset()) -> Outcome:
     nxt = ops.If(pt.state == INTERLOCK, n_i, ops.If(pt.state == STOP, n_p, ops.If(pt.state == WARN, n_w, n_s)))
     fallthrough = ops.If(pt.state == INTERLOCK, f_i, ops.If(pt.state == STOP, f_p, ops.If(pt.state == WARN, f_w, f_s)))
     running = ops.And(clear_latched, nxt == STOP)
+    reset = guard_meaning(ops, "reset_accepted", pt, demand, fresh, tc, clear_latched, faults)
+    in_run = ops.Or(ops.And(pt.state == STOP, pt.has_rs, pt.reset_in_run), reset)
     rules_hold = {r.condition: conds.get(r.condition, False) for r in tables.rules}
-    return Outcome(state=nxt, demand=demand, exempt=exempt, has_rs=running, rs=ops.If(running, tc, 0),
+    return Outcome(state=nxt, demand=demand, exempt=jd.exempt, has_rs=running, rs=ops.If(running, tc, 0),
                    last=pt.now, ever_reset=ops.Or(pt.ever_reset, ops.And(pt.state == INTERLOCK, nxt == STOP)),
-                   rules=rules_hold, obj_sev=sev, eligible=elig,
+                   reset_in_run=ops.And(running, in_run),
+                   rules=rules_hold, obj_sev=sev, eligible=jd.eligible, present=[j.present for j in jd.judged],
+                   merged=[j.merged for j in jd.judged], human=[j.human for j in jd.judged],
+                   candidate=[j.candidate for j in jd.judged],
                    reset_accepted=ops.And(pt.state == INTERLOCK, nxt == STOP),
-                   restart=guard_meaning(ops, "restart_ok", pt, demand, fresh, tc, clear_latched), fresh=fresh,
-                   fallthrough=fallthrough)
+                   restart=guard_meaning(ops, "restart_ok", pt, demand, fresh, tc, clear_latched, faults),
+                   fresh=fresh, fallthrough=fallthrough)

@@ -34,6 +34,7 @@ class Break:
     label: str
     tables: Callable[[Tables], Tables] | None = None
     faults: frozenset = frozenset()
+    object_layers: int = 1   # the profile needs this many object layers for the break to be a change at all
 
 
 def set_cell(m: int, o: int, value: Severity) -> Callable[[Tables], Tables]:
@@ -59,6 +60,16 @@ def set_transition(source: Severity, row_guard: str, **change) -> Callable[[Tabl
     return f
 
 
+def set_restart_row(**change) -> Callable[[Tables], Tables]:
+    """Change the STOP row that leads to the demanded state, in either restart mode (S2, S3)."""
+    def f(t: Tables) -> Tables:
+        return dataclasses.replace(t, transitions=tuple(
+            dataclasses.replace(r, **change) if r.source == Severity.STOP and r.guard in ("restart_ok",
+                                                                                           "restart_and_reset")
+            else r for r in t.transitions))
+    return f
+
+
 def drop_transition(source: Severity, guard: str) -> Callable[[Tables], Tables]:
     def f(t: Tables) -> Tables:
         return dataclasses.replace(t, transitions=tuple(r for r in t.transitions
@@ -68,6 +79,19 @@ def drop_transition(source: Severity, guard: str) -> Callable[[Tables], Tables]:
 
 def fault(*names: str) -> frozenset:
     return frozenset(names)
+
+
+def insert_transition(before_guard: str, row: Transition) -> Callable[[Tables], Tables]:
+    """Insert a row before the first row of row.source with the given guard."""
+    def f(t: Tables) -> Tables:
+        rows, done = [], False
+        for r in t.transitions:
+            if not done and r.source == row.source and r.guard == before_guard:
+                rows.append(row)
+                done = True
+            rows.append(r)
+        return dataclasses.replace(t, transitions=tuple(rows))
+    return f
 
 
 # --- contexts ----------------------------------------------------------------------------------------------------
@@ -80,25 +104,69 @@ class StepCtx:
     s: spec.Outcome          # the spec
     sm: spec.SpecMatrix
     n_machine: int
+    jd: spec.Judgement       # the spec's judgement of the measurements
 
 
-def step_ctx(tables: Tables, sm: spec.SpecMatrix, n_objects: int, faults=frozenset(), count_severity=WARN):
+def step_ctx(tables: Tables, sm: spec.SpecMatrix, n_objects: int, faults=frozenset(), count_severity=WARN,
+             mode: str | None = None):
     n_m, n_o = len(tables.matrix.rows), len(tables.matrix.rows[0])
     pt, dom = sym_point(n_objects, n_m, n_o)
-    k = model.table_step(Z3, pt, tables, faults)
-    s = spec.spec_step(Z3, pt, sm, count_severity=count_severity)
-    return StepCtx(pt, dom + [memory_invariant(pt), clock_obligation(pt)], k, s, sm, n_m)
+    jd = spec.judge(Z3, pt)
+    k = model.table_step(Z3, pt, tables, faults, jd=None if faults else jd)
+    s = spec.spec_step(Z3, pt, sm, count_severity=count_severity, jd=jd)
+    # the restart mode the tables were loaded for (S3), from the profile (a broken table does not change it)
+    modes = [pt.manual == ((mode or tables.restart_mode) == "manual")]
+    return StepCtx(pt, dom + modes + [memory_invariant(pt), clock_obligation(pt)], k, s, sm, n_m, jd)
 
 
-def zone_number(o: spec.Obj, n_machine: int):
+def zone_number(o: spec.Obj, n_machine: int, merged=False):
     z = z3.IntVal(NO_ZONE)
     for m in reversed(range(n_machine)):
-        z = z3.If(spec.meets(Z3, o, m), m, z)
+        z = z3.If(spec.meets(Z3, o, m, merged), m, z)
     return z
 
 
-def no_human(pt):
-    return z3.Not(z3.Or(*[o.human for o in pt.objects]))
+# --- the requirements' words over the measurements, independently of spec.judge ------------------------------
+
+def is_fresh(src):
+    """DESIGN §3: fresh iff now - t_eff < TTL."""
+    return z3.And(src.heard, src.age < src.ttl)
+
+
+def some_required_not_fresh(pt):
+    return z3.Or(*[z3.And(s.required, z3.Not(is_fresh(s))) for s in pt.sources])
+
+
+def some_required_lost(pt):
+    return z3.Or(*[z3.And(s.required, z3.Or(z3.Not(s.heard), s.age >= s.loss)) for s in pt.sources])
+
+
+def every_required_fresh(pt):
+    return z3.And(*[z3.Implies(s.required, is_fresh(s)) for s in pt.sources])
+
+
+def source_fresh(pt, index):
+    return z3.Or(*[z3.And(index == j, is_fresh(s)) for j, s in enumerate(pt.sources)])
+
+
+def human_evidence(pt, o):
+    return z3.Or(o.human, *[z3.And(h, is_fresh(s)) for h, s in zip(o.human_from, pt.sources)])
+
+
+def evidence_since(pt, t):
+    """Every required source (at least one) has a fresh claim sampled at or after t."""
+    return z3.And(z3.Or(*[s.required for s in pt.sources]), every_required_fresh(pt),
+                  *[z3.Implies(s.required, pt.now - s.age >= t) for s in pt.sources])
+
+
+def restart_rule(c):
+    pt = c.pt
+    tc = z3.If(pt.has_rs, pt.rs, pt.now)
+    return z3.And(c.s.demand < STOP, pt.now - tc >= pt.hold, evidence_since(pt, tc + pt.hold))
+
+
+def valid_reset(c):
+    return z3.And(c.pt.reset_edge, c.s.demand <= WARN, every_required_fresh(c.pt), c.pt.clock_ok)
 
 
 # --- the step properties ---------------------------------------------------------------------------------------
@@ -112,19 +180,20 @@ class Prop:
     build: Callable
     breaks: tuple = ()
     objects: int = 2        # symbolic objects in the input (the machine proofs need one: its demand is symbolic)
+    modes: tuple = ("manual", "automatic")   # restart modes it is proved for (S3)
 
 
 def agree(c: StepCtx):
     k, s, n = c.k, c.s, len(c.pt.objects)
     same = [k.state == s.state, k.demand == s.demand, k.has_rs == s.has_rs,
-            z3.Implies(s.has_rs, k.rs == s.rs), k.ever_reset == s.ever_reset]
+            z3.Implies(s.has_rs, k.rs == s.rs), k.ever_reset == s.ever_reset, k.reset_in_run == s.reset_in_run]
     same += [k.exempt[i] == s.exempt[i] for i in range(n)]
     return True, z3.And(*same)
 
 
 def p_e1(c):
-    return spec.energy(c.k.state), z3.And(c.k.state >= SAFE, c.k.state <= WARN, z3.Not(c.pt.stale),
-                                          z3.Not(c.pt.lost), z3.Not(c.pt.clock_fault))
+    return spec.energy(c.k.state), z3.And(c.k.state >= SAFE, c.k.state <= WARN, every_required_fresh(c.pt),
+                                          z3.Not(c.pt.clock_fault))
 
 
 def p_e2(c):
@@ -132,11 +201,18 @@ def p_e2(c):
 
 
 def p_c2_stale(c):
-    return c.pt.stale, z3.And(c.k.demand >= STOP, c.k.state >= STOP)
+    return some_required_not_fresh(c.pt), z3.And(c.k.demand >= STOP, c.k.state >= STOP)
 
 
 def p_c2_lost(c):
-    return c.pt.lost, c.k.state == INTERLOCK
+    return some_required_lost(c.pt), c.k.state == INTERLOCK
+
+
+def p_c2_evidence(c):
+    """Only fresh claims are evidence: an object of a source without a fresh claim demands nothing by itself."""
+    o = c.pt.objects[0]
+    return z3.And(z3.Not(o.unobserved), z3.Not(source_fresh(c.pt, o.src))), \
+        z3.And(c.k.obj_sev[0] == SAFE, z3.Not(c.k.exempt[0]))
 
 
 def p_t1(c):
@@ -145,32 +221,60 @@ def p_t1(c):
     return True, z3.And(*[c.k.obj_sev[i] == c.s.obj_sev[i] for i in range(len(c.pt.objects))])
 
 
+def evidence_of(c, o):
+    return z3.Or(o.unobserved, source_fresh(c.pt, o.src))
+
+
 def p_t3(c):
-    o = c.pt.objects[0]
-    return o.merged, z3.And(c.k.obj_sev[0] >= c.sm.at(0, 0), z3.Not(c.k.exempt[0]), c.k.demand >= c.sm.at(0, 0))
+    """T3: a detection meeting the self band and reaching beyond it is object-area overlap, never exempt."""
+    o, pt = c.pt.objects[0], c.pt
+    merge = z3.And(evidence_of(c, o), o.has_own, o.gap <= pt.tol, o.excess > pt.tol)
+    return merge, z3.And(c.k.obj_sev[0] >= c.sm.at(0, 0), z3.Not(c.k.exempt[0]), c.k.demand >= c.sm.at(0, 0))
+
+
+def p_h4(c):
+    """H4: a detection with human evidence inside the self band is never the machine itself: at worst a merge."""
+    o, pt = c.pt.objects[0], c.pt
+    premise = z3.And(evidence_of(c, o), human_evidence(pt, o), o.has_own, o.gap <= pt.tol)
+    return premise, z3.And(c.k.obj_sev[0] >= c.sm.at(0, 0), z3.Not(c.k.exempt[0]), c.k.demand >= c.sm.at(0, 0))
 
 
 def p_h1_human(c):
-    return c.pt.objects[0].human, z3.Not(c.k.exempt[0])
+    return human_evidence(c.pt, c.pt.objects[0]), z3.Not(c.k.exempt[0])
 
 
 def p_h1_person(c):
     o0 = c.pt.objects[0]
-    z0 = zone_number(o0, c.n_machine)
+    z0 = zone_number(o0, c.n_machine, c.s.merged[0])
     clear = []
     for j, p in enumerate(c.pt.objects[1:], start=1):
-        possible_person = z3.Not(c.s.eligible[j])
-        clear.append(z3.Implies(possible_person, z3.And(zone_number(p, c.n_machine) > z0, z3.Not(o0.near[j]))))
-    return c.k.exempt[0], z3.And(z3.Not(o0.human), z3.Not(o0.merged), *clear)
+        possible_person = z3.And(c.s.present[j], z3.Not(c.s.eligible[j]))
+        measured, d = o0.dist[j]
+        beside = z3.Or(z3.Not(measured), d <= c.pt.reach)
+        clear.append(z3.Implies(possible_person, z3.And(zone_number(p, c.n_machine, c.s.merged[j]) > z0,
+                                                        z3.Not(beside))))
+    return c.k.exempt[0], z3.And(z3.Not(human_evidence(c.pt, o0)), z3.Not(c.s.merged[0]), *clear)
 
 
 def p_h2(c):
-    return c.k.exempt[0], c.pt.objects[0].candidate
+    o, pt = c.pt.objects[0], c.pt
+    met = [spec.meets(Z3, o, m, c.s.merged[0]) for m in range(c.n_machine)]
+    zone_ok = z3.Or(z3.Not(z3.Or(*met)),
+                    *[z3.And(met[m], z3.Not(z3.Or(*met[:m])), o.zone_ok[m]) for m in range(c.n_machine)])
+    duration_ok = z3.And(z3.Not(o.expired), z3.Or(z3.Not(o.has_started), pt.now - o.started < o.max_dur))
+    return c.k.exempt[0], z3.And(o.has_rule, source_fresh(pt, o.tag_src), o.envelope <= o.env_limit, zone_ok,
+                                 duration_ok)
 
 
 def p_h3(c):
-    o0 = c.pt.objects[0]
-    return c.k.exempt[0], z3.Or(o0.det, z3.And(c.pt.decl, c.pt.cfz, no_human(c.pt)))
+    o0, pt = c.pt.objects[0], c.pt
+    covered = z3.And(z3.Or(*o0.needed), *[z3.Implies(o0.needed[x], z3.Or(*[z3.And(is_fresh(s), o0.cov[k][x])
+                                                                             for k, s in enumerate(pt.sources)]))
+                                          for x in range(len(o0.needed))])
+    zero = z3.And(z3.Or(*[s.gate for s in pt.sources]),
+                  *[z3.Implies(s.gate, z3.And(is_fresh(s), s.count == 0)) for s in pt.sources])
+    nobody = z3.Not(z3.Or(*[z3.And(c.s.present[i], human_evidence(pt, o)) for i, o in enumerate(pt.objects)]))
+    return c.k.exempt[0], z3.Or(covered, z3.And(pt.decl, zero, nobody))
 
 
 def p_v1(c):
@@ -179,17 +283,25 @@ def p_v1(c):
 
 
 def p_f1(c):
-    pt, k = c.pt, c.k
+    pt, k, r = c.pt, c.k, c.s.rules
     gap = z3.And(pt.has_last, pt.now - pt.last > pt.max_cycle)
-    floors = [z3.Implies(z3.Or(pt.clock_fault, pt.lost), k.demand == INTERLOCK),
-              z3.Implies(z3.Or(pt.stale, gap, pt.overspeed), k.demand >= STOP)]
+    floors = [z3.Implies(z3.Or(pt.clock_fault, some_required_lost(pt)), k.demand == INTERLOCK),
+              z3.Implies(z3.Or(some_required_not_fresh(pt), gap, r["overspeed"]), k.demand >= STOP)]
     floors += [z3.Implies(z3.Not(k.exempt[i]), k.demand >= c.s.obj_sev[i]) for i in range(len(pt.objects))]
     return True, z3.And(*floors)
 
 
 def p_f2(c):
-    seen = spec.persons_seen(Z3, c.pt, c.k.exempt)
-    return z3.And(c.pt.has_count, c.pt.count > seen), c.k.demand >= WARN
+    seen = spec.persons_seen(Z3, c.pt, c.jd)
+    counted = z3.Or(*[z3.And(s.gate, is_fresh(s), s.count > seen) for s in c.pt.sources])
+    return counted, c.k.demand >= WARN
+
+
+def p_overspeed(c):
+    pt = c.pt
+    bound = z3.If(pt.allowed >= pt.standstill, pt.allowed, pt.standstill) + spec.SPEED_ROUNDING
+    fast = z3.Or(*[z3.And(s.machine, is_fresh(s), s.speed > bound) for s in pt.sources])
+    return fast, z3.And(c.k.demand >= STOP, c.k.state >= STOP)
 
 
 def p_m1(c):
@@ -212,20 +324,28 @@ def p_s1_start(c):
 
 def p_s2_interlock(c):
     pt, k = c.pt, c.k
-    return z3.And(pt.state == INTERLOCK, k.state != INTERLOCK), \
-        z3.And(k.state == STOP, pt.reset_edge, c.s.demand <= WARN, z3.Not(pt.stale), z3.Not(pt.lost), pt.clock_ok)
+    return z3.And(pt.state == INTERLOCK, k.state != INTERLOCK), z3.And(k.state == STOP, valid_reset(c))
 
 
 def p_s2_stop(c):
     pt, k = c.pt, c.k
-    tc = z3.If(pt.has_rs, pt.rs, pt.now)
-    return z3.And(pt.state == STOP, k.state < STOP), \
-        z3.And(c.s.demand < STOP, pt.now - tc >= pt.hold, pt.has_ev, pt.ev >= tc + pt.hold,
-               z3.Not(pt.stale), z3.Not(pt.lost), k.state == c.s.demand)
+    return z3.And(pt.state == STOP, k.state < STOP), z3.And(restart_rule(c), k.state == c.s.demand)
 
 
 def p_s2_reset_no_energy(c):
-    return c.pt.state == INTERLOCK, z3.Not(spec.energy(c.k.state))
+    """A reset never grants energy by itself: no decide in INTERLOCK ends with energy, and a reset edge in STOP
+    ends with energy only where the restart rule holds (manual mode: the reset is only recorded)."""
+    pt = c.pt
+    in_stop = z3.Implies(z3.And(pt.state == STOP, pt.reset_edge, spec.energy(c.k.state)), restart_rule(c))
+    return z3.Or(pt.state == INTERLOCK, z3.And(pt.state == STOP, pt.reset_edge)), \
+        z3.And(z3.Implies(pt.state == INTERLOCK, z3.Not(spec.energy(c.k.state))), in_stop)
+
+
+def p_s3_manual(c):
+    pt = c.pt
+    recorded = z3.And(pt.has_rs, pt.reset_in_run)
+    return z3.And(pt.manual, pt.state == STOP, c.k.state < STOP), \
+        z3.And(restart_rule(c), z3.Or(recorded, valid_reset(c)))
 
 
 def p_w1(c):
@@ -234,75 +354,115 @@ def p_w1(c):
 
 
 STEP_PROPS = [
-    Prop("BIND.tables_agree_with_spec", ("T1", "S2", "C2", "W1", "F2", "M1", "A1"),
-         "the kernel's tables as loaded and the spec give the same state, demand, t_c and exempt set",
+    Prop("BIND.tables_agree_with_spec", ("T1", "S2", "S3", "C2", "W1", "F2", "M1", "A1"),
+         "the kernel's tables as loaded and the spec give the same state, demand, t_c, reset record and exempt set",
          "step", agree, (Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE)),
-                         Break("STOP --restart_ok--> STOP", set_transition(Severity.STOP, "restart_ok",
-                                                                             target=Severity.STOP)))),
-    Prop("E1.energy_only_when_fresh", ("E1",), "energy only in SAFE/WARN with every required source fresh",
-         "step", p_e1, (Break("source_stale demands WARN", set_rule("source_stale", Severity.WARN)),)),
+                         Break("STOP --restart--> STOP", set_restart_row(target=Severity.STOP)))),
+    Prop("E1.energy_only_when_fresh", ("E1", "C2"),
+         "energy only in SAFE/WARN with every required source fresh (its age below its own TTL)",
+         "step", p_e1, (Break("source_stale demands WARN", set_rule("source_stale", Severity.WARN)),
+                        Break("staleness judged against loss_timeout", faults=fault("stale_against_loss")))),
     Prop("E2.no_fallthrough", ("E2",), "for every state and input some transition row holds (no fallback)",
-         "step", p_e2, (Break("SAFE has no 'otherwise' row", drop_transition(Severity.SAFE, "otherwise")),)),
-    Prop("C2.stale_stops", ("C2",), "a required source without a fresh claim demands at least STOP",
-         "step", p_c2_stale, (Break("source_stale demands WARN", set_rule("source_stale", Severity.WARN)),)),
-    Prop("C2.lost_interlocks", ("C2",), "a required source silent for loss_timeout gives INTERLOCK",
-         "step", p_c2_lost, (Break("source_lost demands STOP", set_rule("source_lost", Severity.STOP)),)),
+         "step", p_e2, (Break("SAFE has no 'otherwise' row", drop_transition(Severity.SAFE, "otherwise")),), objects=1),
+    Prop("C2.stale_stops", ("C2",), "a required source whose newest claim's age reaches its TTL (or that was "
+         "never heard) demands at least STOP, for every TTL and age",
+         "step", p_c2_stale, (Break("source_stale demands WARN", set_rule("source_stale", Severity.WARN)),
+                              Break("staleness judged against loss_timeout", faults=fault("stale_against_loss"))), objects=1),
+    Prop("C2.lost_interlocks", ("C2",), "a required source silent for its loss_timeout, or never heard, gives "
+         "INTERLOCK, for every loss timeout and age",
+         "step", p_c2_lost, (Break("source_lost demands STOP", set_rule("source_lost", Severity.STOP)),
+                             Break("lost only when never heard", faults=fault("lost_only_unheard"))), objects=1),
+    Prop("C2.only_fresh_claims_are_evidence", ("C2", "H2"),
+         "an object reported by a source without a fresh claim is no object and never exempt",
+         "step", p_c2_evidence, (Break("staleness judged against loss_timeout",
+                                       faults=fault("stale_against_loss")),), objects=1),
     Prop("T1.matrix_is_profile_default", ("T1",),
          "every object's severity is the profile's matrix (Table 1 / zones) over its meeting layer pairs",
-         "step", p_t1, (Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE)),)),
+         "step", p_t1, (Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE)),), objects=1),
     Prop("T3.merge_is_object_overlap", ("T3", "H1"),
-         "a merged detection counts as object-area overlap and is never exempt",
+         "a detection meeting the self band and reaching beyond it counts as object-area overlap, never exempt",
          "step", p_t3, (Break("merge exempt", faults=fault("exempt_merged")),
-                        Break("matrix[0][0] = SAFE", set_cell(0, 0, Severity.SAFE)))),
-    Prop("H1.no_exception_for_human", ("H1",), "an object with human evidence is never exempt",
+                        Break("matrix[0][0] = SAFE", set_cell(0, 0, Severity.SAFE))), objects=1),
+    Prop("H4.person_is_never_the_machine", ("H4", "T3"),
+         "a detection with human evidence within the self band is never the machine itself: at worst a merge",
+         "step", p_h4, (Break("self despite human evidence", faults=fault("self_despite_human")),
+                        Break("matrix[0][0] = WARN", set_cell(0, 0, Severity.WARN))), objects=1),
+    Prop("H1.no_exception_for_human", ("H1",), "an object with human evidence from any fresh source is never exempt",
          "step", p_h1_human, (Break("exception kept for a human", faults=fault("exempt_human")),)),
     Prop("H1.cancelled_by_person", ("H1",),
-         "an exempt object has no possible person in its zone or a nearer one, nor alongside",
+         "an exempt object has no possible person in its zone or a nearer one, nor within the reach (an "
+         "unmeasured distance counts as alongside)",
          "step", p_h1_person, (Break("zone order ignored", faults=fault("ignore_zone_order")),
-                               Break("person alongside ignored", faults=fault("ignore_near"))), objects=3),
-    Prop("H2.exception_needs_candidate", ("H2",), "only a configured, kernel-matched tag candidate is exempt",
-         "step", p_h2, (Break("exempt without a tag", faults=fault("no_candidate_needed")),)),
+                               Break("person alongside ignored", faults=fault("ignore_near")),
+                               Break("an unmeasured distance counts as far", faults=fault("unmeasured_is_far")),
+                               Break("zone from the body layer only", faults=fault("zone_from_body_only"),
+                                     object_layers=3)),
+         objects=3),
+    Prop("H2.exception_only_as_configured", ("H2",),
+         "only a kernel-matched tag read by a fresh tag source, inside its envelope, in an allowed zone and within "
+         "its maximum duration is exempt",
+         "step", p_h2, (Break("exempt without a tag", faults=fault("no_candidate_needed")),
+                        Break("stale tag reading accepted", faults=fault("tag_staleness_ignored")),
+                        Break("envelope ignored", faults=fault("envelope_ignored")),
+                        Break("zone rule ignored", faults=fault("zone_rule_ignored")),
+                        Break("maximum duration ignored", faults=fault("duration_ignored")))),
     Prop("H3.unclassified_needs_detector", ("H3",),
-         "exempt only under a fresh covering person detector or a valid people-excluded declaration",
+         "exempt only where fresh person detectors cover every needed cell, or under a valid people-excluded "
+         "declaration (every count source fresh and 0, no human evidence)",
          "step", p_h3, (Break("declaration valid with stale counts", faults=fault("declaration_ignores_counts")),
                         Break("no detector needed", faults=fault("no_detector_needed")))),
     Prop("V1.unobserved_is_unknown_object", ("V1",),
          "unobserved watched cells are an unknown object: never exempt, demand at least their matrix severity",
          "step", p_v1, (Break("unobserved exempt", faults=fault("exempt_unobserved")),
-                        Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE)))),
+                        Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE))), objects=1),
     Prop("F1.danger_from_any_source", ("F1",),
          "the demand is at least every rule's and every non-exempt object's severity, whatever the source",
          "step", p_f1, (Break("overspeed demands WARN", set_rule("overspeed", Severity.WARN)),
                         Break("matrix[0][0] = WARN", set_cell(0, 0, Severity.WARN)))),
     Prop("F2.count_error_warns", ("F2",), "a fresh people count above the persons seen demands at least WARN",
-         "step", p_f2, (Break("count_error demands SAFE", set_rule("count_error", Severity.SAFE)),)),
+         "step", p_f2, (Break("count_error demands SAFE", set_rule("count_error", Severity.SAFE)),
+                        Break("the lowest fresh count is used", faults=fault("count_min")))),
+    Prop("T2.overspeed_stops", ("T2", "F1"),
+         "a fresh machine report above max(allowed speed, standstill tolerance) demands STOP",
+         "step", p_overspeed, (Break("overspeed demands WARN", set_rule("overspeed", Severity.WARN)),
+                               Break("tolerance added to a moving machine's bound",
+                                     faults=fault("overspeed_tolerance_added"))), objects=1),
     Prop("M1.clock_fault_interlocks", ("M1",), "a clock fault gives INTERLOCK",
-         "step", p_m1, (Break("clock_fault demands STOP", set_rule("clock_fault", Severity.STOP)),)),
+         "step", p_m1, (Break("clock_fault demands STOP", set_rule("clock_fault", Severity.STOP)),), objects=1),
     Prop("M1.backwards_now_interlocks", ("M1",),
          "a decide whose now is before the previous decide's gives INTERLOCK (given the arbiter flags it)",
-         "step", p_m1_backwards, (Break("clock_fault demands WARN", set_rule("clock_fault", Severity.WARN)),)),
+         "step", p_m1_backwards, (Break("clock_fault demands WARN", set_rule("clock_fault", Severity.WARN)),), objects=1),
     Prop("S1.four_ordered_states", ("S1",), "state and demand are always one of SAFE < WARN < STOP < INTERLOCK",
-         "step", p_s1_range, (Break("SAFE --otherwise--> 7", set_transition(Severity.SAFE, "otherwise", target=7)),)),
+         "step", p_s1_range, (Break("SAFE --otherwise--> 7", set_transition(Severity.SAFE, "otherwise", target=7)),), objects=1),
     Prop("S1.starts_latched", ("S1",), "from the start-up memory, no decide without a reset edge leaves INTERLOCK",
          "step", p_s1_start, (Break("INTERLOCK --otherwise--> demand",
-                                    set_transition(Severity.INTERLOCK, "otherwise", target=FOLLOW_DEMAND)),)),
+                                    set_transition(Severity.INTERLOCK, "otherwise", target=FOLLOW_DEMAND)),), objects=1),
     Prop("S2.interlock_exit_only_by_reset", ("S2",),
          "INTERLOCK is left only into STOP, on a reset edge with demand <= WARN, sources fresh, clock ok",
          "step", p_s2_interlock, (Break("INTERLOCK --reset--> SAFE",
                                         set_transition(Severity.INTERLOCK, "reset_accepted", target=Severity.SAFE)),
                                   Break("reset ignores the demand",
                                         set_transition(Severity.INTERLOCK, "demand_interlock", guard="otherwise",
-                                                       target=Severity.STOP)))),
+                                                       target=Severity.STOP))), objects=1),
     Prop("S2.stop_exit_only_by_restart_rule", ("S2",),
          "STOP is left for SAFE/WARN only after hold of clear demand with fresh evidence newer than t_c + hold",
          "step", p_s2_stop, (Break("STOP --otherwise--> demand",
-                                   set_transition(Severity.STOP, "otherwise", target=FOLLOW_DEMAND)),)),
-    Prop("S2.reset_never_grants_energy", ("S2", "E1"), "no decide in INTERLOCK ends with energy",
-         "step", p_s2_reset_no_energy, (Break("INTERLOCK --reset--> demand",
-                                              set_transition(Severity.INTERLOCK, "reset_accepted",
-                                                             target=FOLLOW_DEMAND)),)),
+                                   set_transition(Severity.STOP, "otherwise", target=FOLLOW_DEMAND)),), objects=1),
+    Prop("S2.reset_never_grants_energy", ("S2", "S3", "E1"),
+         "no decide in INTERLOCK ends with energy; a reset edge in STOP gives energy only where the restart rule "
+         "already holds",
+         "step", p_s2_reset_no_energy,
+         (Break("INTERLOCK --reset--> demand", set_transition(Severity.INTERLOCK, "reset_accepted",
+                                                             target=FOLLOW_DEMAND)),
+          Break("STOP --reset--> demand", insert_transition("demand_interlock", Transition(
+              Severity.STOP, "reset_accepted", FOLLOW_DEMAND, "S3")))), objects=1),
+    Prop("S3.manual_restart_needs_reset", ("S3",),
+         "manual mode: STOP is left only by the restart rule and a reset edge accepted at or after t_c",
+         "step", p_s3_manual, (Break("manual mode restarts without a reset",
+                                     set_transition(Severity.STOP, "restart_and_reset", guard="restart_ok")),),
+         modes=("manual",), objects=1),
     Prop("W1.gap_stops", ("W1",), "a gap between decides above max_cycle gives at least STOP",
-         "step", p_w1, (Break("cycle_gap demands WARN", set_rule("cycle_gap", Severity.WARN)),)),
+         "step", p_w1, (Break("cycle_gap demands WARN", set_rule("cycle_gap", Severity.WARN)),), objects=1),
 ]
 
 
@@ -316,9 +476,11 @@ class Mem:
     has_last: object
     last: object
     ever_reset: object
+    reset_in_run: object
     has_g: object          # ghost: a run of clear decides (demand < STOP, no gap) is in progress ...
     g: object              # ... since this decide
     reset_seen: object     # ghost: a valid reset (DESIGN's words) has happened
+    reset_g: object        # ghost: a valid reset was accepted during the current clear run (S3)
 
 
 def invariant(m: Mem):
@@ -327,6 +489,8 @@ def invariant(m: Mem):
                   z3.Implies(m.has_rs, z3.And(m.has_g, m.g <= m.rs)),
                   z3.Implies(m.has_g, z3.And(m.has_last, m.g <= m.last)),
                   z3.Implies(m.state != INTERLOCK, m.reset_seen),
+                  z3.Implies(m.reset_in_run, z3.And(m.has_rs, m.has_g, m.reset_g)),
+                  z3.Implies(m.reset_g, m.has_g),
                   m.state >= SAFE, m.state <= INTERLOCK)
 
 
@@ -338,28 +502,35 @@ class MachineCtx:
     assumptions: list
 
 
-def machine_ctx(tables: Tables, sm: spec.SpecMatrix, n_objects: int = 2, faults=frozenset()):
+def machine_ctx(tables: Tables, sm: spec.SpecMatrix, n_objects: int = 2, faults=frozenset(), mode=None):
     n_m, n_o = len(tables.matrix.rows), len(tables.matrix.rows[0])
     pt, dom = sym_point(n_objects, n_m, n_o)
     tag = str(pt.now)
     has_g, g, seen = z3.Bool(tag + ".has_g"), z3.Int(tag + ".g"), z3.Bool(tag + ".reset_seen")
-    cur = Mem(pt.state, pt.has_rs, pt.rs, pt.has_last, pt.last, pt.ever_reset, has_g, g, seen)
-    k = model.table_step(Z3, pt, tables, faults)
-    s = spec.spec_step(Z3, pt, sm)
+    reset_g = z3.Bool(tag + ".reset_g")
+    cur = Mem(pt.state, pt.has_rs, pt.rs, pt.has_last, pt.last, pt.ever_reset, pt.reset_in_run, has_g, g, seen,
+              reset_g)
+    jd = spec.judge(Z3, pt)
+    k = model.table_step(Z3, pt, tables, faults, jd=None if faults else jd)
+    s = spec.spec_step(Z3, pt, sm, jd=jd)
     # the ghost monitor, from DESIGN's words: a clear decide has demand < STOP and follows the previous decide
-    # within max_cycle; a valid reset is an edge in INTERLOCK with demand <= WARN, sources fresh and clock ok.
+    # within max_cycle; a valid reset is an edge in INTERLOCK (or, S3, in STOP) with demand <= WARN, every
+    # required source fresh and the clock ok.
     gap = z3.And(pt.has_last, pt.now - pt.last > pt.max_cycle)
     clear = z3.And(s.demand < STOP, z3.Not(gap))
-    valid_reset = z3.And(pt.state == INTERLOCK, pt.reset_edge, s.demand <= WARN, z3.Not(pt.stale),
-                         z3.Not(pt.lost), pt.clock_ok)
-    nxt = Mem(k.state, k.has_rs, k.rs, z3.BoolVal(True), pt.now, k.ever_reset,
-              clear, z3.If(z3.And(clear, has_g), g, pt.now), z3.Or(seen, valid_reset))
-    return MachineCtx(pt, cur, nxt, dom + [clock_obligation(pt)])
+    valid = z3.And(pt.reset_edge, s.demand <= WARN, every_required_fresh(pt), pt.clock_ok)
+    valid_reset = z3.And(pt.state == INTERLOCK, valid)
+    valid_any = z3.And(z3.Or(pt.state == INTERLOCK, pt.state == STOP), valid)
+    nxt = Mem(k.state, k.has_rs, k.rs, z3.BoolVal(True), pt.now, k.ever_reset, k.reset_in_run,
+              clear, z3.If(z3.And(clear, has_g), g, pt.now), z3.Or(seen, valid_reset),
+              z3.And(clear, z3.Or(z3.And(has_g, reset_g), valid_any)))
+    modes = [pt.manual == ((mode or tables.restart_mode) == "manual")]
+    return MachineCtx(pt, cur, nxt, dom + modes + [clock_obligation(pt)])
 
 
 def init(m: Mem):
     return z3.And(m.state == INTERLOCK, z3.Not(m.has_rs), z3.Not(m.has_last), z3.Not(m.ever_reset),
-                  z3.Not(m.has_g), z3.Not(m.reset_seen))
+                  z3.Not(m.reset_in_run), z3.Not(m.has_g), z3.Not(m.reset_seen), z3.Not(m.reset_g))
 
 
 def m_latch(c):
@@ -367,13 +538,17 @@ def m_latch(c):
 
 
 def m_energy(c):
-    return spec.energy(c.nxt.state), z3.And(z3.Not(c.pt.stale), z3.Not(c.pt.lost), c.nxt.reset_seen)
+    return spec.energy(c.nxt.state), z3.And(every_required_fresh(c.pt), c.nxt.reset_seen)
 
 
 def m_hold(c):
     pt, n = c.pt, c.nxt
     return z3.And(c.cur.state == STOP, n.state <= WARN), \
-        z3.And(n.has_g, pt.now - n.g >= pt.hold, pt.has_ev, pt.ev >= n.g + pt.hold)
+        z3.And(n.has_g, pt.now - n.g >= pt.hold, evidence_since(pt, n.g + pt.hold))
+
+
+def m_manual(c):
+    return z3.And(c.pt.manual, c.cur.state == STOP, c.nxt.state <= WARN), c.nxt.reset_g
 
 
 def m_memory(c):
@@ -391,10 +566,16 @@ MACHINE_PROPS = [
     Prop("SM.safe_only_after_hold", ("S2", "W1"),
          "over all input sequences: from STOP, SAFE/WARN only after hold of continuous clear demand, confirmed by "
          "evidence sampled at or after its start + hold",
-         "machine", m_hold, (Break("STOP --restart_ok--> demand without hold",
+         "machine", m_hold, (Break("STOP --otherwise--> demand without hold",
                                    set_transition(Severity.STOP, "otherwise", target=FOLLOW_DEMAND)),
                              Break("cycle_gap demands WARN", set_rule("cycle_gap", Severity.WARN))), objects=1),
-    Prop("SM.memory_invariant", ("S2",), "the machine's memory invariant holds initially and is inductive",
+    Prop("SM.manual_restart_after_reset_in_run", ("S3",),
+         "over all input sequences, manual mode: from STOP, SAFE/WARN only after a valid reset accepted during the "
+         "current clear run",
+         "machine", m_manual, (Break("manual mode restarts without a reset",
+                                     set_transition(Severity.STOP, "restart_and_reset", guard="restart_ok")),),
+         objects=1, modes=("manual",)),
+    Prop("SM.memory_invariant", ("S2", "S3"), "the machine's memory invariant holds initially and is inductive",
          "machine", m_memory, (Break("INTERLOCK --otherwise--> STOP (leaves the latch without a reset)",
                                      set_transition(Severity.INTERLOCK, "otherwise", target=Severity.STOP)),), objects=1),
 ]
@@ -476,15 +657,16 @@ def _solver(assumptions):
     return s
 
 
-def _check(prop: Prop, tables: Tables, sm: spec.SpecMatrix, faults=frozenset(), objects: int | None = None):
+def _check(prop: Prop, tables: Tables, sm: spec.SpecMatrix, faults=frozenset(), objects: int | None = None,
+           mode: str | None = None):
     """Return (vacuous?, counterexample or None)."""
     n = objects or prop.objects
     if prop.kind == "step":
-        c = step_ctx(tables, sm, n, faults)
+        c = step_ctx(tables, sm, n, faults, mode=mode)
         premise, conclusion = prop.build(c)
         base = c.assumptions
     elif prop.kind == "machine":
-        c = machine_ctx(tables, sm, n, faults)
+        c = machine_ctx(tables, sm, n, faults, mode=mode)
         premise, conclusion = prop.build(c)
         base = c.assumptions + [invariant(c.cur)]
         s = _solver([])
@@ -510,6 +692,18 @@ def _check(prop: Prop, tables: Tables, sm: spec.SpecMatrix, faults=frozenset(), 
     return False, f"solver: {r} ({s.reason_unknown()})"
 
 
+MODE_DEPENDENT = ("BIND.", "E1.", "S2.", "S3.", "SM.", "W1.", "C2.stale_stops", "C2.lost_interlocks")
+
+
+def applies(prop: Prop, tables: Tables) -> bool:
+    """A property is proved for the restart modes it speaks of (S3: the manual ones only in manual mode). The
+    demand does not depend on the restart mode, so in the automatic mode only the properties that read the state
+    machine are proved again."""
+    if tables.restart_mode not in prop.modes:
+        return False
+    return tables.restart_mode == "manual" or prop.name.startswith(MODE_DEPENDENT)
+
+
 def prove(prop: Prop, tables: Tables, sm: spec.SpecMatrix) -> Outcome:
     t0 = time.perf_counter()
     try:
@@ -524,7 +718,9 @@ def negative_controls(prop: Prop, tables: Tables, sm: spec.SpecMatrix) -> list[t
     """Each broken variant must make the proof fail (a counterexample). Returns (label, caught)."""
     results = []
     for b in prop.breaks:
+        if len(tables.matrix.rows[0]) < b.object_layers:
+            continue   # e.g. the zones profile has one object layer: "the body layer only" changes nothing
         broken = b.tables(tables) if b.tables else tables
-        vacuous, cex = _check(prop, broken, sm, b.faults)
+        vacuous, cex = _check(prop, broken, sm, b.faults, mode=tables.restart_mode)
         results.append((b.label, cex is not None))
     return results

@@ -21,11 +21,15 @@ STATES = [s.name for s in Severity]
 
 
 class Reference:
-    def __init__(self, tables: Tables, machine_cls=Machine, **machine_kwargs):
+    def __init__(self, tables: Tables, limits=None, machine_cls=Machine, **machine_kwargs):
+        from kernel.facts import Limits
         self.tables = tables
+        self.limits = limits or Limits()
         self.tc = None              # t_c of the current clear run while in STOP
+        self.recorded = False       # S3: a reset edge accepted at or after t_c
         self.last = None
         self.inputs = None
+        self.point = None
         self.demand = Severity.INTERLOCK
         transitions = []
         for row in tables.transitions:
@@ -43,22 +47,21 @@ class Reference:
     def _demand(self, facts, timing) -> Severity:
         m = self.tables.matrix
         sm = spec.SpecMatrix(len(m.rows), len(m.rows[0]), tuple(tuple(int(v) for v in r) for r in m.rows))
-        pt = point_of(_memory(self), facts, timing, sm.n_machine, sm.n_object)
-        elig, exempt = spec.exemptions(PY, pt)
-        demand = max([0] + [spec.matrix_severity(PY, o, sm.at, sm.n_machine, sm.n_object)
-                            for o, e in zip(pt.objects, exempt) if not e])
+        pt = point_of(_memory(self), facts, timing, self.limits, sm.n_machine, sm.n_object)
+        self.point = pt
+        jd = spec.judge(PY, pt)
+        demand = max([0] + [spec.matrix_severity(PY, o, j, sm.at, sm.n_machine, sm.n_object)
+                            for o, j, e in zip(pt.objects, jd.judged, jd.exempt) if not e])
+        holds = spec.global_rules(PY, pt, jd)
         gap = self.last is not None and timing.now - self.last > timing.max_cycle_ns
-        holds = {"clock_fault": facts.clock_fault, "source_lost": bool(facts.lost_sources),
-                 "source_stale": bool(facts.stale_sources), "cycle_gap": gap, "overspeed": facts.overspeed,
-                 "count_error": pt.has_count and pt.count > spec.persons_seen(PY, pt, exempt)}
+        holds["cycle_gap"] = gap
         for rule in self.tables.rules:
             if holds.get(rule.condition):
                 demand = max(demand, int(rule.severity))
         return Severity(demand)
 
     def _fresh(self) -> bool:
-        facts, _ = self.inputs
-        return not facts.stale_sources and not facts.lost_sources
+        return spec.all_required_fresh(PY, self.point)
 
     def _current_tc(self):
         _, timing = self.inputs
@@ -80,8 +83,12 @@ class Reference:
     def guard_restart_ok(self):
         _, timing = self.inputs
         tc = self._current_tc()
-        return (tc is not None and timing.now - tc >= timing.hold_ns and self._fresh()
-                and timing.evidence_since is not None and timing.evidence_since >= tc + timing.hold_ns)
+        return (tc is not None and timing.now - tc >= timing.hold_ns
+                and spec.evidence_after(PY, self.point, tc + timing.hold_ns))
+
+    def guard_restart_and_reset(self):
+        """S3: the restart rule and a reset edge accepted at or after t_c (this decide's included)."""
+        return self.guard_restart_ok() and ((self.recorded and self.tc is not None) or self.guard_reset_accepted())
 
     def guard_otherwise(self):
         return True
@@ -92,17 +99,20 @@ class Reference:
         self.demand = self._demand(facts, timing)
         before = self.state
         tc = self._current_tc() if before == "STOP" else (timing.now if self.demand < Severity.STOP else None)
+        reset = self.guard_reset_accepted()
         for state in STATES:   # transitions reads conditions as methods; the demand ones are made here
             setattr(self, f"demand_is_{state}", (lambda s=state: self.demand == Severity[s]))
         self.decide()
-        self.tc = tc if self.state == "STOP" and self.demand < Severity.STOP else None
+        running = self.state == "STOP" and self.demand < Severity.STOP
+        self.recorded = running and ((before == "STOP" and self.tc is not None and self.recorded) or reset)
+        self.tc = tc if running else None
         self.last = timing.now
         return Severity[self.state]
 
 
 def _memory(ref: Reference):
     from kernel.facts import MachineState
-    return MachineState(int(Severity[ref.state]), ref.tc, ref.last, True)
+    return MachineState(int(Severity[ref.state]), ref.tc, ref.last, True, ref.recorded)
 
 
 def mermaid(tables: Tables) -> str:

@@ -4,6 +4,11 @@ This module does not import ``kernel.step`` or ``kernel.tables``: it restates th
 ``ops`` (see ``proofs.ops``), so that it can be evaluated concretely (the drift check) and symbolically (the
 proofs). Severities are the integers 0..3 of S1 (SAFE < WARN < STOP < INTERLOCK); times are integer nanoseconds.
 
+Its input is what ``kernel.abstract`` *measures* (ages of claims, distances, overlaps of shapes, cell sets, counts,
+candidate tag matches) together with the configured thresholds (TTL, loss timeout, self tolerance, reach,
+envelope, maximum duration, speeds), all symbolic in z3. Every judgement a requirement speaks of (fresh, stale,
+lost, self, merged, near, eligible, exempt, count error, overspeed) is stated here from the design's words.
+
 Readings chosen where DESIGN leaves room (each is stated in docs/PROOFS.md):
 
 * *Possible person.* Every object that is not itself eligible for an exception counts as a possible person for the
@@ -13,6 +18,9 @@ Readings chosen where DESIGN leaves room (each is stated in docs/PROOFS.md):
 * *Persons seen (F2).* A lower bound: the most non-exempt human or unclassified detections reported by any single
   source (sources may see the same person); an unobserved region counts as none, because it may hide any number
   of people, and a labelled vehicle or machine as none, because it is no person.
+* *Evidence.* Only fresh claims are evidence: an object reported by a source without a fresh claim is no object
+  (every object source that can clear cells is required, so its staleness demands STOP anyway).
+* *Alongside.* A distance that was not measured counts as alongside.
 """
 from __future__ import annotations
 
@@ -22,6 +30,7 @@ from typing import Any
 SAFE, WARN, STOP, INTERLOCK = 0, 1, 2, 3
 SEVERITY_NAMES = ("SAFE", "WARN", "STOP", "INTERLOCK")
 NO_ZONE = 99  # the zone of an object that meets no machine layer: beyond every configured layer
+SPEED_ROUNDING = 1e-9  # m/s: the float rounding a reported speed may exceed its bound by
 
 
 # --- T1: the profiles' default matrices, from the design's words ------------------------------------------------
@@ -54,19 +63,46 @@ def spec_matrix(profile: str, zone_kinds: tuple[str, ...] = ()) -> SpecMatrix:
     raise ValueError(profile)
 
 
-# --- the abstract input, in a form both interpretations read ----------------------------------------------------
+# --- the measured input, in a form both interpretations read ---------------------------------------------------
+
+@dataclass
+class Src:
+    """A configured source: the age of its newest accepted claim and what it reports, with its own limits."""
+
+    heard: Any = False     # some claim was accepted from it
+    age: Any = 0           # now - t_eff of the newest one
+    ttl: Any = 1
+    loss: Any = 2
+    required: Any = False
+    gate: Any = False      # a people-count source ...
+    count: Any = 0         # ... and the count it reports
+    machine: Any = False   # a mobile machine's own state source ...
+    speed: Any = 0.0       # ... and the speed it reports
+
 
 @dataclass
 class Obj:
-    ov: dict            # (machine layer, object layer) -> bool: those layers meet
-    merged: Any         # T3
-    human: Any          # H1: human evidence from any fresh source
-    unobserved: Any     # V1: stands for watched cells no fresh source observes
-    candidate: Any      # H2: a configured exception tag is matched to it
-    det: Any            # H3: a fresh person detector covers it
-    near: tuple         # near[j]: object j is within the human stop-layer distance of this one (H1)
-    src: Any            # index of the reporting source (F2 counts per source)
-    counts: Any = False  # F2: a human or unclassified detection, which may account for a counted person
+    ov: dict               # (machine layer, object layer) -> bool: those layers meet
+    human: Any             # the claim itself gives human evidence (class human, the flag, a person detector's)
+    human_from: tuple      # human_from[s]: a detection of person detector s overlaps it
+    unobserved: Any        # V1: stands for watched cells no fresh source observes
+    src: Any               # index of the reporting source
+    has_own: Any = False   # T3: the cell has an own machine body to measure against ...
+    gap: Any = 0.0         # ... the detection's distance from it ...
+    excess: Any = 0.0      # ... and how far it reaches beyond it
+    has_rule: Any = False  # H2: a configured exception tag is matched to it (a candidate match) ...
+    tag_src: Any = 0       # ... read by this tag source ...
+    zone_ok: tuple = ()    # ... holding in these machine layers (zone_ok[m]) ...
+    envelope: Any = 0.0    # ... it needs this envelope radius ...
+    env_limit: Any = 0.0   # ... the exception allows this one ...
+    has_started: Any = False  # ... its duration runs since ...
+    started: Any = 0
+    max_dur: Any = 1       # ... for at most this long ...
+    expired: Any = False   # ... or it expired and has not been outside all zones for the hold time since
+    needed: tuple = ()     # H3: the cells a person detector must cover (needed[c]) ...
+    cov: tuple = ()        # ... and cov[s][c]: person detector s covers cell c
+    dist: tuple = ()       # H1: dist[j] = (measured, distance to object j)
+    counts: Any = False    # F2: labelled human or unclassified
 
 
 @dataclass
@@ -74,19 +110,17 @@ class Point:
     n_machine: int
     n_object: int
     objects: list
+    sources: list = field(default_factory=list)
     clock_fault: Any = False
-    lost: Any = False          # some required source silent for loss_timeout (C2)
-    stale: Any = False         # some required source without a fresh claim (C2)
-    overspeed: Any = False
-    has_count: Any = False     # some people-count source is fresh (F2)
-    count: Any = 0             # the highest fresh people count
-    cfz: Any = False           # every people-count source fresh and reading zero
     decl: Any = False          # the cell declares people excluded by other means (H3)
+    tol: Any = 0.0             # T3, H4: the self band
+    reach: Any = 0.0           # H1: the human stop-layer distance
+    standstill: Any = 0.0      # the overspeed rule's standstill tolerance
+    allowed: Any = 0.0         # the permitted speed (or the previous one while the ramp runs)
+    manual: Any = True         # S3: restart mode manual
     now: Any = 0
     reset_edge: Any = False
     clock_ok: Any = True
-    has_ev: Any = False        # every required source has a fresh claim ...
-    ev: Any = 0                # ... and this is the oldest of their newest t_eff
     hold: Any = 1
     max_cycle: Any = 1
     state: Any = INTERLOCK
@@ -95,6 +129,7 @@ class Point:
     has_last: Any = False
     last: Any = 0
     ever_reset: Any = False
+    reset_in_run: Any = False  # S3: a reset edge was accepted at or after t_c
 
 
 @dataclass
@@ -106,34 +141,145 @@ class Outcome:
     rs: Any
     last: Any
     ever_reset: Any
+    reset_in_run: Any = False
     rules: dict = field(default_factory=dict)     # rule name -> holds
-    obj_sev: list = field(default_factory=list)   # each object's matrix severity
+    obj_sev: list = field(default_factory=list)   # each object's matrix severity (SAFE when it is no object)
     eligible: list = field(default_factory=list)
+    present: list = field(default_factory=list)   # each object is evidence and not the machine itself
+    merged: list = field(default_factory=list)
+    human: list = field(default_factory=list)
+    candidate: list = field(default_factory=list)
     reset_accepted: Any = False
     restart: Any = False
     fresh: Any = True
     fallthrough: Any = False  # the table model only: no transition row held (the kernel's E2 fallback)
 
 
-# --- objects: layers, zones, exceptions (T1, T3, V1, H1-H3) ------------------------------------------------------
+# --- sources: fresh, stale, lost (C2) ------------------------------------------------------------------------
 
-def meets(ops, o: Obj, m: int):
+def fresh(ops, s: Src, faults=frozenset()):
+    """C2: fresh iff now - t_eff < TTL (its own TTL); a source never heard has nothing fresh."""
+    limit = s.loss if "stale_against_loss" in faults else s.ttl
+    return ops.And(s.heard, s.age < limit)
+
+
+def lost(ops, s: Src, faults=frozenset()):
+    """C2: a required source never heard, or silent for its loss timeout."""
+    if "lost_only_unheard" in faults:
+        return ops.And(s.required, ops.Not(s.heard))
+    return ops.And(s.required, ops.Or(ops.Not(s.heard), s.age >= s.loss))
+
+
+def stale(ops, s: Src, faults=frozenset()):
+    """C2: a required source with no fresh claim that is not (yet) lost."""
+    return ops.And(s.required, ops.Not(fresh(ops, s, faults)), ops.Not(lost(ops, s, faults)))
+
+
+def all_required_fresh(ops, pt: Point, faults=frozenset()):
+    return ops.And(*[ops.Or(ops.Not(s.required), fresh(ops, s, faults)) for s in pt.sources])
+
+
+def evidence_after(ops, pt: Point, t, faults=frozenset()):
+    """S2: every required source is fresh, some source is required, and every required source's newest claim was
+    sampled (t_eff = now - age) at or after t: clearance confirmed by new evidence."""
+    return ops.And(ops.Or(*[s.required for s in pt.sources]), all_required_fresh(ops, pt, faults),
+                   *[ops.Or(ops.Not(s.required), pt.now - s.age >= t) for s in pt.sources])
+
+
+def pick(ops, index, values):
+    """values[index] for a symbolic index."""
+    return ops.Or(*[ops.And(index == j, v) for j, v in enumerate(values)])
+
+
+def counts(ops, pt: Point, faults=frozenset()):
+    """F2: (some count source fresh, the highest fresh count); H3: every count source fresh and reading zero."""
+    fr = [fresh(ops, s, faults) for s in pt.sources]
+    live = [ops.And(s.gate, f) for s, f in zip(pt.sources, fr)]
+    has = ops.Or(*live)
+    if "count_min" in faults:
+        count = ops.Min(10 ** 6, *[ops.If(lv, s.count, 10 ** 6) for lv, s in zip(live, pt.sources)])
+    else:
+        count = ops.Max(0, *[ops.If(lv, s.count, 0) for lv, s in zip(live, pt.sources)])
+    zero = ops.And(ops.Or(*[s.gate for s in pt.sources]),
+                   *[ops.Or(ops.Not(s.gate), ops.And(f, s.count == 0)) for s, f in zip(pt.sources, fr)])
+    return has, count, zero
+
+
+def overspeed(ops, pt: Point, faults=frozenset()):
+    """A mobile machine reporting more than the allowed speed demands STOP; a stopped machine may report up to the
+    standstill tolerance. A stale report is the staleness rule's (C2)."""
+    if "overspeed_tolerance_added" in faults:
+        bound = pt.allowed + pt.standstill + SPEED_ROUNDING
+    else:
+        bound = ops.Max(pt.allowed, pt.standstill) + SPEED_ROUNDING
+    return ops.Or(*[ops.And(s.machine, fresh(ops, s, faults), s.speed > bound) for s in pt.sources])
+
+
+# --- objects: evidence, self, merge, layers, zones, exceptions (T1, T3, H1-H4, V1) -------------------------------
+
+@dataclass
+class Judged:
+    present: Any     # evidence (a fresh source's, or an unobserved region) and not the machine itself
+    human: Any       # H1: human evidence from any fresh source
+    merged: Any      # T3
+    candidate: Any   # H2: a configured exception holds for it here and now
+    covered: Any     # H3
+
+
+def human_evidence(ops, pt: Point, o: Obj, fr, faults=frozenset()):
+    return ops.Or(o.human, *[ops.And(h, f) for h, f in zip(o.human_from, fr)])
+
+
+def meets(ops, o: Obj, m: int, merged=False, faults=frozenset()):
     """Machine layer m meets some layer of the object; a merge counts as object-area overlap (T3)."""
-    hits = [hit for (mm, _), hit in o.ov.items() if mm == m]
+    hits = [hit for (mm, k), hit in o.ov.items() if mm == m and ("zone_from_body_only" not in faults or k == 0)]
     if m == 0:
-        hits.append(o.merged)
+        hits.append(merged)
     return ops.Or(*hits)
 
 
-def layers_met(ops, o: Obj, n_machine: int) -> list:
-    return [meets(ops, o, m) for m in range(n_machine)]
+def layers_met(ops, o: Obj, n_machine: int, merged=False, faults=frozenset()) -> list:
+    return [meets(ops, o, m, merged, faults) for m in range(n_machine)]
 
 
-def matrix_severity(ops, o: Obj, matrix_at, n_machine: int, n_object: int):
-    """T1: the worst matrix cell over the layer pairs that meet; T3: a merge meets object x object."""
+def zone_allows(ops, o: Obj, met: list):
+    """H2: the exception holds in the object's zone: the innermost layer it meets, or beyond every layer."""
+    cases = [ops.And(met[m], ops.Not(ops.Or(*met[:m])), o.zone_ok[m]) for m in range(len(met))]
+    return ops.Or(ops.Not(ops.Or(*met)), *cases)
+
+
+def judge_object(ops, pt: Point, o: Obj, fr, faults=frozenset()) -> Judged:
+    """DESIGN §3: only fresh claims are evidence; a detection inside the machine's own area plus tolerance is the
+    machine itself, one extending beyond it a merge (T3); a detection with human evidence is never the machine
+    itself, at worst a merge (H4)."""
+    evidence = ops.Or(o.unobserved, pick(ops, o.src, fr))
+    human = human_evidence(ops, pt, o, fr, faults)
+    near_own = ops.And(o.has_own, o.gap <= pt.tol)
+    human_blocks_self = False if "self_despite_human" in faults else human
+    is_self = ops.And(near_own, o.excess <= pt.tol, ops.Not(human_blocks_self))
+    merged = ops.And(near_own, ops.Not(is_self))
+    present = ops.And(evidence, ops.Not(is_self))
+    met = layers_met(ops, o, pt.n_machine, merged, faults)
+    duration_ok = ops.And(ops.Not(o.expired), ops.Or(ops.Not(o.has_started), pt.now - o.started < o.max_dur))
+    if "duration_ignored" in faults:
+        duration_ok = True
+    tag_fresh = True if "tag_staleness_ignored" in faults else pick(ops, o.tag_src, fr)
+    envelope_ok = True if "envelope_ignored" in faults else o.envelope <= o.env_limit
+    zone_ok = True if "zone_rule_ignored" in faults else zone_allows(ops, o, met)
+    candidate = ops.And(o.has_rule, tag_fresh, envelope_ok, zone_ok, duration_ok)
+    n_cells = len(o.needed)
+    covered = ops.And(ops.Or(*o.needed), *[ops.Or(ops.Not(o.needed[c]),
+                                                  ops.Or(*[ops.And(fr[s], o.cov[s][c]) for s in range(len(fr))]))
+                                           for c in range(n_cells)])
+    return Judged(present, human, merged, candidate, covered)
+
+
+def matrix_severity(ops, o: Obj, j: Judged, matrix_at, n_machine: int, n_object: int):
+    """T1: the worst matrix cell over the layer pairs that meet; T3: a merge meets object x object. No object
+    (not evidence, or the machine itself): SAFE."""
     terms = [ops.If(o.ov[(m, k)], matrix_at(m, k), SAFE) for m in range(n_machine) for k in range(n_object)]
-    terms.append(ops.If(o.merged, matrix_at(0, 0), SAFE))
-    return ops.Max(SAFE, *terms)
+    terms.append(ops.If(j.merged, matrix_at(0, 0), SAFE))
+    return ops.If(j.present, ops.Max(SAFE, *terms), SAFE)
 
 
 def same_or_nearer(ops, p_meets: list, o_meets: list):
@@ -147,84 +293,122 @@ def same_or_nearer(ops, p_meets: list, o_meets: list):
     return ops.Or(*cases)
 
 
-def declaration_holds(ops, pt: Point):
+def declaration_holds(ops, pt: Point, judged, counts_zero, faults=frozenset()):
     """H3: 'people excluded' counts only while no human evidence exists and every count source is fresh and 0."""
-    return ops.And(pt.decl, pt.cfz, ops.Not(ops.Or(*[o.human for o in pt.objects])))
+    if "declaration_ignores_counts" in faults:
+        counts_zero = True
+    return ops.And(pt.decl, counts_zero, ops.Not(ops.Or(*[ops.And(j.present, j.human) for j in judged])))
 
 
-def eligible(ops, pt: Point, o: Obj, faults=frozenset()):
-    """H1-H3: a candidate that is no human, no merge, not unobserved space, and covered or declared.
+def eligible(ops, o: Obj, j: Judged, declaration, faults=frozenset()):
+    """H1-H3: a present candidate that is no human, no merge, not unobserved space, and covered or declared.
 
     ``faults`` names deliberately broken variants, used only by the negative controls of the proofs.
     """
-    human_ok = True if "exempt_human" in faults else ops.Not(o.human)
-    merge_ok = True if "exempt_merged" in faults else ops.Not(o.merged)
+    human_ok = True if "exempt_human" in faults else ops.Not(j.human)
+    merge_ok = True if "exempt_merged" in faults else ops.Not(j.merged)
     unobs_ok = True if "exempt_unobserved" in faults else ops.Not(o.unobserved)
-    covered = True if "no_detector_needed" in faults else ops.Or(o.det, declaration_holds(ops, pt))
-    if "declaration_ignores_counts" in faults:
-        covered = ops.Or(o.det, pt.decl)
-    candidate = True if "no_candidate_needed" in faults else o.candidate
-    return ops.And(candidate, human_ok, merge_ok, unobs_ok, covered)
+    covered = True if "no_detector_needed" in faults else ops.Or(j.covered, declaration)
+    candidate = True if "no_candidate_needed" in faults else j.candidate
+    return ops.And(j.present, candidate, human_ok, merge_ok, unobs_ok, covered)
 
 
-def exemptions(ops, pt: Point, faults=frozenset()):
-    elig = [eligible(ops, pt, o, faults) for o in pt.objects]
-    met = [layers_met(ops, o, pt.n_machine) for o in pt.objects]
+def alongside(ops, pt: Point, o: Obj, j: int, faults=frozenset()):
+    """H1: within the human stop-layer distance of the object; an unmeasured distance counts as alongside."""
+    measured, d = o.dist[j]
+    if "unmeasured_is_far" in faults:
+        return ops.And(measured, d <= pt.reach)
+    return ops.Or(ops.Not(measured), d <= pt.reach)
+
+
+@dataclass
+class Judgement:
+    fresh: list
+    judged: list
+    eligible: list
+    exempt: list
+    has_count: Any
+    count: Any
+    counts_zero: Any
+
+
+def judge(ops, pt: Point, faults=frozenset()) -> Judgement:
+    fr = [fresh(ops, s, faults) for s in pt.sources]
+    has_count, count, zero = counts(ops, pt, faults)
+    judged = [judge_object(ops, pt, o, fr, faults) for o in pt.objects]
+    declaration = declaration_holds(ops, pt, judged, zero, faults)
+    elig = [eligible(ops, o, j, declaration, faults) for o, j in zip(pt.objects, judged)]
+    met = [layers_met(ops, o, pt.n_machine, j.merged, faults) for o, j in zip(pt.objects, judged)]
     exempt = []
     for i, o in enumerate(pt.objects):
         cancels = []
-        for j, p in enumerate(pt.objects):
-            if j == i:
+        for k, p in enumerate(pt.objects):
+            if k == i:
                 continue
-            zone_cancel = False if "ignore_zone_order" in faults else same_or_nearer(ops, met[j], met[i])
-            near_cancel = False if "ignore_near" in faults else o.near[j]
-            cancels.append(ops.And(ops.Not(elig[j]), ops.Or(zone_cancel, near_cancel)))
+            zone_cancel = False if "ignore_zone_order" in faults else same_or_nearer(ops, met[k], met[i])
+            near_cancel = False if "ignore_near" in faults else alongside(ops, pt, o, k, faults)
+            cancels.append(ops.And(judged[k].present, ops.Not(elig[k]), ops.Or(zone_cancel, near_cancel)))
         exempt.append(ops.And(elig[i], ops.Not(ops.Or(*cancels))))
-    return elig, exempt
+    return Judgement(fr, judged, elig, exempt, has_count, count, zero)
 
 
-def persons_seen(ops, pt: Point, exempt):
+def persons_seen(ops, pt: Point, jd: Judgement):
     """F2: a lower bound of the people seen (most non-exempt human/unclassified detections from any one source)."""
-    n = len(pt.objects)
-    per_source = [ops.Sum([ops.If(ops.And(o.src == s, o.counts, ops.Not(o.unobserved), ops.Not(exempt[i])), 1, 0)
-                           for i, o in enumerate(pt.objects)]) for s in range(n)]
+    n = len(pt.sources)
+    per_source = [ops.Sum([ops.If(ops.And(o.src == s, j.present, ops.Or(o.counts, j.human), ops.Not(o.unobserved),
+                                          ops.Not(e)), 1, 0)
+                           for o, j, e in zip(pt.objects, jd.judged, jd.exempt)]) for s in range(n)]
     return ops.Max(0, *per_source)
 
 
 # --- one decision --------------------------------------------------------------------------------------------
 
-def spec_step(ops, pt: Point, matrix: SpecMatrix, count_severity: int = WARN, faults=frozenset()) -> Outcome:
-    """DESIGN §3 "Demand and restart", as formulas."""
-    elig, exempt = exemptions(ops, pt, faults)
-    sev = [matrix_severity(ops, o, matrix.at, pt.n_machine, pt.n_object) for o in pt.objects]
-    objects_demand = ops.Max(SAFE, *[ops.If(exempt[i], SAFE, sev[i]) for i in range(len(pt.objects))])
-
+def global_rules(ops, pt: Point, jd: Judgement, faults=frozenset()) -> dict:
     gap = ops.And(pt.has_last, pt.now - pt.last > pt.max_cycle)                       # W1
-    count_error = ops.And(pt.has_count, pt.count > persons_seen(ops, pt, exempt))      # F2
-    rules = {"clock_fault": pt.clock_fault, "source_lost": pt.lost, "source_stale": pt.stale,
-             "cycle_gap": gap, "overspeed": pt.overspeed, "count_error": count_error}
+    return {"clock_fault": pt.clock_fault,
+            "source_lost": ops.Or(*[lost(ops, s, faults) for s in pt.sources]),
+            "source_stale": ops.Or(*[stale(ops, s, faults) for s in pt.sources]),
+            "cycle_gap": gap,
+            "overspeed": overspeed(ops, pt, faults),
+            "count_error": ops.And(jd.has_count, jd.count > persons_seen(ops, pt, jd))}  # F2
+
+
+def spec_step(ops, pt: Point, matrix: SpecMatrix, count_severity: int = WARN, faults=frozenset(),
+              jd: Judgement | None = None) -> Outcome:
+    """DESIGN §3 "Demand and restart" and "Restart mode", as formulas. (``jd``: this point's judgement, when the
+    caller has it already: the z3 terms are then shared, not built twice.)"""
+    jd = jd or judge(ops, pt, faults)
+    sev = [matrix_severity(ops, o, j, matrix.at, pt.n_machine, pt.n_object) for o, j in zip(pt.objects, jd.judged)]
+    objects_demand = ops.Max(SAFE, *[ops.If(jd.exempt[i], SAFE, sev[i]) for i in range(len(pt.objects))])
+    rules = global_rules(ops, pt, jd, faults)
     # M1, C2: INTERLOCK; C2, W1, overspeed: STOP; F2: WARN (configurable up to STOP). F1: the max of all of them.
     demand = ops.Max(objects_demand,
-                     ops.If(ops.Or(pt.clock_fault, pt.lost), INTERLOCK, SAFE),
-                     ops.If(ops.Or(pt.stale, gap, pt.overspeed), STOP, SAFE),
-                     ops.If(count_error, count_severity, SAFE))
+                     ops.If(ops.Or(rules["clock_fault"], rules["source_lost"]), INTERLOCK, SAFE),
+                     ops.If(ops.Or(rules["source_stale"], rules["cycle_gap"], rules["overspeed"]), STOP, SAFE),
+                     ops.If(rules["count_error"], count_severity, SAFE))
 
-    fresh = ops.And(ops.Not(pt.stale), ops.Not(pt.lost))                               # every required source
+    all_fresh = all_required_fresh(ops, pt, faults)                                     # every required source
     # S2: reset is accepted on an edge iff demand <= WARN, every required source fresh, the clock not faulted.
-    reset_ok = ops.And(pt.reset_edge, demand <= WARN, fresh, pt.clock_ok)
+    reset_ok = ops.And(pt.reset_edge, demand <= WARN, all_fresh, pt.clock_ok)
     # S2: t_c, the first decide of the current unbroken run with demand < STOP, counting this decide.
     in_stop = pt.state == STOP
     tc = ops.If(ops.And(in_stop, pt.has_rs), pt.rs, pt.now)
-    restart = ops.And(in_stop, demand < STOP, pt.now - tc >= pt.hold, fresh, pt.has_ev, pt.ev >= tc + pt.hold)
+    restart = ops.And(in_stop, demand < STOP, pt.now - tc >= pt.hold, evidence_after(ops, pt, tc + pt.hold, faults))
+    # S3: manual restart also needs a reset edge accepted at or after t_c (this decide's included).
+    reset_in_run = ops.Or(ops.And(in_stop, pt.has_rs, pt.reset_in_run), reset_ok)
+    leave = ops.And(restart, ops.Or(ops.Not(pt.manual), reset_in_run))
 
     nxt = ops.If(pt.state == INTERLOCK, ops.If(reset_ok, STOP, INTERLOCK),
-                 ops.If(in_stop, ops.If(demand == INTERLOCK, INTERLOCK, ops.If(restart, demand, STOP)),
+                 ops.If(in_stop, ops.If(demand == INTERLOCK, INTERLOCK, ops.If(leave, demand, STOP)),
                         demand))                                   # WARN and SAFE follow the demand directly
     running = ops.And(nxt == STOP, demand < STOP)
-    return Outcome(state=nxt, demand=demand, exempt=exempt, has_rs=running, rs=ops.If(running, tc, 0),
+    return Outcome(state=nxt, demand=demand, exempt=jd.exempt, has_rs=running, rs=ops.If(running, tc, 0),
                    last=pt.now, ever_reset=ops.Or(pt.ever_reset, ops.And(pt.state == INTERLOCK, nxt == STOP)),
-                   rules=rules, obj_sev=sev, eligible=elig, reset_accepted=ops.And(pt.state == INTERLOCK, reset_ok),
-                   restart=restart, fresh=fresh)
+                   reset_in_run=ops.And(running, reset_in_run),
+                   rules=rules, obj_sev=sev, eligible=jd.eligible, present=[j.present for j in jd.judged],
+                   merged=[j.merged for j in jd.judged], human=[j.human for j in jd.judged],
+                   candidate=[j.candidate for j in jd.judged],
+                   reset_accepted=ops.And(pt.state == INTERLOCK, reset_ok), restart=restart, fresh=all_fresh)
 
 
 def energy(state) -> Any:

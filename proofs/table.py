@@ -21,7 +21,8 @@ import io
 import itertools
 import sys
 
-from kernel.facts import AbstractInput, MachineState, ObjectFacts, TimingInput
+from kernel.facts import (AbstractInput, ExceptionLimit, Limits, MachineState, ObjectFacts, SourceFacts, SourceLimit,
+                          TimingInput)
 from kernel.severity import Severity
 from kernel.step import step
 from kernel.tables import RULES, TRANSITIONS, Tables, default_matrix
@@ -37,25 +38,33 @@ COLUMNS = (("state", "state before (S1)"), ("objects", "worst object overlap, af
            ("source_stale", "required source stale (C2)"), ("cycle_gap", "gap > max_cycle (W1)"),
            ("overspeed", "machine over permitted speed (T2)"), ("count_error", "people count error (F2)"),
            ("reset_edge", "reset FALSE->TRUE (S2)"), ("reset_clock_ok", "now past the largest now (S2, M1)"),
-           ("restart", "in STOP: hold elapsed, evidence >= t_c + hold (S2)"))
+           ("restart", "in STOP: hold elapsed, evidence >= t_c + hold (S2)"),
+           ("reset_recorded", "in STOP: a reset edge was accepted at or after t_c (S3, manual restart mode)"))
 OUTPUTS = ("next state", "speed", "energy", "reasons", "requirements")
-ZONES3 = Tables(default_matrix("zones", ("interlock", "danger", "warning")))
+ZONES3 = Tables(default_matrix("zones", ("interlock", "danger", "warning")))   # manual restart, the default (S3)
+TTL, LOSS = 200, 1_000
+LIMITS = Limits(tuple(SourceLimit(i, TTL, LOSS) for i in ("cam", "cam2", "gate", "agv", "hog", "rtls")), 0.1, 1.0,
+                (ExceptionLimit("T1", frozenset({0, 1, 2}), 0.8, 10_000),), 0.02)
 OBJECT_OF = {"none": None, "WARN": frozenset({(2, 0)}), "STOP": frozenset({(1, 0), (2, 0)}),
              "INTERLOCK": frozenset({(0, 0), (1, 0), (2, 0)})}
 
 
 def _inputs(row: dict):
+    """A measured input for the row: camera 'cam' stale (age = TTL) or 'cam2' lost (age = loss timeout), the gate
+    counting one more than the objects, the machine reporting 1 m/s with nothing allowed."""
     state = Severity[row["state"]]
     obj = OBJECT_OF[row["objects"]]
-    objects = (ObjectFacts("o1", "cam", obj),) if obj is not None else ()
-    facts = AbstractInput(objects, stale_sources=("cam",) if row["source_stale"] else (),
-                          lost_sources=("cam",) if row["source_lost"] else (), clock_fault=row["clock_fault"],
-                          overspeed=row["overspeed"], people_count=len(objects) + 1 if row["count_error"] else None)
+    objects = (ObjectFacts("o1", "cam", obj, counts_as_person=True),) if obj is not None else ()
+    sources = (SourceFacts("cam", "depth", True, TTL if row["source_stale"] else 0),
+               SourceFacts("cam2", "depth", True, LOSS if row["source_lost"] else 0),
+               SourceFacts("gate", "gate", True, 0, len(objects) + 1 if row["count_error"] else 0),
+               SourceFacts("agv", "machine", True, 0, speed_mps=1.0 if row["overspeed"] else 0.0))
+    facts = AbstractInput(objects, sources, row["clock_fault"])
     restart = row["restart"] is True
     last = NOW - CYCLE - 1 if row["cycle_gap"] else NOW - CYCLE
     rs = NOW - HOLD if restart else None
-    machine = MachineState(int(state), rs, last, state != Severity.INTERLOCK)
-    timing = TimingInput(NOW, row["reset_edge"], row["reset_clock_ok"], NOW if restart else None, HOLD, CYCLE)
+    machine = MachineState(int(state), rs, last, state != Severity.INTERLOCK, rs is not None and row["reset_recorded"] is True)
+    timing = TimingInput(NOW, row["reset_edge"], row["reset_clock_ok"], HOLD, CYCLE)
     return machine, facts, timing
 
 
@@ -66,14 +75,16 @@ def speed_name(state: int) -> str:
 def state_rows():
     """Every combination; 'restart' only varies in STOP (elsewhere no t_c runs: memory invariant, proved)."""
     sm = spec.spec_matrix("zones", ("interlock", "danger", "warning"))
+    memories = {state: [(r, rec) for r in ((False, True) if state == "STOP" else ("-",))
+                        for rec in ((False, True) if r is True else ("-",))] for state in NAMES}
     for state in NAMES:
         for objects in OBJECT_OF:
             for flags in itertools.product((False, True), repeat=8):
-                for restart in ((False, True) if state == "STOP" else ("-",)):
-                    row = dict(zip([c for c, _ in COLUMNS], (state, objects, *flags, restart)))
+                for restart, recorded in memories[state]:
+                    row = dict(zip([c for c, _ in COLUMNS], (state, objects, *flags, restart, recorded)))
                     machine, facts, timing = _inputs(row)
-                    res = step(machine, facts, timing, ZONES3)
-                    out = spec.spec_step(PY, point_of(machine, facts, timing, 3, 1), sm)
+                    res = step(machine, facts, timing, ZONES3, LIMITS)
+                    out = spec.spec_step(PY, point_of(machine, facts, timing, LIMITS, 3, 1), sm)
                     if (res.state, res.demand) != (out.state, out.demand):
                         raise AssertionError(f"kernel and spec disagree on {row}: {res.state} vs {out.state}")
                     reasons = sorted({r.reason.name for r in res.reasons}) or ["CLEAR"]
@@ -124,6 +135,7 @@ def state_domains():
     d["state"] = tuple(NAMES)
     d["objects"] = tuple(OBJECT_OF)
     d["restart"] = (False, True, "-")
+    d["reset_recorded"] = (False, True, "-")
     return d
 
 
@@ -133,11 +145,12 @@ def minimised_state_table(rows=None):
     domains = state_domains()
     # restart is "-" by construction outside STOP; let it merge in STOP only
     domains["restart"] = (False, True)
+    domains["reset_recorded"] = (False, True)
     return minimise(rows, keys, domains, ("next state", "speed", "energy"))
 
 
 # --- exceptions (H1-H3) ------------------------------------------------------------------------------------------
-EXC_COLUMNS = (("candidate", "configured tag matched by the kernel (H2)"), ("human", "human evidence on it (H1)"),
+EXC_COLUMNS = (("candidate", "configured tag matched by the kernel, fresh, in its envelope, zone and duration (H2)"), ("human", "human evidence on it (H1)"),
                ("merged", "merged detection (T3)"), ("unobserved", "unobserved cells (V1)"),
                ("detector", "fresh person detector covers it (H3)"),
                ("declaration", "people-excluded declared, counts fresh and 0, no human anywhere (H3)"),
@@ -149,16 +162,21 @@ def exception_rows():
     sm = spec.spec_matrix("zones", ("interlock", "danger", "warning"))
     for flags in itertools.product((False, True), repeat=8):
         row = dict(zip([c for c, _ in EXC_COLUMNS], flags))
-        exc = ObjectFacts("trolley", "cam", frozenset({(2, 0)}), merged=row["merged"], human=row["human"],
-                          unobserved=row["unobserved"], candidate=row["candidate"], tag="T1" if row["candidate"] else "",
-                          detector_covers=row["detector"], near=frozenset({"p"}) if row["person_alongside"] else frozenset())
-        person = ObjectFacts("p", "cam", frozenset({(2, 0)}) if row["person_nearer"] else frozenset(), human=False)
-        facts = AbstractInput((exc, person), people_count=0 if row["declaration"] else None,
-                              counts_fresh_zero=row["declaration"], people_excluded_declared=row["declaration"])
+        exc = ObjectFacts("trolley", "" if row["unobserved"] else "cam", frozenset({(2, 0)}), human=row["human"],
+                          unobserved=row["unobserved"], own_gap_m=0.0 if row["merged"] else None,
+                          own_excess_m=0.5 if row["merged"] else 0.0, tag="T1" if row["candidate"] else "",
+                          tag_source="rtls", envelope_m=0.4, needed_cells=1,
+                          covered_by=(("hog", 1),) if row["detector"] else (),
+                          distances=(("p", 0.5 if row["person_alongside"] else 2.0),))
+        person = ObjectFacts("p", "cam", frozenset({(2, 0)}) if row["person_nearer"] else frozenset())
+        sources = (SourceFacts("cam", "depth", True, 0), SourceFacts("hog", "person_detector", False, 0),
+                   SourceFacts("rtls", "rtls", False, 0)) + \
+            ((SourceFacts("gate", "gate", True, 0, 0),) if row["declaration"] else ())
+        facts = AbstractInput((exc, person), sources, False, row["declaration"])
         machine = MachineState(0, None, NOW - CYCLE, True)
-        timing = TimingInput(NOW, hold_ns=HOLD, max_cycle_ns=CYCLE, evidence_since=NOW)
-        res = step(machine, facts, timing, ZONES3)
-        out = spec.spec_step(PY, point_of(machine, facts, timing, 3, 1), sm)
+        timing = TimingInput(NOW, hold_ns=HOLD, max_cycle_ns=CYCLE)
+        res = step(machine, facts, timing, ZONES3, LIMITS)
+        out = spec.spec_step(PY, point_of(machine, facts, timing, LIMITS, 3, 1), sm)
         exempt = "trolley" in res.exempt
         if exempt != bool(out.exempt[0]):
             raise AssertionError(f"kernel and spec disagree on the exception {row}")
@@ -202,7 +220,12 @@ def render_md(cfg=None) -> str:
     lines += [f"- `{c}`: {d}" for c, d in COLUMNS]
     lines += ["- speed: `safe speed` / `warn speed` are the configured fractions (0 < warn <= safe <= 1); STOP and "
               "INTERLOCK are 0 in code (S1). Energy only in SAFE and WARN (E1).",
-              "- Outside STOP no restart timer runs, so `restart` is `-` there.", "",
+              "- Outside STOP no restart timer runs, so `restart` is `-` there; `reset_recorded` matters only "
+              "where the restart rule holds.",
+              "- This table is the manual restart mode (the default, S3). In the automatic mode the STOP row "
+              "`restart_and_reset` reads `restart_ok`: `reset_recorded` and `reset_edge` no longer matter in STOP.",
+              "- Inputs are measurements judged by the step: a source is stale when its newest claim's age reaches its "
+              "TTL, lost at its loss timeout (both per source, C2).", "",
               "## State machine (minimised)", "",
               "| " + " | ".join(keys) + " | next state | speed | energy |",
               "|" + "---|" * (len(keys) + 3)]
@@ -239,10 +262,16 @@ def cell_section(cfg) -> list[str]:
     d = describe(cfg)
     lines = [f"## Cell {d['name']!r} (config hash {d['config_hash']})", "",
              f"- required sources: {', '.join(d['required_sources'])}",
-             f"- withdrawn guarantees (integrity `none`): {d['withdrawn_guarantees'] or 'none'}",
+             f"- withdrawn guarantees: {withdrawn(cfg) or 'none'}",
+             f"- restart mode (S3): {cfg.restart_mode}",
              f"- people excluded declared (H3): {d['people_excluded_declared']}",
              f"- exceptions (H2): {d['exceptions'] or 'none'}", ""]
     return lines
+
+
+def withdrawn(cfg) -> list[str]:
+    from kernel.arbiter import withdrawn_guarantees
+    return list(withdrawn_guarantees(cfg))
 
 
 def render_csv(full: bool = True) -> str:

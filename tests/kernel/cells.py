@@ -1,6 +1,7 @@
 """Shared scenario helpers for the kernel tests: the DESIGN §7 cell and a fake camera advancing a fake clock."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from kernel import Arbiter, CellConfig
@@ -12,12 +13,22 @@ CELLS = Path(__file__).resolve().parents[2] / "workcell" / "cells"
 KEY = "00112233445566778899aabbccddeeff"
 
 
-def design7_text() -> str:
-    return (CELLS / "design7.toml").read_text()
+# DESIGN §7 runs with [restart] mode = "automatic"; its manual variant is asked for explicitly (S3).
+AUTOMATIC_RESTART = """
+[restart]
+mode = "automatic"
+automatic_reason = "DESIGN section 7 example cell: the protected area is fully watched"
+"""
 
 
-def design7() -> CellConfig:
-    return CellConfig.from_toml(design7_text())
+def design7_text(restart: str = "automatic") -> str:
+    """The bundled DESIGN §7 cell in the given restart mode (S3): its own [restart] table, if any, is replaced."""
+    text = re.sub(r"(?ms)^\[restart\]\n.*?(?=^\[|\Z)", "", (CELLS / "design7.toml").read_text())
+    return text + (AUTOMATIC_RESTART if restart == "automatic" else '\n[restart]\nmode = "manual"\n')
+
+
+def design7(restart: str = "automatic") -> CellConfig:
+    return CellConfig.from_toml(design7_text(restart))
 
 
 def sealed_cam1_claim(**envelope) -> dict:

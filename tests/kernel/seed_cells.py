@@ -39,8 +39,25 @@ PERSON_WARNING_M = 1.0
 VEHICLE_EXTRA_M = 2.0
 
 
+# S3: the test cells restart automatically (seed 001's behaviour, which these tests check) unless a test asks for
+# the manual restart mode, the default of a cell without a [restart] table.
+AUTOMATIC_RESTART = """
+[restart]
+mode = "automatic"
+automatic_reason = "test cell: the protected area is fully watched"
+"""
+
+
+def restart_text(restart: str) -> str:
+    return AUTOMATIC_RESTART if restart == "automatic" else '\n[restart]\nmode = "manual"\n'
+
+
 def blockade_text(class_margins: str = "vehicle = 2.0", people_response_ms: int = 500, safe: float = 1.0,
-                  warn: float = 0.5) -> str:
+                  warn: float = 0.5, restart: str = "automatic") -> str:
+    return _blockade_text(class_margins, people_response_ms, safe, warn) + restart_text(restart)
+
+
+def _blockade_text(class_margins: str, people_response_ms: int, safe: float, warn: float) -> str:
     return f"""
 schema_version = 1
 name = "seed000-agv"
@@ -130,7 +147,7 @@ def zones_text(*, danger: float = 3.2, warning: float = 4.5, interlock: float | 
                mask: float | None = None, safe: float = 1.0, warn: float = 0.5, rtls: bool = False,
                person_detector: bool = False, gate: bool = False, people_excluded: bool = False,
                cam2: bool = False, exceptions: tuple[ExceptionSpec, ...] = (), count_error: str | None = None,
-               ) -> str:
+               restart: str = "automatic") -> str:
     text = f"""
 schema_version = 1
 name = "seed001-robot"
@@ -187,7 +204,7 @@ S_W_mm = 50
             text += "people_excluded = true\n"
         if count_error:
             text += f'error_severity = "{count_error}"\n'
-    return text
+    return text + restart_text(restart)
 
 
 def zones_cell(**kw) -> CellConfig:

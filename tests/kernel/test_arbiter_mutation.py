@@ -97,18 +97,19 @@ def test_a_refused_rezero_is_a_complete_rejection_that_changes_nothing():
 
 @pytest.mark.parametrize("now,type_name", [(1.5e9, "float"), ("soon", "str"), (None, "NoneType")])
 def test_a_decide_with_a_non_integer_now_says_what_it_was_given(now, type_name):
-    """E2 / M1: the interlock decision's internal error names the requirement (integer nanoseconds) and the type
-    the host passed instead."""
+    """M1 (DESIGN §3: now must be an int; anything else is its own typed fault): the interlock decision's reason
+    is CLOCK_NOT_INTEGER, naming the requirement (an int of nanoseconds) and the type the host passed instead."""
     arb = Arbiter(design7())
     d = arb.decide(now)
     (reason,) = d.reasons
-    assert reason.reason == Reason.INTERNAL_ERROR and reason.subject == "TypeError", reason
-    assert "integer" in reason.detail and re.search(rf"(?<!\w){type_name}(?!\w)", reason.detail), reason.detail
+    assert d.state == Severity.INTERLOCK and not d.energy
+    assert reason.reason == Reason.CLOCK_NOT_INTEGER and reason.subject == "clock", reason
+    assert "int of nanoseconds" in reason.detail and re.search(rf"(?<!\w){type_name}(?!\w)", reason.detail), reason.detail
 
 
 def test_a_claim_submitted_with_a_bad_or_backward_now_is_refused_naming_the_clock_values():
-    """M1: submit with a now that is not an integer, or before the largest now seen, is refused as
-    CLOCK_BACKWARDS; the verdict gives the now it was handed and the largest one seen."""
+    """M1: submit with a now before the largest now seen is refused as CLOCK_BACKWARDS, one that is not an
+    integer as CLOCK_NOT_INTEGER (its own typed fault); the verdict gives the now it was handed."""
     arb = Arbiter(design7())
     claim = sealed_cam1_claim(seq=1)
     assert arb.submit(claim, 20 * MS).accepted
@@ -116,8 +117,8 @@ def test_a_claim_submitted_with_a_bad_or_backward_now_is_refused_naming_the_cloc
     assert (back.accepted, back.reason) == (False, Reason.CLOCK_BACKWARDS), back
     assert str(10 * MS) in back.detail and str(20 * MS) in back.detail, back.detail
     odd = arb.submit(sealed_cam1_claim(seq=2), 2.5e7)
-    assert (odd.accepted, odd.reason) == (False, Reason.CLOCK_BACKWARDS), odd
-    assert "25000000.0" in odd.detail, odd.detail
+    assert (odd.accepted, odd.reason) == (False, Reason.CLOCK_NOT_INTEGER), odd
+    assert "25000000.0" in odd.detail and "float" in odd.detail, odd.detail
 
 
 def test_decisions_are_numbered_from_one_and_an_internal_error_takes_its_number():
@@ -126,10 +127,10 @@ def test_decisions_are_numbered_from_one_and_an_internal_error_takes_its_number(
     decision that ended in an internal error (E2) is numbered like any other."""
     arb = Arbiter(design7())
     first = arb.decide(0)
-    failed = arb.decide("not a time")                       # E2: INTERLOCK with INTERNAL_ERROR, still decision 2
+    failed = arb.decide("not a time")                       # M1: INTERLOCK with CLOCK_NOT_INTEGER, still decision 2
     third = arb.decide(MS)
     assert [d.counter for d in (first, failed, third)] == [1, 2, 3]
-    assert failed.reasons[0].reason == Reason.INTERNAL_ERROR, failed
+    assert failed.reasons[0].reason == Reason.CLOCK_NOT_INTEGER, failed
     assert Arbiter(design7()).decide(0).counter == 1
 
 

@@ -126,7 +126,7 @@ def test_a_decide_with_a_non_integer_now_is_stamped_with_the_largest_now_seen(se
     d = arb.decide("soon")
     assert d.state == Severity.INTERLOCK and d.energy is False
     assert d.now == (seen or 0) and d.valid_until == d.now + CYCLE_NS
-    assert "INTERNAL_ERROR" in names(d)
+    assert "CLOCK_NOT_INTEGER" in names(d)   # DESIGN §3: a now that is no int is its own typed fault
 
 
 # --- C2 on a mobile machine: never heard is lost, not an internal error ----------------------------------------
@@ -385,7 +385,7 @@ def test_the_kernels_own_tables_are_valid():
 
 
 def test_an_unknown_guard_is_refused_by_name():
-    i = TRANSITIONS.index(Transition(P_, "restart_ok", "demand", "S2"))
+    i = TRANSITIONS.index(Transition(P_, "restart_and_reset", "demand", "S3"))
     msg = problems_of(transitions=rows_with(i, Transition(P_, "hold_done", "demand", "S2")))
     assert "STOP: unknown guard 'hold_done'" in msg
 

@@ -13,6 +13,8 @@ def test_property_proved_and_negative_controls_caught(prop, profile):
     if prop.kind == "fresh" and profile != "zones-3":
         pytest.skip("the freshness proofs do not depend on the profile")
     tables, sm = tables_for(profile)
+    if not P.applies(prop, tables):
+        pytest.skip("the property speaks of the other restart mode (S3)")
     out = P.prove(prop, tables, sm)
     assert out.status == "proved", (out.status, out.counterexample, out.detail)
     assert prop.breaks, "every proof needs a negative control"
