@@ -240,9 +240,12 @@ class Seen:
 
 def farthest_from(outer: Shape, inner: Shape) -> float:
     """How far ``inner`` reaches beyond ``outer``: an upper bound of the distance of inner's farthest point from
-    outer (distance to a convex set is convex, so its maximum over inner's core is at a vertex; inner's radius is
-    added whole). 0.0 when inner lies inside outer."""
-    return max(point_distance(outer, x, y) for x, y in inner.core) + inner.radius if inner.core else inner.radius
+    outer (distance to a convex set is convex, so its maximum over inner's core is at a vertex). With
+    outer = Co + D(ro) and inner = Ci + D(ri): max over Ci's vertices of dist(v, Co) - ro + ri, and 0.0 when that
+    is negative (inner lies inside outer). Exact when outer's core is a point or segment or inner's radius is 0."""
+    core = Shape(outer.core)
+    reach = max(point_distance(core, x, y) for x, y in inner.core) - outer.radius + inner.radius
+    return max(reach, 0.0)
 
 
 def own_measurement(body: Shape, layers: MachineLayers) -> tuple[float | None, float]:

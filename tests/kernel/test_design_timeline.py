@@ -32,8 +32,9 @@ def scene_at(t_ms: int):
     return []
 
 
-def run_timeline():
-    cfg = design7()
+def run_timeline(restart: str = "automatic", presses_ms=()):
+    """DESIGN §7 in the given restart mode (S3); ``presses_ms``: more reset presses (each released 50 ms later)."""
+    cfg = design7(restart)
     arb, cam = Arbiter(cfg), FakeCamera(cfg=cfg)
     decisions = {}
     pending = []           # (submit time, claim)
@@ -44,9 +45,9 @@ def run_timeline():
             verdict = arb.submit(claim, now_ms * MS)
             assert verdict.accepted, verdict
         pending = [p for p in pending if p[0] > now_ms]
-        if now_ms == 300:
+        if now_ms == 300 or now_ms in presses_ms:
             arb.set_reset_input(True, now_ms * MS)          # a reset at the same now takes effect before decide
-        if now_ms == 400:
+        if now_ms == 400 or now_ms - 50 in presses_ms:
             arb.set_reset_input(False, now_ms * MS)
         if now_ms % 50 == 0:
             decisions[now_ms] = arb.decide(now_ms * MS)
@@ -82,3 +83,41 @@ def test_every_decision_between_events_is_consistent():
             assert not d.energy, (now_ms, d)
         if now_ms < 300:
             assert d.state == Severity.INTERLOCK
+
+
+def test_design_section_7_timeline_manual_restart():
+    """DESIGN §7, manual restart mode (S3, the default): every row is the same except 4150, which stays STOP
+    (awaiting reset) until a reset edge at or after t_c = 3050 is accepted; SAFE follows at that decide. Start-up
+    needs the one press at 300 (the reset that leaves INTERLOCK is accepted at t_c)."""
+    _, decisions = run_timeline("manual")
+    for now_ms, (state, reason) in EXPECTED.items():
+        d = decisions[now_ms]
+        if now_ms in (4150, 5050):
+            assert d.state == Severity.STOP and "AWAITING_RESET" in d.reason_names(), (now_ms, d.reasons)
+            continue
+        if now_ms == 5100 or now_ms == 5900:
+            assert d.state == state, (now_ms, d.state, d.reasons)
+            continue
+        assert d.state == state, (now_ms, d.state, d.reasons)
+        if reason is not None:
+            assert reason in d.reason_names(), (now_ms, d.reason_names())
+
+
+def test_manual_restart_a_press_during_the_stop_does_not_count_and_one_after_it_restarts():
+    """S3: a press while the person is still there (2700, demand STOP) is refused; a press at 4200, after the
+    hold and with fresh evidence, is accepted and SAFE follows at that very decide; before it, STOP."""
+    _, decisions = run_timeline("manual", presses_ms=(2700, 4200))
+    assert decisions[2700].state == Severity.STOP and "RESET_REFUSED" in decisions[2700].reason_names()
+    assert decisions[4150].state == Severity.STOP and "AWAITING_RESET" in decisions[4150].reason_names()
+    assert decisions[4200].state == Severity.SAFE, decisions[4200].reasons
+    assert decisions[4200].energy
+
+
+def test_manual_restart_a_press_during_the_hold_counts_for_its_run():
+    """S3: a reset edge accepted at or after t_c (3050), during the hold, is recorded for the run: the restart
+    follows the restart rule at 4150 without another press (a reset never grants energy by itself: at 3100 the
+    state stays STOP)."""
+    _, decisions = run_timeline("manual", presses_ms=(3100,))
+    assert decisions[3100].state == Severity.STOP and "RESET_ACCEPTED" in decisions[3100].reason_names()
+    assert decisions[4050].state == Severity.STOP
+    assert decisions[4150].state == Severity.SAFE, decisions[4150].reasons
