@@ -1,6 +1,10 @@
 """``python -m proofs``: every property proof, the drift check, the crosshair contracts and the replay check.
 
 One line per property: ``proved`` / ``failed`` / ``vacuous`` (or ``error``), its seconds, and what it covered.
+A proved line says what it reaches (DESIGN §4): ``proved (code)`` for z3 over the loaded tables with the step's
+judgement held to ``kernel.step`` by the drift check, for the drift check itself, and for crosshair contracts
+confirmed over all paths of a kernel function; ``proved (model)`` for a formula stated in ``proofs/`` only;
+``tested`` where only tests reach it (a replay, crosshair runs without exhaustive confirmation).
 Exit status 0 only if everything is proved, every non-vacuity check passes and every negative control is caught.
 ``--junit FILE`` writes JUnit XML for CI systems.
 """
@@ -22,6 +26,13 @@ class Line:
     detail: str = ""
     reqs: tuple = ()
     failure: str = ""
+    reach: str = "code"       # code / model / tested (DESIGN §4 "proved means the code was proven")
+
+    @property
+    def label(self) -> str:
+        if self.status != "proved":
+            return self.status
+        return "tested" if self.reach == "tested" else f"proved ({self.reach})"
 
 
 @dataclass
@@ -30,7 +41,7 @@ class Report:
 
     def add(self, line: Line) -> None:
         self.lines.append(line)
-        print(f"{line.status:<8} {line.name:<44} {line.seconds:7.2f}s  {line.detail}", flush=True)
+        print(f"{line.label:<14} {line.name:<44} {line.seconds:7.2f}s  {line.detail}", flush=True)
         if line.failure:
             for row in line.failure.splitlines()[:12]:
                 print(f"         {row}", flush=True)
@@ -85,7 +96,7 @@ def run_properties(report: Report, profiles, workers: int) -> None:
         caught = sum(1 for *_, c in negs if c)
         detail = (f"[{','.join(r[1] for r in rows)}] {prop.objects if prop.kind != 'fresh' else 0} objects; "
                   f"non-vacuous; negative controls caught {caught}/{len(negs)}  ({' '.join(prop.reqs)})")
-        report.add(Line(prop.name, status, seconds, detail, prop.reqs, failure))
+        report.add(Line(prop.name, status, seconds, detail, prop.reqs, failure, P.reach_of(prop)))
 
 
 def run_enumeration(report: Report, workers: int, quick: bool) -> None:
@@ -131,7 +142,7 @@ def write_junit(report: Report, path: str) -> None:
            f'errors="0" time="{total:.3f}">']
     for line in report.lines:
         out.append(f'<testcase classname="proofs" name={quoteattr(line.name)} time="{line.seconds:.3f}">')
-        out.append(f"<system-out>{escape(line.status + ': ' + line.detail)}</system-out>")
+        out.append(f"<system-out>{escape(line.label + ': ' + line.detail)}</system-out>")
         if line.status != "proved":
             out.append(f'<failure message={quoteattr(line.status)}>{escape(line.failure)}</failure>')
         out.append("</testcase>")
@@ -156,6 +167,9 @@ def main(argv=None) -> int:
     if not args.no_extras:
         run_extras(report, args)
     bad = [line.name for line in report.lines if line.status != "proved"]
+    reach = {r: sum(1 for line in report.lines if line.status == "proved" and line.reach == r)
+             for r in ("code", "model", "tested")}
+    print(f"reach: {reach['code']} proved (code), {reach['model']} proved (model), {reach['tested']} tested")
     print(f"{len(report.lines) - len(bad)}/{len(report.lines)} proved in {time.perf_counter() - t0:.1f}s"
           + (f"; not proved: {', '.join(bad)}" if bad else ""))
     if args.junit:

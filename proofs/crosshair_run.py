@@ -74,16 +74,21 @@ def ok(result: dict) -> bool:
 
 
 def check() -> list[dict]:
+    """Two lines: the contracts crosshair confirmed over all paths ("proved (code)"), and those it checked
+    without a counterexample but not exhaustively ("tested"). Both fail on any counterexample or skip."""
     r = analyse()
-    detail = (f"{len(r['analysed'])}/{len(r['expected'])} contracts analysed: {len(r['confirmed'])} confirmed over "
-              f"all paths, {len(r['unconfirmed'])} checked without a counterexample (not exhaustive: "
-              f"{', '.join(n.removeprefix('contract_') for n in r['unconfirmed']) or '-'}); "
-              f"{len(r['counterexamples'])} counterexamples  (C1 C2 T1 T3 H1 H3 E1 S2 W1)")
     failure = "\n".join([f"crosshair exit {r['exit']}"] + [f"counterexample: {c}" for c in r["counterexamples"]]
                         + [f"skipped (not analysed): {s}" for s in r["skipped"]] + r["other"]) if not ok(r) else ""
-    return [{"name": "CROSSHAIR.contracts_on_trusted_functions", "status": "proved" if ok(r) else "failed",
-             "seconds": r["seconds"], "detail": detail, "reqs": ("C1", "C2", "T1", "H1", "E1", "S2"),
-             "failure": failure}]
+    status = "proved" if ok(r) else "failed"
+    names = lambda xs: ", ".join(n.removeprefix("contract_") for n in xs) or "-"  # noqa: E731
+    return [{"name": "CROSSHAIR.contracts_confirmed_over_all_paths", "status": status, "seconds": r["seconds"],
+             "detail": f"{len(r['confirmed'])}/{len(r['expected'])} contracts confirmed over all paths: "
+                       f"{names(r['confirmed'])}; {len(r['counterexamples'])} counterexamples",
+             "reqs": ("C2", "T1", "T3", "H4"), "failure": failure, "reach": "code"},
+            {"name": "CROSSHAIR.contracts_without_counterexample", "status": status, "seconds": 0.0,
+             "detail": f"{len(r['unconfirmed'])} contracts checked without a counterexample, not exhaustively: "
+                       f"{names(r['unconfirmed'])}", "reqs": ("C1", "H1", "H3", "E1", "S2", "S3", "W1"),
+             "failure": failure, "reach": "tested"}]
 
 
 if __name__ == "__main__":

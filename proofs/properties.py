@@ -695,6 +695,13 @@ def _check(prop: Prop, tables: Tables, sm: spec.SpecMatrix, faults=frozenset(), 
 MODE_DEPENDENT = ("BIND.", "E1.", "S2.", "S3.", "SM.", "W1.", "C2.stale_stops", "C2.lost_interlocks")
 
 
+def reach_of(prop: Prop) -> str:
+    """What a proved line reaches: the step and machine proofs are over the loaded tables and the spec's
+    judgement, which the drift check holds to ``kernel.step`` on the enumerated space ("code"); the freshness
+    formulas are stated in ``proofs/`` only ("model": t_eff = min(t, now at submit) is computed by validation)."""
+    return "model" if prop.kind == "fresh" else "code"
+
+
 def applies(prop: Prop, tables: Tables) -> bool:
     """A property is proved for the restart modes it speaks of (S3: the manual ones only in manual mode). The
     demand does not depend on the restart mode, so in the automatic mode only the properties that read the state

@@ -71,7 +71,7 @@ def check() -> dict:
     detail = (f"PYTHONHASHSEED in {{{','.join(SEEDS)}}}: step and arbiter decisions byte-identical "
               f"(arbiter replay {'on' if first.get('arbiter') not in (None, 'unavailable') else 'unavailable'})  (D1)")
     return {"name": "D1.replay_independent_of_hash_seed", "status": status, "seconds": time.perf_counter() - t0,
-            "detail": detail, "reqs": ("D1",), "failure": "\n".join(errors + [f"{k}: {v}" for k, v in digests.items()]
+            "detail": detail, "reqs": ("D1",), "reach": "tested", "failure": "\n".join(errors + [f"{k}: {v}" for k, v in digests.items()]
                                                                      if not same else [])}
 
 

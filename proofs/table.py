@@ -240,10 +240,13 @@ def render_md(cfg=None) -> str:
     lines += [f"| {r.condition} | {r.severity.name} | {r.reason.name} | {r.requirement} |" for r in RULES]
     lines += ["", "## Exceptions (H1-H3, minimised)", "",
               "An exempt object contributes SAFE whatever it overlaps. Every object not itself eligible counts as a "
-              "possible person.", ""]
+              "possible person. Every decision lists each exempt object in its `exceptions` (tag, object, zone, "
+              "time left of the maximum duration): the muting lamp the host drives (IEC 62046); the audit log "
+              "records it with the decision. A cell in the automatic restart mode with an `automatic_reason` "
+              "carries the withdrawn guarantee in every decision's `withdrawn` (S3).", ""]
     lines += [f"- `{c}`: {d}" for c, d in EXC_COLUMNS]
     ekeys = [c for c, _ in EXC_COLUMNS]
-    lines += ["", "| " + " | ".join(ekeys) + " | exempt |", "|" + "---|" * (len(ekeys) + 1)]
+    lines += ["", "| " + " | ".join(ekeys) + " | exempt (an active exception) |", "|" + "---|" * (len(ekeys) + 1)]
     for inp, out in exc:
         lines.append("| " + " | ".join(cell(v) for v in inp) + " | " + " | ".join(out) + " |")
     lines += ["", "## Severity matrices (T1; machine layer x object layer, innermost first)", ""]

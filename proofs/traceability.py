@@ -30,18 +30,64 @@ REQUIREMENTS = {
     "Z1": "danger zone >= ISO 13855 S = K*sum(T) + C + S_R + S_T + S_W",
     "S1": "four states SAFE < WARN < STOP < INTERLOCK; 0 < warn <= safe <= 1; always starts in INTERLOCK",
     "S2": "leave STOP only by the restart rule; leave INTERLOCK only by an accepted reset edge, into STOP",
+    "S3": "restart mode manual (default): leave STOP only by the restart rule and a reset edge; automatic declared",
+    "H4": "no detection with human evidence is ever the machine itself; the self band is at most 0.10 m",
+    "C4": "validation does bounded work before hashing; relaxing sources use hmac; keys never leave the config",
     "W1": "gap between decides > max_cycle -> STOP; every decision carries valid_until",
     "D1": "deterministic: same inputs and times -> same decisions; replay byte for byte",
     "A1": "every decision explained by reason codes; the generated decision table matches the spec",
 }
 # Requirements outside the decision logic: discharged by tests of configuration, validation and geometry.
-NOT_LOGIC = {"C3", "T2", "Z1"}
+NOT_LOGIC = {"C3", "Z1", "C4"}
 
 RUNNER_CHECKS = {
     "DRIFT.step_matches_spec_everywhere": ("A1",),
     "A1.reasons_explain_every_decision": ("A1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
-    "CROSSHAIR.contracts_on_trusted_functions": ("C1", "C2", "T1", "T3", "H1", "H3", "E1", "S2", "W1"),
+    "CROSSHAIR.contracts_confirmed_over_all_paths": ("C2", "T1", "T3", "H4"),
+    "CROSSHAIR.contracts_without_counterexample": ("C1", "H1", "H3", "E1", "S2", "S3", "W1"),
+}
+
+# What each requirement's proof reaches (DESIGN §4), and the kernel function that discharges it. "proved (code)":
+# z3 over the loaded tables and the step's judgement, held to kernel.step by the drift check; "tested": only
+# tests reach the deciding code. Checked by tests/proofs/test_docs_current.py: every function named exists.
+REACH = {
+    "E1": ("proved (code)", ("kernel.step.step", "kernel.severity.Severity.energy"), ""),
+    "E2": ("proved (code)", ("kernel.step.next_state", "kernel.tables.validate_tables"),
+           "no fallthrough is proved; decide() catching internal errors and config refusals are tested"),
+    "C1": ("tested", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
+           "validating one claim cannot move into the step: the twin-arbiter test and a crosshair contract"),
+    "C2": ("proved (code)", ("kernel.step.source_health", "kernel.step.is_fresh", "kernel.step.is_lost"),
+           "ages measured by kernel.abstract.source_facts (oracle test); t_eff by validation: proved (model)"),
+    "C3": ("tested", ("kernel.validate.check_claim",), "the black-channel checks of one claim"),
+    "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.matrix_problems"), ""),
+    "T2": ("proved (code)", ("kernel.step.overspeed",),
+           "the overspeed rule; the layer shapes (models.blockade) are geometry, tested by oracles"),
+    "T3": ("proved (code)", ("kernel.step.own_judgement",),
+           "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
+    "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
+           "distances measured by kernel.abstract.distances_from (geometry, tested)"),
+    "H2": ("proved (code)", ("kernel.step.exception_holds",),
+           "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested"),
+    "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"), ""),
+    "H4": ("proved (code)", ("kernel.step.own_judgement",),
+           "the 0.10 m cap of the self band is a configuration check (tested)"),
+    "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
+           "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test)"),
+    "F1": ("proved (code)", ("kernel.step.demand_of",), ""),
+    "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen"), ""),
+    "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
+           "the step's rule is proved; the arbiter flagging a backwards or non-int now is tested"),
+    "Z1": ("tested", ("kernel.config.CellConfig.danger_distance_mm",), "the ISO 13855 sizing in the configuration"),
+    "S1": ("proved (code)", ("kernel.step.next_state", "kernel.tables.transition_problems"), ""),
+    "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"), ""),
+    "S3": ("proved (code)", ("kernel.step.guards", "kernel.tables.restart_transitions"),
+           "which cells may run automatic is a configuration check (tested)"),
+    "C4": ("tested", ("kernel.validate.check_claim",), "bounded work is a benchmark and tests"),
+    "W1": ("proved (code)", ("kernel.step.conditions",), "valid_until on each decision is tested"),
+    "D1": ("tested", ("kernel.arbiter.Arbiter.decide",), "replay under four PYTHONHASHSEED values"),
+    "A1": ("proved (code)", ("kernel.step.object_reasons", "kernel.step.state_reasons"),
+           "every enumerated point of the drift check"),
 }
 ID = re.compile(r"\b(" + "|".join(REQUIREMENTS) + r")\b")
 
@@ -101,11 +147,35 @@ def render_md() -> str:
              "Generated by `python -m proofs.docs --write` (`make docs`); a test fails when it is stale. Code: the "
              "`kernel/` and `models/` functions that cite the id; proofs: `python -m proofs` lines; tests: files "
              "under `tests/` that cite it. What each proof assumes is in docs/PROOFS.md.", "",
-             "| id | requirement | code | proofs | tests |", "|---|---|---|---|---|"]
+             "",
+             "Reach: `proved (code)` = z3 over the loaded tables and the step's judgement, held to `kernel.step` by "
+             "the drift check (or crosshair confirmed over all paths); `proved (model)` = a formula in `proofs/` "
+             "only; `tested` = only tests reach the deciding code. The note says what is not proved.", "",
+             "| id | requirement | reach | discharged by | code | proofs | tests |", "|---|---|---|---|---|---|---|"]
     for r, text in REQUIREMENTS.items():
         c = "<br>".join(f"`{x}`" for x in code[r][:12]) + (f"<br>(+{len(code[r]) - 12} more)" if len(code[r]) > 12 else "")
         p = "<br>".join(f"`{x}`" for x in proofs[r]) or ("(not a decision-logic requirement: tests)" if r in NOT_LOGIC
                                                          else "-")
         t = "<br>".join(f"`{x}`" for x in tests[r]) or "-"
-        lines.append(f"| {r} | {text} | {c or '-'} | {p} | {t} |")
+        label, functions, note = REACH[r]
+        reach = label + (f" ({note})" if note else "")
+        by = "<br>".join(f"`{f}`" for f in functions)
+        lines.append(f"| {r} | {text} | {reach} | {by} | {c or '-'} | {p} | {t} |")
     return "\n".join(lines) + "\n"
+
+
+def missing_functions() -> list[str]:
+    """The discharging functions named in REACH that do not exist (a test keeps the table honest)."""
+    import importlib
+    missing = []
+    for _, functions, _ in REACH.values():
+        for name in functions:
+            module, _, attr = name.rpartition(".")
+            try:
+                obj = importlib.import_module(module)
+            except ImportError:
+                module, _, cls = module.rpartition(".")
+                obj = getattr(importlib.import_module(module), cls, None)
+            if obj is None or not hasattr(obj, attr):
+                missing.append(name)
+    return missing

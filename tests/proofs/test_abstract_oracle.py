@@ -3,13 +3,16 @@
 Soundness (geometry may over-approximate, never under-approximate): whenever the exact circle-circle test says
 a person's body meets a zone, abstract() reports that overlap. Bounded precision: far enough outside (more than one
 grid cell plus the layer margins), it reports none. V1: a watched cell taken out of the coverage becomes an
-unobserved object meeting the zones that cell lies in. C2: the freshness facts against the definition.
+unobserved object meeting the zones that cell lies in. C2: the ages abstract() measures against the definition
+(now - t_eff), and the step's judgement of them against DESIGN §3's words.
 """
 from __future__ import annotations
 
 import math
 
-from kernel.abstract import CellGeometry, Context, abstract, source_health
+from kernel.abstract import CellGeometry, Context, abstract, limits_of
+from kernel.facts import TimingInput
+from kernel.step import source_health
 from kernel.validate import check_claim
 from kernel import wire
 from models.grid import format_mask
@@ -23,7 +26,7 @@ RADII = (3.2, 4.5)   # danger, warning
 def facts_for(claim_raw, now):
     claim = check_claim(claim_raw, now, CFG, None)
     assert not hasattr(claim, "reason"), claim
-    return abstract(CFG, GEO, Context(now, {"cam1": claim}, 0.0, 0.0, False))
+    return abstract(CFG, GEO, Context(now, {"cam1": claim}, 0.0, False))
 
 
 def person_claim(x, y, r, coverage=None, t=0):
@@ -61,16 +64,23 @@ def test_unobserved_cell_is_an_unknown_object():
         unobserved = [o for o in a.facts.objects if o.unobserved]
         assert len(unobserved) == 1
         assert {m for m, _ in unobserved[0].overlaps} >= zones
-        assert not unobserved[0].candidate and not unobserved[0].counts_as_person
+        assert not unobserved[0].tag and not unobserved[0].counts_as_person
 
 
 def test_freshness_facts_match_the_definition():
+    """abstract() measures the age now - t_eff (t_eff = min(t, now at submit)); the step judges it against the
+    source's own TTL and loss timeout: fresh iff age < TTL, lost iff age >= loss timeout or never heard."""
     ttl, loss = CFG.timing.ttl_ns, CFG.timing.loss_timeout_ns
     claim = check_claim(person_claim(5.5, 0.0, 0.1, t=0), 0, CFG, None)
+    limits = limits_of(CFG)
     for now in (0, 1, ttl - 1, ttl, ttl + 1, loss - 1, loss, loss + 1):
-        stale, lost, since = source_health(CFG, Context(now, {"cam1": claim}, 0.0, 0.0, False))
+        facts = abstract(CFG, GEO, Context(now, {"cam1": claim}, 0.0, False)).facts
+        (cam,) = [s for s in facts.sources if s.ident == "cam1"]
         age = now - claim.t_eff
-        assert (("cam1" in lost) == (age >= loss)) and (("cam1" in stale) == (ttl <= age < loss))
-        assert (since is not None) == (age < ttl)
-    stale, lost, since = source_health(CFG, Context(0, {}, 0.0, 0.0, False))
-    assert lost == ("cam1",) and since is None
+        assert cam.age_ns == age
+        health = source_health(facts, TimingInput(now), limits)
+        assert (("cam1" in health.lost) == (age >= loss)) and (("cam1" in health.stale) == (ttl <= age < loss))
+        assert (health.evidence_since is not None) == (age < ttl)
+    facts = abstract(CFG, GEO, Context(0, {}, 0.0, False)).facts
+    health = source_health(facts, TimingInput(0), limits)
+    assert health.lost == ("cam1",) and health.evidence_since is None

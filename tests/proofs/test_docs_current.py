@@ -48,3 +48,11 @@ def test_csv_and_html_render():
     csv_text = table.render_csv(full=True)
     assert csv_text.count("\n") == len(list(table.state_rows())) + 1
     assert "<table>" in table.render_html()
+
+
+def test_every_requirement_says_what_its_proof_reaches_and_names_existing_functions():
+    """DESIGN §4: the docs say, per requirement, whether the running code is proven, and by which function."""
+    from proofs import traceability
+    assert set(traceability.REACH) == set(traceability.REQUIREMENTS)
+    assert {label for label, _, _ in traceability.REACH.values()} <= {"proved (code)", "proved (model)", "tested"}
+    assert traceability.missing_functions() == []

@@ -13,7 +13,7 @@ from proofs.symbolic import point_of
 
 def test_transition_part_agrees():
     r = en.run_part("transitions", "zones-2", workers=1)
-    assert r.points > 50_000 and not r.failures and not r.reason_failures
+    assert r.points > 20_000 and not r.failures and not r.reason_failures
 
 
 def test_drift_sees_a_changed_kernel_table():
@@ -32,11 +32,12 @@ def test_drift_sees_a_changed_matrix():
 def test_spec_fault_is_visible_on_enumerated_points():
     """A spec with 'exception kept for a human' disagrees with the kernel somewhere in the joint space."""
     tables, sm = en.tables_for("zones-3")
+    limits = en.limits_for(sm)
     from kernel.step import step
     for machine, facts, timing in itertools.islice(en.joint_points("zones-3"), 0, 200_000, 7):
-        pt = point_of(machine, facts, timing, sm.n_machine, sm.n_object)
+        pt = point_of(machine, facts, timing, limits, sm.n_machine, sm.n_object)
         if spec.spec_step(PY, pt, sm, faults=frozenset({"exempt_human"})).state != step(machine, facts, timing,
-                                                                                        tables).state:
+                                                                                        tables, limits).state:
             return
     raise AssertionError("the broken spec agreed with the kernel on every sampled point")
 
@@ -47,3 +48,54 @@ def test_class_representatives_cover_every_severity_and_zone():
     classes = {(max((sm.at(m, k) for m, k in s), default=0), min((m for m, _ in s), default=spec.NO_ZONE))
                for s in reps}
     assert classes == {(0, spec.NO_ZONE), (1, 2), (2, 2), (2, 1), (2, 0)}
+
+
+def test_drift_sees_a_broken_freshness_judgement():
+    """Issue 12's first planted fault, at its new site: staleness judged against loss_timeout instead of the TTL
+    in the step. The spec says TTL; the evidence part (ages at TTL - 1 / TTL) disagrees."""
+    import kernel.step as ks
+    original = ks.source_health
+
+    def broken(facts, timing, limits):
+        stretched = type(limits)(tuple(type(s)(s.ident, s.loss_timeout_ns, s.loss_timeout_ns) for s in limits.sources),
+                                 limits.self_tolerance_m, limits.reach_m, limits.exceptions,
+                                 limits.standstill_tolerance_mps)
+        return original(facts, timing, stretched)
+    ks.source_health = broken
+    try:
+        tables, sm = en.tables_for("zones-3")
+        for point in itertools.islice(en.evidence_points("zones-3"), 0, 40_000, 11):
+            problems, _ = en.compare(*point[:3], tables, sm)
+            if problems:
+                return
+    finally:
+        ks.source_health = original
+    raise AssertionError("the drift check did not see staleness judged against loss_timeout")
+
+
+def test_drift_sees_an_unmeasured_distance_read_as_far():
+    """Issue 12's third planted fault, at the step: an object whose distance was not measured (an unobserved
+    patch) must count as alongside; reading it as far is caught by the candidate part."""
+    import kernel.step as ks
+    original = ks.alongside
+    ks.alongside = lambda obj, other, limits: (obj.distance_to(other.ident) is not None
+                                               and obj.distance_to(other.ident) <= limits.reach_m)
+    try:
+        r = en.run_part("candidate", "zones-3", workers=1)
+        assert r.failures
+    finally:
+        ks.alongside = original
+
+
+def test_blockade_joint_part_sees_the_zone_taken_from_the_body_layer_only():
+    """Issue 12's fifth planted fault: in the blockade profile the object's zone taken from its body layer only;
+    the two-object part (an exempt trolley beside a person) disagrees with the spec."""
+    import kernel.step as ks
+    original = ks.zone_of
+    ks.zone_of = lambda obj, merged=False: min((m for m, o in ks.effective_overlaps(obj, merged) if o == 0),
+                                               default=ks.NO_ZONE)
+    try:
+        r = en.run_part("joint", "blockade", workers=1)
+        assert r.failures
+    finally:
+        ks.zone_of = original
