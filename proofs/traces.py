@@ -10,10 +10,16 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 DESIGN7 = os.path.join(os.path.dirname(HERE), "workcell", "cells", "design7.toml")
 
 
+AUTOMATIC = ('\n[restart]\nmode = "automatic"\nautomatic_reason = "DESIGN section 7 example cell: the protected '
+             'area is fully watched"\n')
+
+
 def design7_config():
+    """The DESIGN §7 cell, which runs with [restart] mode = "automatic" (added here if the file has no [restart])."""
     from kernel.config import CellConfig
     with open(DESIGN7, encoding="utf-8") as f:
-        return CellConfig.from_toml(f.read())
+        text = f.read()
+    return CellConfig.from_toml(text if "[restart]" in text else text + AUTOMATIC)
 
 
 def full_coverage(cfg) -> str:

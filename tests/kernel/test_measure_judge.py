@@ -216,3 +216,16 @@ def test_a_person_who_steps_into_the_masked_envelope_restarts_the_robot_only_in_
         assert last.state == Severity.SAFE, last.reasons
         assert any("restart" in g and "S3" in g for g in last.withdrawn), last.withdrawn
         assert last.to_json()["withdrawn"] == list(last.withdrawn)
+
+
+def test_decisions_carry_no_key_material():
+    """C4 (keys never leave the configuration): the decision's JSON, now carrying withdrawn guarantees and active
+    exceptions, holds no configured key in any form."""
+    cfg = alg2_cell(restart="automatic", gate=True)
+    keys = [s.key.hex() for s in cfg.sources if s.key]
+    assert keys
+    cell = started(cfg)
+    cell.objects["cam1"] = [trolley("trolley", 0.0, 4.0)]
+    cell.tags = [("T-17", 0.0, 4.0, 0.1)]
+    text = cell.step().canonical().lower()
+    assert not any(k.lower() in text for k in keys)
