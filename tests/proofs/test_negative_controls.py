@@ -31,8 +31,8 @@ def test_every_property_names_a_requirement():
 def test_a_vacuous_premise_is_reported_as_vacuous():
     """The runner distinguishes 'true by contradiction' from 'proved'."""
     import z3
-    contradiction = P.Prop("X.vacuous", ("A1",), "", "step", lambda c: (z3.And(c.pt.stale, z3.Not(c.pt.stale)),
-                                                                         c.k.state == 0))
+    contradiction = P.Prop("X.vacuous", ("A1",), "", "step",
+                           lambda c: (z3.And(c.pt.clock_fault, z3.Not(c.pt.clock_fault)), c.k.state == 0))
     tables, sm = tables_for("zones-3")
     assert P.prove(contradiction, tables, sm).status == "vacuous"
 
