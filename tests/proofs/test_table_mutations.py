@@ -25,8 +25,10 @@ from proofs.enumerate import tables_for
 #   'otherwise' -> INTERLOCK anyway; as 'restart_ok' it never holds outside STOP;
 # * "--demand_stop-->" guarded by 'demand_interlock' instead: a STOP demand then reaches 'otherwise' (STOP, or in
 #   WARN/SAFE "follow the demand" = STOP); as 'restart_ok' outside STOP it never holds and likewise falls through.
+# * the same for 'restart_and_reset' (S3): it is the restart rule and a reset record, and never holds outside STOP.
 EQUIVALENT = {("transition", "INTERLOCK", "demand_interlock", "guard", "demand_stop"),
               ("transition", "INTERLOCK", "demand_interlock", "guard", "restart_ok"),
+              ("transition", "INTERLOCK", "demand_interlock", "guard", "restart_and_reset"),
               ("transition", "STOP", "demand_stop", "guard", "demand_interlock")}
 for _state in ("INTERLOCK", "STOP", "WARN", "SAFE"):
     EQUIVALENT.add(("transition", _state, "demand_interlock", "target", "demand"))
@@ -35,6 +37,7 @@ for _state in ("STOP", "WARN", "SAFE"):
 for _state in ("WARN", "SAFE"):
     EQUIVALENT.add(("transition", _state, "demand_stop", "guard", "demand_interlock"))
     EQUIVALENT.add(("transition", _state, "demand_stop", "guard", "restart_ok"))
+    EQUIVALENT.add(("transition", _state, "demand_stop", "guard", "restart_and_reset"))
 
 
 def mutations(tables: Tables):
@@ -71,7 +74,8 @@ def validator_refuses(tables: Tables, default) -> bool:
 
 
 def binding_fails(tables: Tables, sm) -> bool:
-    vacuous, cex = P._check(P.STEP_PROPS[0], tables, sm)
+    # the restart mode is the profile's (manual): a mutated STOP row does not change what the spec requires (S3)
+    vacuous, cex = P._check(P.STEP_PROPS[0], tables, sm, mode="manual")
     assert not vacuous
     return cex is not None
 
@@ -108,5 +112,5 @@ def test_equivalent_mutations_are_proved_equivalent():
     tables, sm = tables_for("zones-3")
     for label, mutated in mutations(tables):
         if label in EQUIVALENT:
-            vacuous, cex = P._check(P.STEP_PROPS[0], mutated, sm)
+            vacuous, cex = P._check(P.STEP_PROPS[0], mutated, sm, mode="manual")
             assert cex is None and not vacuous
