@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception mutation proofs table docs clean
+.PHONY: demo test bench bench-perception mutation faults proofs table docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +39,9 @@ bench-perception: $(STAMP)
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
 	$(PY) proofs/mutation.py
+
+faults: $(STAMP)
+	$(PY) -m proofs.faults
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info mutants out .hypothesis .pytest_cache

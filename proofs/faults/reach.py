@@ -1,0 +1,257 @@
+"""Which proof units and which test files execute which function: measured on the unfaulted code, once.
+
+A copy of the project gets a probe as the first statement of every function a fault is planted in (and at the top
+of every module a module-level fault is planted in). Each proof unit and each test file then runs alone, in its own
+process, with the probe recording the functions it executes, subprocesses included (the probe is installed by a
+``sitecustomize`` on the copy's PYTHONPATH). One process per unit or file, so a module imported, a configuration
+built or a fixture cached by one test file is never credited to another.
+
+Why this selection is faithful: a fault changes only the body of its function (or its module's top level). A unit
+or test file that never executes that function runs exactly the same code with the fault as without it, so it
+passes with the fault as it does without; the units and files left out could not have caught it. A unit or test
+file that fails on the unfaulted code cannot tell anything either; the campaign refuses to run while there is one.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+from proofs.faults.sites import find_node
+
+PROBE = '''\
+"""Installed by proofs.faults.reach in a temporary copy only: records which functions run."""
+import atexit
+import builtins
+import os
+
+_out = os.environ.get("FAULTS_PROBE_OUT")
+_label = os.environ.get("FAULTS_PROBE_LABEL", "")
+_buffer = os.environ.get("FAULTS_PROBE_BUFFER") == "1"   # crosshair refuses file writes while it analyses
+_seen = set()
+_pending = []
+
+
+def _write(lines):
+    if _out and lines:
+        with open(_out, "a", encoding="utf-8") as f:
+            f.write("".join(lines))
+
+
+def _probe(key):
+    if key in _seen:
+        return
+    _seen.add(key)
+    line = _label + "\\t" + key + "\\n"
+    if _buffer:
+        _pending.append(line)
+    else:
+        _write([line])
+
+
+builtins.__fault_probe__ = _probe
+atexit.register(lambda: _write(_pending))
+'''
+
+
+def probe_key(module: str, function: str, source: str) -> str:
+    """The reach key of a fault's site: the function, or the module when the site is not inside a def."""
+    if function:
+        node = find_node(ast.parse(source), function)
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            return f"{module}:{function}"
+    return f"{module}:"
+
+
+def _first_statement(body: list) -> int:
+    """Index of the first statement after a docstring."""
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+            and isinstance(body[0].value.value, str):
+        return 1
+    return 0
+
+
+def instrument(source: str, module: str, keys: set[str]) -> str:
+    """The module with a probe call before the first statement of each function whose key is in ``keys`` (and at
+    the top of the module if ``module:`` is). Lines are inserted, never changed."""
+    tree = ast.parse(source)
+    inserts: list[tuple[int, int, str]] = []   # (line before which to insert, indentation, key)
+    for key in keys:
+        mod, _, function = key.partition(":")
+        if mod != module:
+            continue
+        if not function:
+            body = tree.body
+            i = _first_statement(body)
+            while i < len(body) and isinstance(body[i], ast.ImportFrom) and body[i].module == "__future__":
+                i += 1
+            if i < len(body):
+                inserts.append((body[i].lineno, 0, key))
+            continue
+        node = find_node(tree, function)
+        i = _first_statement(node.body)
+        if i < len(node.body):
+            stmt = node.body[i]
+        else:   # only a docstring: insert after it
+            stmt = None
+        line = stmt.lineno if stmt is not None else node.body[0].end_lineno + 1
+        if stmt is not None and stmt.lineno == node.lineno:
+            raise ValueError(f"{key}: a one-line def cannot be probed; write it on two lines")
+        indent = stmt.col_offset if stmt is not None else node.body[0].col_offset
+        inserts.append((line, indent, key))
+    lines = source.splitlines(keepends=True)
+    for line, indent, key in sorted(inserts, reverse=True):
+        lines.insert(line - 1, " " * indent + f"__fault_probe__({key!r})\n")
+    return "".join(lines)
+
+
+# The campaign's own files: what they change cannot change what the proofs and the tests execute.
+NOT_HASHED = ("proofs/faults/", "tests/proofs/test_faults", "docs/FAULTS.md")
+
+
+def tree_hash(root: str, paths: list[str], extra: str = "") -> str:
+    h = hashlib.sha256(extra.encode())
+    for top in sorted(paths):
+        full = os.path.join(root, top)
+        files = [full] if os.path.isfile(full) else sorted(
+            os.path.join(d, f) for d, dirs, fs in os.walk(full) for f in fs
+            if "__pycache__" not in d and not f.endswith(".pyc"))
+        for f in sorted(files):
+            rel = os.path.relpath(f, root).replace(os.sep, "/")
+            if rel.startswith(NOT_HASHED) or "/.hypothesis/" in f"/{rel}":
+                continue
+            h.update(rel.encode())
+            with open(f, "rb") as fh:
+                h.update(hashlib.sha256(fh.read()).digest())
+    return h.hexdigest()[:16]
+
+
+def copy_tree(root: str, dest: str, paths: list[str]) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
+    for top in paths:
+        src = os.path.join(root, top)
+        if os.path.isdir(src):
+            shutil.copytree(src, os.path.join(dest, top), ignore=ignore)
+        elif os.path.exists(src):
+            shutil.copy2(src, os.path.join(dest, top))
+
+
+def environment(copy: str, **extra) -> dict:
+    env = dict(os.environ, PYTHONPATH=copy, PYTHONDONTWRITEBYTECODE="1", **extra)
+    env.pop("MUTANT_UNDER_TEST", None)
+    return env
+
+
+def test_files(root: str, project: dict) -> list[str]:
+    exclude = {os.path.normpath(p) for p in project.get("exclude_tests", [])}
+    out = []
+    for top in project.get("tests", ["tests"]):
+        full = os.path.join(root, top)
+        if os.path.isfile(full):
+            out.append(top)
+            continue
+        for d, _, files in os.walk(full):
+            for f in files:
+                if f.startswith("test_") and f.endswith(".py"):
+                    rel = os.path.relpath(os.path.join(d, f), root)
+                    if os.path.normpath(rel) not in exclude:
+                        out.append(rel)
+    return sorted(out)
+
+
+def command(template: list[str]) -> list[str]:
+    return [sys.executable if part == "{python}" else part for part in template]
+
+
+def list_units(copy: str, project: dict) -> list[str]:
+    p = subprocess.run(command(project["proof_units"]) + ["--list"], cwd=copy, env=environment(copy),
+                       capture_output=True, text=True, timeout=300)
+    if p.returncode != 0:
+        raise RuntimeError(f"listing the proof units failed: {p.stderr[-800:]}")
+    return [line.strip() for line in p.stdout.splitlines() if line.strip()]
+
+
+def pytest_command(files: list[str], stop_first: bool = True) -> list[str]:
+    return [sys.executable, "-m", "pytest", *(["-x"] if stop_first else []), "-q", "-p", "no:cacheprovider",
+            "-o", "addopts=", *files]
+
+
+def _run_labelled(copy: str, label: str, cmd: list[str], out: str, timeout: float, buffer: bool = False) -> dict:
+    env = environment(copy, FAULTS_PROBE_OUT=out, FAULTS_PROBE_LABEL=label,
+                      **({"FAULTS_PROBE_BUFFER": "1"} if buffer else {}))
+    t0 = time.perf_counter()
+    try:
+        rc = subprocess.run(cmd, cwd=copy, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            timeout=timeout).returncode
+    except subprocess.TimeoutExpired:
+        rc = "timeout"
+    return {"rc": rc, "seconds": round(time.perf_counter() - t0, 2)}
+
+
+def measure(root: str, project: dict, keys: set[str], modules: set[str], workers: int = 2,
+            timeout: float = 1800, log=print) -> dict:
+    """Run every proof unit and every candidate test file once on an instrumented copy; return the reach map."""
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix="faults-reach-") as tmp:
+        copy = os.path.join(tmp, "project")
+        os.makedirs(copy)
+        copy_tree(root, copy, project["copy"])
+        for module in sorted(modules):
+            path = os.path.join(copy, module)
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(instrument(text, module, keys))
+        with open(os.path.join(copy, "sitecustomize.py"), "w", encoding="utf-8") as f:
+            f.write(PROBE)
+        out = os.path.join(tmp, "reached.tsv")
+        units = list_units(copy, project)
+        files = test_files(copy, project)
+        jobs = [("unit", u, command(project["proof_units"]) + [u]) for u in units]
+        jobs += [("test", f, pytest_command([f], stop_first=False)) for f in files]
+        log(f"reach: {len(units)} proof units and {len(files)} test files, each alone, {workers} at a time")
+        results: dict = {"unit": {}, "test": {}}
+
+        def run(job):
+            kind, label, cmd = job
+            r = _run_labelled(copy, label, cmd, out, timeout, buffer=label == "CROSSHAIR")
+            log(f"reach: {kind} {label}: rc={r['rc']} {r['seconds']}s")
+            return kind, label, r
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for kind, label, r in pool.map(run, jobs):
+                results[kind][label] = dict(r, reached=[])
+        if os.path.exists(out):
+            with open(out, encoding="utf-8") as f:
+                for line in f:
+                    label, _, key = line.rstrip("\n").partition("\t")
+                    for kind in ("unit", "test"):
+                        if label in results[kind] and key not in results[kind][label]["reached"]:
+                            results[kind][label]["reached"].append(key)
+        for kind in ("unit", "test"):
+            for r in results[kind].values():
+                r["reached"].sort()
+        return {"units": results["unit"], "tests": results["test"], "unit_order": units}
+
+
+def load_or_measure(root: str, project: dict, keys: set[str], modules: set[str], cache_dir: str, workers: int,
+                    log=print) -> dict:
+    digest = tree_hash(root, project["copy"], "\n".join(sorted(keys)))
+    path = os.path.join(cache_dir, f"reach-{digest}.json")
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            log(f"reach: measured before for this tree ({os.path.relpath(path, root)})")
+            return json.load(f)
+    t0 = time.perf_counter()
+    result = measure(root, project, keys, modules, workers, log=log)
+    result["hash"], result["seconds"] = digest, round(time.perf_counter() - t0, 1)
+    os.makedirs(cache_dir, exist_ok=True)
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(result, f, indent=1, sort_keys=True)
+    log(f"reach: measured in {result['seconds']:.0f}s, kept in {os.path.relpath(path, root)}")
+    return result

@@ -1,0 +1,322 @@
+"""Faults and their code sites: where a fault goes, what it changes, and applying it to source text.
+
+A fault is named by (module, function, what) and the requirement ids it attacks. Two forms:
+
+* a *patch*: an exact piece of source text inside the function, which must occur there exactly once, and its
+  replacement (the hand-written faults of ``catalogue.toml``);
+* a *rewrite*: the n-th node of one kind inside the function (a statement, a comparison operator, an ``if``, an
+  operand of ``and``/``or``), recorded with its source text; applying it re-finds the node and checks the text.
+
+A site that is not there any more (the function was renamed or moved, the text changed, the node is different)
+raises ``SiteNotFound``: a fault is never silently skipped.
+"""
+from __future__ import annotations
+
+import ast
+import copy
+from dataclasses import dataclass, field
+
+KINDS = {
+    "delete": "statement deleted",
+    "compare-shift": "comparison shifted (< <-> <=, > <-> >=: off by one)",
+    "compare-flip": "comparison flipped (negated)",
+    "force-true": "branch forced (if c -> if True)",
+    "force-false": "branch forced (if c -> if False)",
+    "drop-operand": "boolean operand dropped",
+    "skip-for-kind": "check skipped for one claim kind",
+    "threshold-swap": "threshold swapped for another",
+    "patch": "other hand-written change",
+}
+
+SHIFT = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt}
+FLIP = {ast.Lt: ast.GtE, ast.LtE: ast.Gt, ast.Gt: ast.LtE, ast.GtE: ast.Lt, ast.Eq: ast.NotEq, ast.NotEq: ast.Eq,
+        ast.In: ast.NotIn, ast.NotIn: ast.In, ast.Is: ast.IsNot, ast.IsNot: ast.Is}
+OP_TEXT = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!=", ast.In: "in",
+           ast.NotIn: "not in", ast.Is: "is", ast.IsNot: "is not"}
+
+
+class SiteNotFound(Exception):
+    """The fault's site is not where the fault says (renamed, moved or changed code)."""
+
+
+@dataclass(frozen=True)
+class Fault:
+    id: str
+    module: str                 # path in the project, e.g. "kernel/abstract.py"
+    function: str               # qualified name ("source_health", "Arbiter._clock"); "" = module level
+    kind: str                   # a key of KINDS
+    what: str                   # one line for people
+    reqs: tuple[str, ...]
+    origin: str = "hand"        # "hand" or "generated"
+    old: str = ""               # patch: text found exactly once in the function
+    new: str = ""
+    op: str = ""                # rewrite: the generator's operator (a key of KINDS)
+    index: int = -1             # rewrite: which node of that operator, in ast.walk order of the function
+    target: str = ""            # rewrite: ast.unparse of that node when the fault was made
+    detail: int = 0             # rewrite: which comparison operator / boolean operand inside the node
+    why: str = ""
+
+    @property
+    def site(self) -> str:
+        return f"{self.module}::{self.function or '<module>'}"
+
+    def apply(self, source: str) -> str:
+        """The module's text with this fault in it; raises SiteNotFound, or SyntaxError for a bad patch."""
+        changed = apply_patch(source, self) if self.op == "" else apply_rewrite(source, self)
+        if changed == source:
+            raise SiteNotFound(f"{self.id}: the fault changes nothing at {self.site}")
+        compile(changed, self.module, "exec")
+        return changed
+
+
+# --- finding a function ---------------------------------------------------------------------------------------
+def find_node(tree: ast.Module, qualname: str) -> ast.AST:
+    """The def or class named by a dotted qualified name ("Arbiter._clock"); "" is the module itself."""
+    if not qualname:
+        return tree
+    node: ast.AST = tree
+    for part in qualname.split("."):
+        body = getattr(node, "body", [])
+        hits = [n for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))
+                and n.name == part]
+        if len(hits) != 1:
+            raise SiteNotFound(f"function {qualname!r}: {'not found' if not hits else 'defined twice'}")
+        node = hits[0]
+    return node
+
+
+def span(node: ast.AST) -> tuple[int, int]:
+    """First and last line (1-based) of a def or class, decorators included."""
+    first = min([node.lineno] + [d.lineno for d in getattr(node, "decorator_list", [])])
+    return first, node.end_lineno
+
+
+def functions(source: str) -> list[str]:
+    """Qualified names of every def in a module (methods as Class.method), in source order."""
+    out = []
+
+    def visit(body, prefix):
+        for n in body:
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                out.append(prefix + n.name)
+            elif isinstance(n, ast.ClassDef):
+                visit(n.body, prefix + n.name + ".")
+    visit(ast.parse(source).body, "")
+    return out
+
+
+# --- patches ----------------------------------------------------------------------------------------------------
+def apply_patch(source: str, fault: Fault) -> str:
+    tree = ast.parse(source)
+    node = find_node(tree, fault.function)
+    lines = source.splitlines(keepends=True)
+    first, last = (1, len(lines)) if node is tree else span(node)
+    segment = "".join(lines[first - 1:last])
+    found = segment.count(fault.old)
+    if found != 1:
+        raise SiteNotFound(f"{fault.id}: fault site not found: {fault.old!r} occurs {found} times in {fault.site}")
+    return "".join(lines[:first - 1]) + segment.replace(fault.old, fault.new) + "".join(lines[last:])
+
+
+# --- rewrites: the generated faults -------------------------------------------------------------------------------
+def _statement_lists(fn: ast.AST):
+    """(owner, field) of every statement list inside the function, the function's own body included."""
+    for node in ast.walk(fn):
+        for name in ("body", "orelse", "finalbody"):
+            value = getattr(node, name, None)
+            if isinstance(value, list) and value and isinstance(value[0], ast.stmt):
+                if node is not fn and isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                    continue     # a nested def is its own function
+                yield node, name
+
+
+def _is_docstring(owner, name, stmt) -> bool:
+    return (name == "body" and isinstance(owner, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))
+            and owner.body and owner.body[0] is stmt and isinstance(stmt, ast.Expr)
+            and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str))
+
+
+def candidates(fn: ast.AST, op: str) -> list:
+    """The nodes of one operator inside a function, in a fixed order: (node, owner list info, detail)."""
+    out = []
+    if op == "delete":
+        for owner, name in _statement_lists(fn):
+            for stmt in getattr(owner, name):
+                if not isinstance(stmt, (ast.Pass, ast.Global, ast.Nonlocal)) and not _is_docstring(owner, name, stmt):
+                    out.append((stmt, (owner, name), 0))
+    elif op in ("compare-shift", "compare-flip"):
+        table = SHIFT if op == "compare-shift" else FLIP
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Compare):
+                for i, o in enumerate(node.ops):
+                    if type(o) in table:
+                        out.append((node, None, i))
+    elif op in ("force-true", "force-false"):
+        out = [(n, None, 0) for n in ast.walk(fn) if isinstance(n, (ast.If, ast.IfExp, ast.While)) and
+               not (isinstance(n.test, ast.Constant))]
+        if op == "force-true":    # forcing a loop's condition True never ends it: only branches
+            out = [c for c in out if not isinstance(c[0], ast.While)]
+    elif op == "drop-operand":
+        for node in ast.walk(fn):
+            if isinstance(node, ast.BoolOp):
+                out += [(node, None, i) for i in range(len(node.values))]
+    return out
+
+
+def describe(node, op: str, detail: int) -> str:
+    text = ast.unparse(node)
+    short = text if len(text) <= 90 else text[:87] + "..."
+    if op == "delete":
+        return f"delete `{short.splitlines()[0]}`" + (" (and its block)" if "\n" in text else "")
+    if op in ("compare-shift", "compare-flip"):
+        table = SHIFT if op == "compare-shift" else FLIP
+        o = type(node.ops[detail])
+        return f"`{OP_TEXT[o]}` -> `{OP_TEXT[table[o]]}` in `{short}`"
+    if op in ("force-true", "force-false"):
+        return f"force `{ast.unparse(node.test)[:80]}` {'True' if op == 'force-true' else 'False'}"
+    if op == "drop-operand":
+        return f"drop `{ast.unparse(node.values[detail])[:60]}` from `{short}`"
+    raise ValueError(op)
+
+
+class _Replace(ast.NodeTransformer):
+    def __init__(self, old, new):
+        self.old, self.new = old, new
+
+    def visit(self, node):
+        if node is self.old:
+            return self.new
+        return super().visit(node)
+
+
+def rewrite(fn: ast.AST, op: str, index: int, detail: int) -> ast.AST:
+    """A copy of the function with the operator applied to its index-th candidate node."""
+    fn = copy.deepcopy(fn)
+    found = candidates(fn, op)
+    if index >= len(found):
+        raise SiteNotFound(f"{op} #{index}: the function has only {len(found)} such nodes")
+    node, owner, detail = found[index][0], found[index][1], detail
+    if op == "delete":
+        body = getattr(owner[0], owner[1])
+        body.remove(node)
+        if not body:
+            body.append(ast.Pass())
+        return fn
+    if op in ("compare-shift", "compare-flip"):
+        table = SHIFT if op == "compare-shift" else FLIP
+        node.ops[detail] = table[type(node.ops[detail])]()
+        return fn
+    if op in ("force-true", "force-false"):
+        node.test = ast.Constant(op == "force-true")
+        return fn
+    if op == "drop-operand":
+        rest = [v for i, v in enumerate(node.values) if i != detail]
+        replacement = rest[0] if len(rest) == 1 else ast.BoolOp(node.op, rest)
+        return _Replace(node, replacement).visit(fn)
+    raise ValueError(op)
+
+
+def apply_rewrite(source: str, fault: Fault) -> str:
+    tree = ast.parse(source)
+    fn = find_node(tree, fault.function)
+    found = candidates(fn, fault.op)
+    if fault.index >= len(found) or ast.unparse(found[fault.index][0]) != fault.target \
+            or found[fault.index][2] != fault.detail:
+        raise SiteNotFound(f"{fault.id}: fault site not found: {fault.op} #{fault.index} of {fault.site} is no "
+                           f"longer `{fault.target[:80]}`")
+    new_fn = rewrite(fn, fault.op, fault.index, fault.detail)
+    return replace_function(source, fn, new_fn)
+
+
+def replace_function(source: str, old: ast.AST, new: ast.AST) -> str:
+    lines = source.splitlines(keepends=True)
+    first, last = span(old)
+    indent = " " * old.col_offset
+    text = "".join(indent + line if line.strip() else line for line in ast.unparse(new).splitlines(keepends=True))
+    return "".join(lines[:first - 1]) + text + "\n" + "".join(lines[last:])
+
+
+OPERATORS = ("delete", "compare-shift", "compare-flip", "force-true", "force-false", "drop-operand")
+# The default set: every statement deleted, and every comparison changed once: an ordering shifted by one
+# (< <-> <=, > <-> >=), an (in)equality, membership or identity test flipped. "all" adds the flipped orderings,
+# both forced directions of every branch and every boolean operand dropped (about 1.6 times as many faults).
+DEFAULT_OPERATORS = ("delete", "compare")
+
+
+def _wanted(op: str, node, detail: int, operators) -> bool:
+    if "all" in operators or op in operators:
+        return True
+    if "compare" in operators and op == "compare-shift":
+        return True
+    if "compare" in operators and op == "compare-flip":
+        return type(node.ops[detail]) not in SHIFT
+    return False
+
+
+def generate(module: str, source: str, function: str, reqs: tuple[str, ...],
+             operators=DEFAULT_OPERATORS) -> list[Fault]:
+    """The generated faults of one function (``operators``: see DEFAULT_OPERATORS). Rewrites that change
+    nothing are left out."""
+    tree = ast.parse(source)
+    fn = find_node(tree, function)
+    original = ast.unparse(fn)
+    out = []
+    stem = module.removesuffix(".py").replace("/", ".")
+    for op in OPERATORS:
+        for index, (node, _, detail) in enumerate(candidates(fn, op)):
+            if not _wanted(op, node, detail, operators):
+                continue
+            if ast.unparse(rewrite(fn, op, index, detail)) == original:
+                continue
+            out.append(Fault(id=f"{stem}.{function}:{op}#{index}", module=module, function=function, kind=op,
+                             what=describe(node, op, detail), reqs=reqs, origin="generated", op=op, index=index,
+                             target=ast.unparse(node), detail=detail))
+    return out
+
+
+@dataclass
+class Catalogue:
+    """catalogue.toml as read: the project settings, requirement -> functions, and the hand-written faults."""
+
+    project: dict
+    requirements: dict[str, list[str]]
+    hand: list[Fault] = field(default_factory=list)
+
+    def functions_of(self, req: str) -> list[tuple[str, str]]:
+        return [tuple(entry.split(":", 1)) for entry in self.requirements.get(req, [])]
+
+    def reqs_of(self) -> dict[tuple[str, str], tuple[str, ...]]:
+        """(module, function) -> the requirement ids it discharges, in the registry's order."""
+        out: dict[tuple[str, str], list[str]] = {}
+        for req, entries in self.requirements.items():
+            for entry in entries:
+                module, _, function = entry.partition(":")
+                out.setdefault((module, function), [])
+                if req not in out[(module, function)]:
+                    out[(module, function)].append(req)
+        return {k: tuple(v) for k, v in out.items()}
+
+
+def load_catalogue(path: str) -> Catalogue:
+    import tomllib
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    hand = []
+    seen = set()
+    for i, raw in enumerate(data.get("fault", [])):
+        missing = {"id", "req", "kind", "module", "function", "old", "new", "what"} - set(raw)
+        if missing:
+            raise ValueError(f"{path}: fault #{i} lacks {sorted(missing)}")
+        if raw["kind"] not in KINDS:
+            raise ValueError(f"{path}: fault {raw['id']}: unknown kind {raw['kind']!r}")
+        if raw["id"] in seen:
+            raise ValueError(f"{path}: fault id {raw['id']!r} repeated")
+        seen.add(raw["id"])
+        reqs = (raw["req"],) if isinstance(raw["req"], str) else tuple(raw["req"])
+        hand.append(Fault(id=raw["id"], module=raw["module"], function=raw["function"], kind=raw["kind"],
+                          what=raw["what"], reqs=reqs, old=raw["old"], new=raw["new"], why=raw.get("why", "")))
+    for entries in data.get("requirements", {}).values():
+        for entry in entries:
+            if ":" not in entry:
+                raise ValueError(f"{path}: requirement entry {entry!r} must be 'module.py:function'")
+    return Catalogue(data.get("project", {}), data.get("requirements", {}), hand)

@@ -1,0 +1,94 @@
+"""``python -m proofs`` cut into units that run alone: ``python -m proofs.faults.units [--list] [UNIT...]``.
+
+The units are exactly the lines of ``python -m proofs``, computed by the same functions:
+
+* ``prop:<name>``: one z3 property on every profile it is run on, with its non-vacuity check and its negative
+  controls on the first profile (as ``proofs.__main__.run_properties`` does);
+* ``enum:<part>:<profile>``: one part of the drift check (``DRIFT.step_matches_spec_everywhere`` and
+  ``A1.reasons_explain_every_decision`` over that part);
+* ``D1.replay``: the replay under four PYTHONHASHSEED values (``proofs.replay.check``);
+* ``CROSSHAIR``: the crosshair contracts (``proofs.crosshair_run.check``).
+
+The union of the units is ``python -m proofs`` (without ``--quick``); a unit is "proved" exactly when its lines
+would be. The named units run in the order given; the first that does not prove ends the run with exit status 1.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+
+def unit_names() -> list[str]:
+    from proofs import enumerate as en
+    from proofs import properties as P
+    return ([f"prop:{p.name}" for p in P.ALL_PROPS] + [f"enum:{part}:{profile}" for part, profile in en.PLAN]
+            + ["D1.replay", "CROSSHAIR"])
+
+
+def run_prop(name: str) -> tuple[bool, str]:
+    from proofs import enumerate as en
+    from proofs import properties as P
+    from proofs.__main__ import PROFILES
+    prop = next((p for p in P.ALL_PROPS if p.name == name), None)
+    if prop is None:
+        return False, f"no property {name!r}"
+    if not prop.breaks:
+        return False, "no negative control"
+    for i, profile in enumerate(PROFILES if prop.kind != "fresh" else PROFILES[:1]):
+        tables, sm = en.tables_for(profile)
+        out = P.prove(prop, tables, sm)
+        if out.status != "proved":
+            return False, f"{profile}: {out.status}: {(out.counterexample or out.detail)[:300]}"
+        if i == 0:
+            missed = [label for label, caught in P.negative_controls(prop, tables, sm) if not caught]
+            if missed:
+                return False, f"{profile}: negative control not caught: {missed[0]}"
+    return True, ""
+
+
+def run_enum(part: str, profile: str) -> tuple[bool, str]:
+    from proofs import enumerate as en
+    r = en.run_part(part, profile, workers=1)
+    if r.failures:
+        return False, f"{r.points:,} points; drift: {r.failures[0][0]}"
+    if r.reason_failures:
+        return False, f"{r.points:,} points; reasons (A1): {r.reason_failures[0][0]}"
+    return True, f"{r.points:,} points"
+
+
+def run_line(line: dict) -> tuple[bool, str]:
+    return line["status"] == "proved", (line.get("failure") or line.get("detail", ""))[:300]
+
+
+def run_unit(name: str) -> tuple[bool, str]:
+    if name.startswith("prop:"):
+        return run_prop(name[5:])
+    if name.startswith("enum:"):
+        _, part, profile = name.split(":")
+        return run_enum(part, profile)
+    if name == "D1.replay":
+        from proofs import replay
+        return run_line(replay.check())
+    if name == "CROSSHAIR":
+        from proofs import crosshair_run
+        lines = crosshair_run.check()
+        bad = [line for line in lines if line["status"] != "proved"]
+        return run_line(bad[0] if bad else lines[0])
+    return False, f"unknown unit {name!r}"
+
+
+def main(argv: list[str]) -> int:
+    if argv == ["--list"]:
+        print("\n".join(unit_names()))
+        return 0
+    for name in argv:
+        t0 = time.perf_counter()
+        ok, detail = run_unit(name)
+        print(f"{'proved' if ok else 'failed'} {name} {time.perf_counter() - t0:.1f}s {detail}", flush=True)
+        if not ok:
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

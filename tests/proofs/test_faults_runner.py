@@ -1,0 +1,231 @@
+"""The planted-fault runner (proofs/faults), run for real on a tiny project built here.
+
+The project has one function its "proof" checks exhaustively and its test checks at the boundary, one function
+only a test checks, and one nobody checks. Its catalogue plants a fault in each, one that loops forever, and one
+whose site is not there; the runner must tell them apart, never touch the project, and fail the campaign.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from proofs.faults import reach as R
+from proofs.faults import sites
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+LIMITS = '''\
+"""Limits of the tiny project."""
+
+
+def below_limit(x):
+    """True when x is strictly below 10."""
+    return x < 10
+
+
+def label(x):
+    return "low" if x < 5 else "high"
+
+
+def unchecked(x):
+    return x > 0
+'''
+
+PROVE = '''\
+import sys
+
+from pkg.limits import below_limit
+
+
+def exhaustive():
+    return all(below_limit(x) == (x < 10) for x in range(-50, 50))
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--list"]:
+        print("exhaustive")
+        sys.exit(0)
+    for name in sys.argv[1:]:
+        ok = exhaustive()
+        print(("proved " if ok else "failed ") + name)
+        if not ok:
+            sys.exit(1)
+'''
+
+TESTS = '''\
+from pkg.limits import below_limit, label
+
+
+def test_boundary():
+    assert below_limit(9) and not below_limit(10)
+
+
+def test_label():
+    assert label(4) == "low" and label(5) == "high"
+'''
+
+CATALOGUE = '''\
+[project]
+copy = ["pkg", "tests", "prove.py"]
+tests = ["tests"]
+proof_units = ["{python}", "prove.py"]
+timeout_proofs_s = 20
+timeout_tests_s = 20
+
+[requirements]
+R1 = ["pkg/limits.py:below_limit"]
+
+[[fault]]
+id = "R1-off-by-one"
+req = "R1"
+kind = "compare-shift"
+module = "pkg/limits.py"
+function = "below_limit"
+what = "10 counts as below the limit"
+old = "return x < 10"
+new = "return x <= 10"
+
+[[fault]]
+id = "R2-label-boundary"
+req = "R2"
+kind = "compare-shift"
+module = "pkg/limits.py"
+function = "label"
+what = "5 is low"
+old = "x < 5"
+new = "x <= 5"
+
+[[fault]]
+id = "R3-unchecked"
+req = "R3"
+kind = "compare-shift"
+module = "pkg/limits.py"
+function = "unchecked"
+what = "0 is positive"
+old = "x > 0"
+new = "x >= 0"
+
+[[fault]]
+id = "R1-hangs"
+req = "R1"
+kind = "patch"
+module = "pkg/limits.py"
+function = "below_limit"
+what = "never returns"
+old = "return x < 10"
+new = "while True:\\n        pass"
+
+[[fault]]
+id = "R1-moved"
+req = "R1"
+kind = "patch"
+module = "pkg/limits.py"
+function = "below_limit"
+what = "a site that is not there"
+old = "return x < 11"
+new = "return x < 12"
+'''
+
+
+def make_project(root, tests=TESTS):
+    (root / "pkg").mkdir(parents=True)
+    (root / "tests").mkdir()
+    (root / "pkg" / "__init__.py").write_text("")
+    (root / "pkg" / "limits.py").write_text(LIMITS)
+    (root / "prove.py").write_text(PROVE)
+    (root / "tests" / "__init__.py").write_text("")
+    (root / "tests" / "test_limits.py").write_text(tests)
+    (root / "catalogue.toml").write_text(CATALOGUE)
+    return root
+
+
+def run_campaign(root, *args):
+    env = dict(os.environ, PYTHONPATH=REPO)
+    return subprocess.run([sys.executable, "-m", "proofs.faults", "--root", str(root), "--catalogue",
+                           str(root / "catalogue.toml"), *args], capture_output=True, text=True, env=env,
+                          cwd=str(root), timeout=600)
+
+
+def test_campaign_tells_caught_from_missed(tmp_path):
+    root = make_project(tmp_path / "project")
+    p = run_campaign(root, "--json", str(tmp_path / "results.json"))
+    assert p.returncode == 1, p.stdout + p.stderr          # a fault caught by neither fails the campaign
+    results = {r["fault"]["id"]: r for r in json.loads((tmp_path / "results.json").read_text())["results"]}
+    assert results["R1-off-by-one"]["verdict"] == "proofs"
+    assert results["R1-off-by-one"]["proofs"] == "caught" and results["R1-off-by-one"]["tests"] == "caught"
+    assert results["R1-off-by-one"]["proofs_by"] == "exhaustive"
+    assert results["R2-label-boundary"]["verdict"] == "tests only"
+    assert results["R2-label-boundary"]["proofs"] == "unreached"      # the proof never runs label()
+    assert results["R3-unchecked"]["verdict"] == "neither"
+    assert results["R3-unchecked"]["tests"] == "unreached"
+    assert results["R1-hangs"]["verdict"] == "inconclusive"           # a timeout is never "caught"
+    assert results["R1-hangs"]["proofs"] == "timeout"
+    assert results["R1-moved"]["verdict"] == "site not found"
+    generated = [r for r in results.values() if r["fault"]["origin"] == "generated"]
+    assert {r["fault"]["kind"] for r in generated} == {"delete", "compare-shift"}
+    assert all(r["verdict"] == "proofs" for r in generated)           # below_limit is proved exhaustively
+    assert "caught by the tests only (1):" in p.stdout and "R2-label-boundary" in p.stdout
+    assert "neither (1):" in p.stdout and "site not found (1):" in p.stdout
+    assert (root / "pkg" / "limits.py").read_text() == LIMITS         # the project itself is never changed
+
+
+def test_campaign_refuses_when_the_unfaulted_code_fails(tmp_path):
+    root = make_project(tmp_path / "project", tests=TESTS + "\n\ndef test_broken():\n    assert False\n")
+    p = run_campaign(root, "R1-off-by-one")
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "fails on the unfaulted code" in p.stdout and "tests/test_limits.py" in p.stdout
+
+
+def test_reach_is_measured_per_test_file_and_unit(tmp_path):
+    root = make_project(tmp_path / "project")
+    (root / "tests" / "test_other.py").write_text("from pkg.limits import unchecked\n\n\ndef test_u():\n"
+                                                  "    assert unchecked(1)\n")
+    project = sites.load_catalogue(str(root / "catalogue.toml")).project
+    keys = {"pkg/limits.py:below_limit", "pkg/limits.py:label", "pkg/limits.py:unchecked", "pkg/limits.py:"}
+    reach = R.measure(str(root), project, keys, {"pkg/limits.py"}, workers=2, log=lambda *_: None)
+    assert reach["units"]["exhaustive"]["reached"] == ["pkg/limits.py:", "pkg/limits.py:below_limit"]
+    assert reach["tests"]["tests/test_limits.py"]["reached"] == ["pkg/limits.py:", "pkg/limits.py:below_limit",
+                                                                 "pkg/limits.py:label"]
+    assert reach["tests"]["tests/test_other.py"]["reached"] == ["pkg/limits.py:", "pkg/limits.py:unchecked"]
+
+
+def test_sites_fail_loudly_and_rewrites_recheck_their_node():
+    fault = sites.Fault("x", "m.py", "f", "compare-shift", "", ("R1",), old="y < 1", new="y <= 1")
+    with pytest.raises(sites.SiteNotFound, match="fault site not found"):
+        fault.apply("def f(x):\n    return x < 1\n")
+    with pytest.raises(sites.SiteNotFound, match="not found"):
+        fault.apply("def g(y):\n    return y < 1\n")
+    source = "def f(x):\n    if x < 1:\n        return 0\n    return x\n"
+    generated = sites.generate("m.py", source, "f", ("R1",), operators=("all",))
+    kinds = sorted(g.kind for g in generated)
+    assert kinds == ["compare-flip", "compare-shift", "delete", "delete", "delete", "force-false", "force-true"]
+    shift = next(g for g in generated if g.kind == "compare-shift")
+    assert "if x <= 1:" in shift.apply(source)
+    moved = source.replace("x < 1", "x < 2")
+    with pytest.raises(sites.SiteNotFound, match="no longer"):
+        shift.apply(moved)
+    deleted = next(g for g in generated if g.kind == "delete" and "return 0" in g.what)
+    assert "pass" in deleted.apply(source) and "return 0" not in deleted.apply(source)
+
+
+def test_probe_lines_are_inserted_not_changed():
+    text = textwrap.dedent('''\
+        """doc"""
+        from __future__ import annotations
+
+
+        class A:
+            def m(self):
+                """m's doc"""
+                return 1
+        ''')
+    out = R.instrument(text, "a.py", {"a.py:A.m", "a.py:"})
+    assert out.splitlines() == ['"""doc"""', "from __future__ import annotations", "", "",
+                                "__fault_probe__('a.py:')", "class A:", "    def m(self):",
+                                '        """m\'s doc"""', "        __fault_probe__('a.py:A.m')",
+                                "        return 1"]
