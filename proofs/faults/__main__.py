@@ -30,6 +30,8 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", metavar="FILE", help="write the figures as Markdown tables")
     ap.add_argument("--exclude-failing-baseline", action="store_true",
                     help="leave out proof units and test files that fail on the unfaulted code instead of stopping")
+    ap.add_argument("--skip-tests", action="store_true",
+                    help="run the proofs only (every fault is then at best 'proofs' or 'inconclusive')")
     ap.add_argument("--timeout-proofs", type=float, default=None, help="seconds per fault (default: catalogue)")
     ap.add_argument("--timeout-tests", type=float, default=None, help="seconds per fault (default: catalogue)")
     args = ap.parse_args(argv)
@@ -52,7 +54,7 @@ def main(argv=None) -> int:
         print("no fault selected", file=sys.stderr)
         return 1
     t0 = time.perf_counter()
-    reach = C.reach_for(root, cat, everything, args.workers)
+    reach = C.reach_for(root, cat, everything, args.workers, tests=not args.skip_tests)
     failing = C.baseline_failures(reach)
     if failing:
         print("fails on the unfaulted code:\n  " + "\n  ".join(failing))

@@ -53,7 +53,7 @@ class Result:
             return "proofs"
         if self.tests == "caught":
             return "tests only"
-        if self.proofs in ("timeout", "error") or self.tests in ("timeout", "error"):
+        if self.proofs in ("timeout", "error") or self.tests in ("timeout", "error", "not run"):
             return "inconclusive"
         return "neither"
 
@@ -134,15 +134,17 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
             f.write(changed)
         env = R.environment(copy)
         units = ordered(reach["units"], key)
-        files = ordered(reach["tests"], key)
-        result.units, result.files = len(units), len(files)
+        files = None if reach.get("tests") is None else ordered(reach["tests"], key)
+        result.units, result.files = len(units), len(files or ())
         if not units:
             result.proofs = "unreached"
         else:
             rc, out = run_bounded(R.command(project["proof_units"]) + units, copy, env, timeouts[0])
             result.proofs = "timeout" if rc == "timeout" else ("missed" if rc == 0 else "caught")
             result.proofs_by = first_failure(out, True) or ("" if rc in (0, "timeout") else f"exit {rc}")
-        if not files:
+        if files is None:
+            result.tests = "not run"
+        elif not files:
             result.tests = "unreached"
         else:
             rc, out = run_bounded(R.pytest_command(files), copy, env, timeouts[1])
@@ -156,12 +158,13 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
 
 def baseline_failures(reach: dict) -> list[str]:
     return ([f"proof unit {n}: {r['rc']}" for n, r in sorted(reach["units"].items()) if r["rc"] != 0]
-            + [f"test file {n}: {r['rc']}" for n, r in sorted(reach["tests"].items()) if r["rc"] not in (0, 5)])
+            + [f"test file {n}: {r['rc']}" for n, r in sorted((reach["tests"] or {}).items())
+               if r["rc"] not in (0, 5)])
 
 
 def exclude_failing(reach: dict) -> dict:
-    return dict(reach, units={n: r for n, r in reach["units"].items() if r["rc"] == 0},
-                tests={n: r for n, r in reach["tests"].items() if r["rc"] in (0, 5)})
+    tests = None if reach["tests"] is None else {n: r for n, r in reach["tests"].items() if r["rc"] in (0, 5)}
+    return dict(reach, units={n: r for n, r in reach["units"].items() if r["rc"] == 0}, tests=tests)
 
 
 def line_of(i: int, n: int, r: Result) -> str:
@@ -243,7 +246,7 @@ def load(root: str = ROOT, catalogue: str = CATALOGUE) -> Catalogue:
     return load_catalogue(catalogue)
 
 
-def reach_for(root: str, cat: Catalogue, faults: list[Fault], workers: int, log=print) -> dict:
+def reach_for(root: str, cat: Catalogue, faults: list[Fault], workers: int, log=print, tests: bool = True) -> dict:
     keys, modules = set(), set()
     for f in faults:
         try:
@@ -252,7 +255,8 @@ def reach_for(root: str, cat: Catalogue, faults: list[Fault], workers: int, log=
             modules.add(f.module)
         except (SiteNotFound, OSError):
             continue   # reported as "site not found" when the fault runs
-    return R.load_or_measure(root, cat.project, keys, modules, os.path.join(root, "out", "faults"), workers, log)
+    return R.load_or_measure(root, cat.project, keys, modules, os.path.join(root, "out", "faults"), workers, log,
+                             tests)
 
 
 def save(results: list[Result], path: str, meta: dict) -> None:

@@ -195,7 +195,7 @@ def _run_labelled(copy: str, label: str, cmd: list[str], out: str, timeout: floa
 
 
 def measure(root: str, project: dict, keys: set[str], modules: set[str], workers: int = 2,
-            timeout: float = 1800, log=print) -> dict:
+            timeout: float = 1800, log=print, tests: bool = True) -> dict:
     """Run every proof unit and every candidate test file once on an instrumented copy; return the reach map."""
     import tempfile
     with tempfile.TemporaryDirectory(prefix="faults-reach-") as tmp:
@@ -212,7 +212,7 @@ def measure(root: str, project: dict, keys: set[str], modules: set[str], workers
             f.write(PROBE)
         out = os.path.join(tmp, "reached.tsv")
         units = list_units(copy, project)
-        files = test_files(copy, project)
+        files = test_files(copy, project) if tests else []
         jobs = [("unit", u, command(project["proof_units"]) + [u]) for u in units]
         jobs += [("test", f, pytest_command([f], stop_first=False)) for f in files]
         log(f"reach: {len(units)} proof units and {len(files)} test files, each alone, {workers} at a time")
@@ -236,20 +236,29 @@ def measure(root: str, project: dict, keys: set[str], modules: set[str], workers
         for kind in ("unit", "test"):
             for r in results[kind].values():
                 r["reached"].sort()
-        return {"units": results["unit"], "tests": results["test"], "unit_order": units}
+        return {"units": results["unit"], "tests": results["test"] if tests else None, "unit_order": units}
 
 
 def load_or_measure(root: str, project: dict, keys: set[str], modules: set[str], cache_dir: str, workers: int,
-                    log=print) -> dict:
+                    log=print, tests: bool = True) -> dict:
+    """The reach map kept for this tree and these probes, or a new measurement (without the test files when
+    ``tests`` is False; a map with them serves that case too)."""
     digest = tree_hash(root, project["copy"], "\n".join(sorted(keys)))
     path = os.path.join(cache_dir, f"reach-{digest}.json")
+    if not tests and not os.path.exists(path) and os.path.exists(path[:-5] + "-proofs.json"):
+        path = path[:-5] + "-proofs.json"
+    if not tests and os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            return dict(json.load(f), tests=None)
     if os.path.exists(path):
         with open(path, encoding="utf-8") as f:
             log(f"reach: measured before for this tree ({os.path.relpath(path, root)})")
             return json.load(f)
     t0 = time.perf_counter()
-    result = measure(root, project, keys, modules, workers, log=log)
+    result = measure(root, project, keys, modules, workers, log=log, tests=tests)
     result["hash"], result["seconds"] = digest, round(time.perf_counter() - t0, 1)
+    if not tests:
+        path = path[:-5] + "-proofs.json"
     os.makedirs(cache_dir, exist_ok=True)
     with open(path, "w", encoding="utf-8") as f:
         json.dump(result, f, indent=1, sort_keys=True)

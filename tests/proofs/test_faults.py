@@ -1,0 +1,53 @@
+"""A budgeted slice of ``make faults`` (docs/FAULTS.md) inside ``make test``: a few hand-written faults of
+proofs/faults/catalogue.toml, each planted in a temporary copy of this repository, must make the named proof unit
+fail, and the same unit must prove on the unfaulted code. Each unit here runs in seconds; the whole file stays
+within about a minute on a 2-core machine.
+
+The full campaign (every fault, every proof unit and test file that executes the faulted function) is
+``make faults``; this file only keeps the proofs' grip on these sites from slipping unnoticed.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from proofs.faults import campaign as C
+from proofs.faults import reach as R
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+# fault id -> the proof unit that must catch it (python -m proofs.faults.units --list names them)
+BUDGET = {
+    "H1-human-eligible": "enum:single:zones-2",
+    "T3-merge-not-object-overlap": "enum:single:zones-2",
+    "H3-declaration-without-zero-counts": "enum:single:zones-2",
+    "T1-table1-warning-safe": "prop:T1.matrix_is_profile_default",
+    "A1-rule-reason-missing": "enum:single:zones-2",
+}
+
+
+@pytest.fixture(scope="module")
+def catalogue():
+    return C.load_catalogue(C.CATALOGUE)
+
+
+def test_the_budgeted_units_prove_on_the_unfaulted_code():
+    env = R.environment(REPO)
+    p = subprocess.run([sys.executable, "-m", "proofs.faults.units", *sorted(set(BUDGET.values()))], cwd=REPO,
+                       env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+@pytest.mark.parametrize("fault_id", sorted(BUDGET))
+def test_planted_fault_is_caught_by_the_proofs(catalogue, fault_id):
+    fault = next(f for f in catalogue.hand if f.id == fault_id)
+    with open(os.path.join(REPO, fault.module), encoding="utf-8") as f:
+        key = R.probe_key(fault.module, fault.function, f.read())
+    reach = {"units": {BUDGET[fault_id]: {"seconds": 0.0, "reached": [key], "rc": 0}}, "tests": {}}
+    result = C.run_fault(fault, REPO, catalogue.project, reach, (600, 600))
+    assert result.proofs == "caught", (result.proofs, result.note)
+    assert result.proofs_by == BUDGET[fault_id]
+    assert result.tests == "unreached"       # the tests are not run here
