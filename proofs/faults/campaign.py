@@ -247,11 +247,13 @@ def load(root: str = ROOT, catalogue: str = CATALOGUE) -> Catalogue:
 
 
 def reach_for(root: str, cat: Catalogue, faults: list[Fault], workers: int, log=print, tests: bool = True) -> dict:
-    keys, modules = set(), set()
+    keys, modules, sources = set(), set(), {}
     for f in faults:
         try:
-            with open(os.path.join(root, f.module), encoding="utf-8") as fh:
-                keys.add(R.probe_key(f.module, f.function, fh.read()))
+            if f.module not in sources:
+                with open(os.path.join(root, f.module), encoding="utf-8") as fh:
+                    sources[f.module] = fh.read()
+            keys.add(R.probe_key(f.module, f.function, sources[f.module]))
             modules.add(f.module)
         except (SiteNotFound, OSError):
             continue   # reported as "site not found" when the fault runs

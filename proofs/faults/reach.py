@@ -14,6 +14,7 @@ file that fails on the unfaulted code cannot tell anything either; the campaign 
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import json
 import os
@@ -60,10 +61,15 @@ atexit.register(lambda: _write(_pending))
 '''
 
 
+@functools.lru_cache(maxsize=64)
+def _parsed(source: str) -> ast.Module:
+    return ast.parse(source)
+
+
 def probe_key(module: str, function: str, source: str) -> str:
     """The reach key of a fault's site: the function, or the module when the site is not inside a def."""
     if function:
-        node = find_node(ast.parse(source), function)
+        node = find_node(_parsed(source), function)
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             return f"{module}:{function}"
     return f"{module}:"

@@ -255,18 +255,16 @@ def _wanted(op: str, node, detail: int, operators) -> bool:
 
 def generate(module: str, source: str, function: str, reqs: tuple[str, ...],
              operators=DEFAULT_OPERATORS) -> list[Fault]:
-    """The generated faults of one function (``operators``: see DEFAULT_OPERATORS). Rewrites that change
-    nothing are left out."""
+    """The generated faults of one function (``operators``: see DEFAULT_OPERATORS). Each changes the function:
+    a statement removed, an operator replaced by another, a condition replaced by a constant, an operand
+    removed; none of these can leave the code as it was."""
     tree = ast.parse(source)
     fn = find_node(tree, function)
-    original = ast.unparse(fn)
     out = []
     stem = module.removesuffix(".py").replace("/", ".")
     for op in OPERATORS:
         for index, (node, _, detail) in enumerate(candidates(fn, op)):
             if not _wanted(op, node, detail, operators):
-                continue
-            if ast.unparse(rewrite(fn, op, index, detail)) == original:
                 continue
             out.append(Fault(id=f"{stem}.{function}:{op}#{index}", module=module, function=function, kind=op,
                              what=describe(node, op, detail), reqs=reqs, origin="generated", op=op, index=index,

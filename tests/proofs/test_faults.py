@@ -29,9 +29,27 @@ BUDGET = {
 }
 
 
+# DESIGN §5: every requirement id gets at least one hand-written fault at the code that discharges it.
+REQUIREMENT_IDS = ("E1 E2 C1 C2 C3 T1 T2 T3 H1 H2 H3 V1 F1 F2 M1 Z1 S1 S2 S3 H4 C4 W1 D1 A1").split()
+
+
 @pytest.fixture(scope="module")
 def catalogue():
     return C.load_catalogue(C.CATALOGUE)
+
+
+def test_every_requirement_has_a_fault_and_every_site_is_there(catalogue):
+    """A fault whose site moved is an error here too, not only in ``make faults``; the registry names only
+    requirement ids of DESIGN §5 and only functions that exist."""
+    covered = {req for f in catalogue.hand for req in f.reqs}
+    assert set(REQUIREMENT_IDS) <= covered, sorted(set(REQUIREMENT_IDS) - covered)
+    assert set(catalogue.requirements) <= set(REQUIREMENT_IDS)
+    assert covered <= set(REQUIREMENT_IDS)
+    for fault in catalogue.hand:
+        with open(os.path.join(REPO, fault.module), encoding="utf-8") as f:
+            fault.apply(f.read())                      # raises SiteNotFound if the site moved
+    generated = C.all_faults(catalogue, REPO, origin="generated")
+    assert {(f.module, f.function) for f in generated} == set(catalogue.reqs_of())
 
 
 def test_the_budgeted_units_prove_on_the_unfaulted_code():
