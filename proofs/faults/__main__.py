@@ -67,7 +67,10 @@ def main(argv=None) -> int:
                 args.timeout_tests or cat.project.get("timeout_tests_s", 1500))
     print(f"{len(faults)} faults, {args.workers} workers, timeouts {timeouts[0]:.0f}s / {timeouts[1]:.0f}s")
     t1 = time.perf_counter()
-    results = C.run(faults, root, cat.project, reach, args.workers, timeouts)
+    journal = os.path.join(root, "out", "faults", "journal.jsonl")
+    os.makedirs(os.path.dirname(journal), exist_ok=True)
+    print(f"each result is also appended to {os.path.relpath(journal, root)}")
+    results = C.run(faults, root, cat.project, reach, args.workers, timeouts, journal=journal)
     status = C.report(results)
     meta = {"faults": len(faults), "workers": args.workers, "reach_seconds": round(t1 - t0, 1),
             "run_seconds": round(time.perf_counter() - t1, 1), "operators": list(operators),

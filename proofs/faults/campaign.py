@@ -53,7 +53,8 @@ class Result:
             return "proofs"
         if self.tests == "caught":
             return "tests only"
-        if self.proofs in ("timeout", "error") or self.tests in ("timeout", "error", "not run"):
+        if self.proofs in ("timeout", "error", "excluded") or \
+                self.tests in ("timeout", "error", "not run", "excluded"):
             return "inconclusive"
         return "neither"
 
@@ -137,7 +138,7 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
         files = None if reach.get("tests") is None else ordered(reach["tests"], key)
         result.units, result.files = len(units), len(files or ())
         if not units:
-            result.proofs = "unreached"
+            result.proofs = "excluded" if key in reach.get("excluded_keys", ()) else "unreached"
         else:
             rc, out = run_bounded(R.command(project["proof_units"]) + units, copy, env, timeouts[0])
             result.proofs = "timeout" if rc == "timeout" else ("missed" if rc == 0 else "caught")
@@ -145,7 +146,7 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
         if files is None:
             result.tests = "not run"
         elif not files:
-            result.tests = "unreached"
+            result.tests = "excluded" if key in reach.get("excluded_test_keys", ()) else "unreached"
         else:
             rc, out = run_bounded(R.pytest_command(files), copy, env, timeouts[1])
             result.tests = {"timeout": "timeout", 0: "missed", 1: "caught", 2: "caught", 5: "missed"}.get(rc, "error")
@@ -163,8 +164,13 @@ def baseline_failures(reach: dict) -> list[str]:
 
 
 def exclude_failing(reach: dict) -> dict:
+    """Leave out the units and files that fail without a fault; a fault only they execute is then "excluded"
+    (inconclusive), never "unreached"."""
     tests = None if reach["tests"] is None else {n: r for n, r in reach["tests"].items() if r["rc"] in (0, 5)}
-    return dict(reach, units={n: r for n, r in reach["units"].items() if r["rc"] == 0}, tests=tests)
+    excluded = {key for r in reach["units"].values() if r["rc"] != 0 for key in r["reached"]}
+    excluded_tests = {key for r in (reach["tests"] or {}).values() if r["rc"] not in (0, 5) for key in r["reached"]}
+    return dict(reach, units={n: r for n, r in reach["units"].items() if r["rc"] == 0}, tests=tests,
+                excluded_keys=sorted(excluded), excluded_test_keys=sorted(excluded_tests))
 
 
 def line_of(i: int, n: int, r: Result) -> str:
@@ -177,7 +183,9 @@ def line_of(i: int, n: int, r: Result) -> str:
 
 
 def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int = 2,
-        timeouts: tuple[float, float] = (1500, 1500), log=print) -> list[Result]:
+        timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None) -> list[Result]:
+    """Run every fault; each result is printed, and appended to ``journal`` (JSON lines) as soon as it is known,
+    so that an interrupted campaign keeps what it found."""
     results: list[Result] = []
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(run_fault, f, root, project, reach, timeouts): f for f in faults}
@@ -185,6 +193,9 @@ def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int
             r = future.result()
             results.append(r)
             log(line_of(len(results), len(faults), r))
+            if journal:
+                with open(journal, "a", encoding="utf-8") as f:
+                    f.write(json.dumps(r.to_json()) + "\n")
     order = {f.id: i for i, f in enumerate(faults)}
     return sorted(results, key=lambda r: order[r.fault.id])
 
