@@ -22,7 +22,7 @@ import tempfile
 import time
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 from proofs.faults import reach as R
 from proofs.faults.sites import DEFAULT_OPERATORS, KINDS, Catalogue, Fault, SiteNotFound, generate, load_catalogue
