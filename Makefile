@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics recordings bench-live-frames bench-view chromium soak fuzz
+.PHONY: demo test bench bench-perception bench-live crash-live mutation proofs table docs clean bench-diagnostics recordings bench-live-frames bench-view chromium soak fuzz faults
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -76,6 +76,9 @@ fuzz: $(STAMP)
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[mutation]"
 	$(PY) proofs/mutation.py
+
+faults: $(STAMP)
+	$(PY) -m proofs.faults
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info mutants out .hypothesis .pytest_cache
