@@ -170,9 +170,9 @@ class Injector:
         """A correctly sealed clear claim of cam1 with a stepped clock: only the time rules can refuse it."""
         self.seq += 1
         claim = {"schema": "safeconfirm.claim", "version": 1, "kind": "objects", "source": "cam1",
-                 "epoch": 2 ** 31 - 1, "seq": self.seq, "t_ns": t_ns,
+                 "epoch": 2 ** 31 - 1, "seq": str(self.seq), "t_ns": str(t_ns),
                  "body": {"coverage": format(self.lc.cfg.grid.full_mask, "x"), "objects": []}}
-        return json.dumps(seal(claim, self.cam_mode, self.cam_key)).encode()
+        return json.dumps(seal(claim, self.cam_mode, self.cam_key, wire="decimal")).encode()
 
     def inject(self, fault: str) -> bool:
         """Apply one fault (blocking for its duration). True when it ended the loop's adapters."""
@@ -311,7 +311,7 @@ def _until(t_ns: int) -> None:
 
 def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed, minutes, errs) -> dict:
     records = lc.records()
-    verdict = check_records(records, load_cell(lc.cell))
+    verdict = check_records(records, load_cell(lc.cell), wire="decimal")
     hours = (t_stop - t_start) / 3.6e12
     log_bytes = sum(os.path.getsize(p) for p in glob.glob(str(lc.log_dir / "serve-*.audit.jsonl*"))
                     if not p.endswith(".head"))

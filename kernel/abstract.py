@@ -248,12 +248,17 @@ def farthest_from(outer: Shape, inner: Shape) -> float:
     return max(reach, 0.0)
 
 
-def own_measurement(body: Shape, layers: MachineLayers) -> tuple[float | None, float]:
+def own_measurement(body: Shape, layers: MachineLayers, visible: Shape | None = None) -> tuple[float | None, float]:
     """T3, H4 (seed 000 §2.4): the detection's distance from the machine's own body and how far it reaches beyond
-    it. The step compares both with the self band; a cell without an own body measures None."""
+    it. The step compares both with the self band; a cell without an own body measures None.
+
+    The reach beyond is measured on the part the sensor saw directly (``visible``) when the adapter reports it:
+    the conservative footprint adds hidden depth away from the camera, which for the machine's own detection
+    lies behind the machine's own surface. A merge with anything beside the machine shows in the visible part."""
     if layers.own_body is None:
         return None, 0.0
-    return distance(layers.own_body, body), farthest_from(layers.own_body, body)
+    seen = visible if visible is not None else body
+    return distance(layers.own_body, body), farthest_from(layers.own_body, seen)
 
 
 def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
@@ -261,7 +266,7 @@ def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
     for role in ("depth", "person_detector"):
         for claim in claims_of(cfg, ctx, role):
             for obj in claim.body.objects:
-                gap, excess = own_measurement(obj.body, layers)
+                gap, excess = own_measurement(obj.body, layers, obj.visible)
                 human = obj.cls == "human" or obj.human_evidence or role == "person_detector"
                 seen.append(Seen(f"{claim.source}/{obj.ident}", claim.source, obj, claim.t_eff, human=human,
                                  own_gap=gap, own_excess=excess, cells=obj.cells))

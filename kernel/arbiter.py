@@ -18,7 +18,7 @@ from kernel.facts import NO_ZONE, MachineState, StepResult, TimingInput
 from kernel.severity import Reason, ReasonCode, Severity
 from kernel.step import step
 from kernel.tables import Tables
-from kernel.validate import Rejection, SequenceMemory, check_claim, gap_of
+from kernel.validate import Rejection, SequenceMemory, check_claim, gap_of, seq_of
 
 
 @dataclass(frozen=True)
@@ -342,5 +342,5 @@ def _source_of(claim: Any) -> str:
 
 
 def _seq_of(claim: Any) -> int | None:
-    value = claim.get("seq") if isinstance(claim, dict) else None
-    return value if isinstance(value, int) and not isinstance(value, bool) else None
+    """The seq a rejected claim states (a decimal string on the wire), for its verdict; None unless well formed."""
+    return seq_of(claim)

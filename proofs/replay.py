@@ -23,15 +23,16 @@ def step_digest() -> str:
     h = hashlib.sha256()
     for profile in ("zones-3", "blockade"):
         tables, _ = en.tables_for(profile)
-        for i, (machine, facts, timing) in enumerate(en.transition_points(profile)):
+        _, sm = en.tables_for(profile)
+        for i, (machine, facts, timing, *limits) in enumerate(en.transition_points(profile)):
             if i % 7:
                 continue
-            r = step(machine, facts, timing, tables)
+            r = step(machine, facts, timing, tables, limits[0] if limits else en.limits_for(sm))
             h.update(json.dumps([r.state, r.demand, sorted(r.exempt), [x.to_json() for x in r.reasons],
                                  [r.machine.state, r.machine.run_start, r.machine.last_decide,
                                   r.machine.ever_reset]], sort_keys=True).encode())
-        for machine, facts, timing in itertools.islice(en.joint_points(profile), 0, 60_000, 97):
-            r = step(machine, facts, timing, tables)
+        for machine, facts, timing, *limits in itertools.islice(en.joint_points(profile), 0, 60_000, 97):
+            r = step(machine, facts, timing, tables, limits[0] if limits else en.limits_for(sm))
             h.update(json.dumps([r.state, r.demand, sorted(r.exempt), [x.to_json() for x in r.reasons]],
                                 sort_keys=True).encode())
     return h.hexdigest()

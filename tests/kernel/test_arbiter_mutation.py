@@ -18,12 +18,7 @@ from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
 
-ECHO_NEEDS_ARBITER = pytest.mark.xfail(
-    strict=True, reason="the wire carries seq as a decimal string; kernel/arbiter.py _seq_of must read it "
-                        "(kernel.validate.seq_of) to echo it in a rejection")
 
-
-@ECHO_NEEDS_ARBITER
 def test_a_rejected_claim_names_its_source_and_seq():
     """A corrupted claim (crc32 mismatch) is rejected, and its verdict still says it came from cam1 as seq 5."""
     claim = sealed_cam1_claim(seq=5)

@@ -7,7 +7,7 @@ independent checker (tests/reliability/checker.py), not from kernel/validate.py:
   "never energy without fresh valid evidence" is judged live, by the soak: benchmarks/soak.py.)
 
 Budget: FUZZ_EXAMPLES examples (default 300 in the suite); `make fuzz` runs 10^6 (FUZZ_EXAMPLES=1000000).
-The claims run against today's wire format of this tree (integer t_ns and seq, json.dumps canonical form).
+The claims run against the wire format of docs/WIRE_FORMAT.md (t_ns and seq as decimal strings, RFC 8785).
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CELL_TEXT = (ROOT / "workcell" / "cells" / "seed001.toml").read_text()
 CFG = CellConfig.from_toml(CELL_TEXT)
 CELL = load_cell(CELL_TEXT)
+WIRE = "decimal"          # the checker's reading of docs/WIRE_FORMAT.md: decimal-string t_ns and seq, RFC 8785
 MS = 1_000_000
 T0 = 10_000 * MS
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", 300))
@@ -51,9 +52,9 @@ def base(source: str, seq: int, t_ns: int, epoch: int = 0) -> dict:
     body = {"objects": {"coverage": FULL, "objects": []},
             "tags": {"tags": [{"tag": "T-1", "position": [1.0, 2.0], "dispersion": 0.15}]},
             "people_count": {"count": 0, "rezero": False}}[kind]
-    c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch, "seq": seq,
-         "t_ns": t_ns, "body": copy.deepcopy(body)}
-    return seal(c, MODES[source], KEYS[source])
+    c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch,
+         "seq": str(seq), "t_ns": str(t_ns), "body": copy.deepcopy(body)}
+    return seal(c, MODES[source], KEYS[source], wire=WIRE)
 
 
 def _paths(c, prefix=()):
@@ -115,7 +116,7 @@ def hostile_claims(draw):
     reseal = op != "bytes" and draw(st.booleans()) and isinstance(c, dict)
     if reseal and op != "resend":
         try:
-            c = seal(c, MODES[source], KEYS[source])
+            c = seal(c, MODES[source], KEYS[source], wire=WIRE)
         except (ValueError, TypeError, RecursionError):
             pass
     return source, c, op == "resend"
@@ -123,7 +124,7 @@ def hostile_claims(draw):
 
 def primed():
     """A kernel and the checker that both saw a fresh valid claim from every source at T0."""
-    arb, chk = Arbiter(CFG), Checker(CELL)
+    arb, chk = Arbiter(CFG), Checker(CELL, wire=WIRE)
     for i, s in enumerate(sorted(CELL.sources)):
         c = base(s, 1, T0 - 5 * MS)
         v = arb.submit(copy.deepcopy(c), T0)
@@ -154,9 +155,6 @@ def test_submit_never_raises_and_accepts_only_what_the_checker_accepts(case):
 import pytest                                                     # noqa: E402
 
 
-@pytest.mark.xfail(strict=True, reason="found by this fuzz: this tree's kernel accepts a new epoch's claim sampled "
-                   "before the source's newest accepted t_ns (DESIGN §3 'Claims': strictly increasing across epochs); "
-                   "fixed on branch wire (TIME_BACKWARDS across epochs), not merged here yet")
 @pytest.mark.parametrize("source", sorted(CELL.sources))
 @pytest.mark.parametrize("older_ms", [150, 105])
 def test_a_new_epoch_never_goes_back_in_sampling_time(source, older_ms):
