@@ -160,6 +160,28 @@ def _delegate(module: str, argv: list[str]) -> int:
     return int(rc or 0)
 
 
+def _cell_problems(text: str):
+    """Every refusal of a cell file, and its kernel part. A live cell's [serve] section is read by serve, not by the
+    kernel (docs/SERVE.md): it is checked by serve's own parser and left out of the kernel's configuration and hash,
+    exactly as serve does."""
+    import tomllib
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return CellConfig.problems(text), None
+    if not (isinstance(data, dict) and "serve" in data):
+        return CellConfig.problems(text), data
+    from workcell.serve.config import load_cell, split_cell
+    kernel_part, _ = split_cell(data)
+    problems = CellConfig.problems_of(kernel_part)
+    if not problems:
+        try:
+            load_cell(text)
+        except ConfigError as exc:
+            problems = [exc]
+    return problems, kernel_part
+
+
 def cmd_check_config(ns) -> int:
     """Validate a cell file: every refusal (key and rule, E2), or the ISO 13855 sizing, the sources with their key
     fingerprints (never a key, C4), the restart mode (S3) and every withdrawn guarantee."""
@@ -170,13 +192,13 @@ def cmd_check_config(ns) -> int:
     except OSError as exc:
         _err(f"{path}: cannot read: {exc.strerror}")
         return 2
-    problems = CellConfig.problems(text)
+    problems, kernel_part = _cell_problems(text)
     if problems:
         for exc in problems:
             _err(f"{path}: {exc.key}: {exc.rule}")
         _err(f"{path}: {len(problems)} problem{'s' if len(problems) > 1 else ''}; the cell is refused")
         return 1
-    cfg = CellConfig.from_toml(text)
+    cfg = CellConfig.from_dict(kernel_part)
     info = describe(cfg)
     t = cfg.timing
     print(f"{path}: valid ({cfg.profile} profile), configuration hash {cfg.hash}")
