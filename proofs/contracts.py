@@ -24,7 +24,9 @@ CAM = (SourceFacts("cam", "depth", True, 0),)
 def contract_freshness(age: int, heard: bool, ttl: int, loss: int) -> int:
     """C2, on the kernel's judgement: a required source is fresh iff heard and now - t_eff < its TTL; lost iff
     never heard or silent for its loss timeout; stale otherwise. A TTL of 0 or less makes nothing fresh."""
-    assert -10 <= age <= 10_000 and -5 <= ttl <= 5_000 and ttl < loss <= 10_000
+    # age = now - t_eff >= 0: t_eff <= the submit's now <= the decide's now, since a now that goes backwards is a
+    # clock fault (M1), which demands INTERLOCK whatever the freshness reads
+    assert 0 <= age <= 10_000 and -5 <= ttl <= 5_000 and ttl < loss <= 10_000
     facts = AbstractInput((), (SourceFacts("cam", "depth", True, age if heard else None),))
     health = source_health(facts, TimingInput(20_000), Limits((SourceLimit("cam", ttl, loss),)))
     fresh = heard and age < ttl
