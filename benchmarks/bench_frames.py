@@ -120,14 +120,14 @@ def analyse(lc, frames: int) -> dict:
             src = c.get("source")
             if src in processing:
                 processing[src].append(c.get("meta", {}).get("processing_ns", 0) / 1e6)
-                age[src].append((r["now"] - c["t_ns"]) / 1e6)
+                age[src].append((r["now"] - int(c["t_ns"])) / 1e6)
             if not r["verdict"].get("accepted"):
                 key = f"{src}:{r['verdict'].get('reason')}"
                 rejected[key] = rejected.get(key, 0) + 1
                 continue
-            newest[c["source"]] = c["seq"]
+            newest[c["source"]] = int(c["seq"])
             if c["source"] == "cam1":
-                read_at[c["seq"]] = c["t_ns"]
+                read_at[int(c["seq"])] = int(c["t_ns"])
         elif r.get("type") == "decision":
             k = newest.get("cam1")
             if k is not None and newest.get("hog1") == k and k not in decided:

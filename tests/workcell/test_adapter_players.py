@@ -64,7 +64,7 @@ def test_stereo_process_matches_the_adapter_in_process(tmp_path):
     arb = Arbiter(cfg)
     # validity (seal, schema, sequence), judged at each claim's own sampling time: on a loaded machine a 320x240
     # stereo frame can take longer than the TTL, and freshness is the end-to-end tests' subject
-    verdicts = [arb.submit(c, c["t_ns"] + 1).to_json() for a, c in got]
+    verdicts = [arb.submit(c, int(c["t_ns"]) + 1).to_json() for a, c in got]
     assert all(v["accepted"] for v in verdicts), verdicts
     assert rec.frames("head")[2].entry["right"] == "2r.png"
 
@@ -106,7 +106,7 @@ def test_omni_process_matches_the_adapter_in_process(tmp_path):
     assert [c["body"] for _, c in got] == want
     assert [len(c["body"]["objects"]) for _, c in got][0] == 0 and got[1][1]["body"]["objects"]
     arb = Arbiter(cfg)
-    assert all(arb.submit(c, c["t_ns"] + 1).accepted for a, c in got)
+    assert all(arb.submit(c, int(c["t_ns"]) + 1).accepted for a, c in got)
     assert math.isfinite(got[1][0])
 
 
@@ -145,5 +145,5 @@ def test_keypoint_process_matches_the_adapter_in_process(tmp_path):
     assert [c["body"] for _, c in got] == want
     assert all(c["body"]["objects"] for _, c in got)
     arb = Arbiter(cfg)
-    verdicts = [arb.submit(c, c["t_ns"] + 1).to_json() for _, c in got]
+    verdicts = [arb.submit(c, int(c["t_ns"]) + 1).to_json() for _, c in got]
     assert all(v["accepted"] for v in verdicts), verdicts

@@ -66,15 +66,15 @@ def test_depth_and_hog_processes_send_valid_claims_the_kernel_accepts(rec2a, cfg
     assert all(v.accepted for v in verdicts), [v.to_json() for v in verdicts if not v.accepted][:3]
     for source in ("cam1", "hog1"):
         mine = [c for _, c in got if c["source"] == source]
-        assert [c["seq"] for c in mine] == list(range(n))
+        assert [int(c["seq"]) for c in mine] == list(range(n))
         assert len({c["epoch"] for c in mine}) == 1
-        ts = [c["t_ns"] for c in mine]
+        ts = [int(c["t_ns"]) for c in mine]
         assert ts == sorted(ts) and before - 2_000_000_000 <= ts[0] and ts[-1] <= time.monotonic_ns()
     # paced at the recording's own rate: 60 frames at 100 ms span about 5.9 s
-    depth_ts = [c["t_ns"] for _, c in got if c["source"] == "cam1"]
+    depth_ts = [int(c["t_ns"]) for _, c in got if c["source"] == "cam1"]
     assert 5.7e9 <= depth_ts[-1] - depth_ts[0] <= 7.0e9
     # the person detector's claim of each frame carries that frame's sampling time
-    assert {c["t_ns"] for _, c in got if c["source"] == "hog1"} == set(depth_ts)
+    assert {int(c["t_ns"]) for _, c in got if c["source"] == "hog1"} == set(depth_ts)
     # the live depth claims are the simulator's own, frame for frame (same renders, same adapter)
     live = [c["body"] for _, c in got if c["source"] == "cam1"]
     assert live == _simulator_depth_bodies(n)
@@ -89,7 +89,7 @@ def test_a_restarted_adapter_has_a_higher_epoch_and_starts_its_sequence_at_zero(
         p = start(adapter_cmd("depth", "cam1", sink.url, "--input", str(rec2a), "--frames", "2", "--rate", "max"))
         got = claims_of(sink.collect(lambda g: len(g) >= 2, timeout_s=30))
         stop(p)
-        assert [c["seq"] for _, c in got] == [0, 1]
+        assert [int(c["seq"]) for _, c in got] == [0, 1]
         epochs.append(got[0][1]["epoch"])
     assert epochs[1] > epochs[0]
     arb = Arbiter(cfg)      # the kernel takes the new epoch as a restart (not a replay)
@@ -106,7 +106,7 @@ def test_gate_adapter_counts_the_scripts_entry_and_exit_with_hmac_claims(rec2a, 
     assert len(got) == 120                      # ticks at 7, 107, ... 11907 ms
     arb = Arbiter(cfg)
     t0 = got[0][1]["t_ns"]
-    assert all(arb.submit(c, max(a, c["t_ns"])).accepted for a, c in got)
+    assert all(arb.submit(c, max(a, int(c["t_ns"]))).accepted for a, c in got)
     assert all("hmac" in c for _, c in got)
     counts = [c["body"]["count"] for _, c in got]
     # scenario 2a: the worker enters at 2500 ms and leaves at 9800 ms (ticks 2507 .. 9707 count one)
@@ -173,9 +173,9 @@ def test_a_recordings_rgb_stream_as_one_video_file(tmp_path, rec2a, cfg):
         _, err = stop(hog)
     hog_claims = [c for _, c in got if c["source"] == "hog1"]
     assert len(hog_claims) == 8, err
-    assert {c["t_ns"] for c in hog_claims} == {c["t_ns"] for _, c in got if c["source"] == "cam1"}
+    assert {int(c["t_ns"]) for c in hog_claims} == {int(c["t_ns"]) for _, c in got if c["source"] == "cam1"}
     arb = Arbiter(cfg)
-    assert all(arb.submit(c, c["t_ns"] + 1).accepted for _, c in sorted(got, key=lambda x: x[1]["t_ns"]))
+    assert all(arb.submit(c, int(c["t_ns"]) + 1).accepted for _, c in sorted(got, key=lambda x: x[1]["t_ns"]))
 
 
 @pytest.mark.parametrize("broken, needle", [
@@ -202,7 +202,7 @@ def test_a_corrupt_frame_is_skipped_and_counted_never_replaced(tmp_path, rec2a):
                                      "--rate", "max"), cwd=ROOT, capture_output=True, text=True, timeout=60)
     got = claims_of(sink.collect(lambda g: len(g) >= 2, timeout_s=5))
     assert out.returncode == 1 and "000001.npy" in out.stderr
-    assert [c["seq"] for _, c in got] == [0, 1] and len(got) == 2
+    assert [int(c["seq"]) for _, c in got] == [0, 1] and len(got) == 2
 
 
 def test_unknown_source_and_bad_address_are_usage_errors(rec2a):

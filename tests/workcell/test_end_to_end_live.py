@@ -207,7 +207,7 @@ def _energy_only_with_fresh_valid_claims(lc: LiveCell, source: str = "cam1", all
         if r.get("type") == "datagram" and r.get("kind") == "claim" and r["verdict"].get("accepted"):
             claim = json.loads(base64.b64decode(r["raw"]))
             if claim.get("source") == source:
-                newest = min(claim["t_ns"], r["now"])
+                newest = min(int(claim["t_ns"]), r["now"])
         if r.get("type") == "decision" and r["output"]["energy"]:
             checked += 1
             assert newest is not None and r["now"] - newest < ttl, (r["now"], newest)

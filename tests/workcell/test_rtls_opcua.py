@@ -125,7 +125,7 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     assert len(moving) >= 60
     for c in moving:
         x = _by_tag(c)["MOVER"][0] - TX         # back to the RTLS frame
-        assert c["t_ns"] <= server.sampled_at_ns(x) + (WRITE_MS + 5) * 1_000_000, (c["t_ns"], x)
+        assert int(c["t_ns"]) <= server.sampled_at_ns(x) + (WRITE_MS + 5) * 1_000_000, (c["t_ns"], x)
     # the stall was noticed and readings were dropped until a fresh read
     assert "stall" in err or "late_message" in err or "sequence_gap" in err, err
     assert err.count("resync read") >= 2, err
@@ -137,7 +137,7 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     cfg = CellConfig.from_toml(CELL.read_text())
     arb = Arbiter(cfg)
     assert all(arb.submit(c, a).accepted for a, c in claims)
-    ages = sorted(a - c["t_ns"] for a, c in claims)
+    ages = sorted(a - int(c["t_ns"]) for a, c in claims)
     assert ages[len(ages) // 2] < cfg.source("rtls1").ttl_ns
 
 
@@ -157,7 +157,7 @@ def test_parked_tags_stay_fresh_with_keepalives_only(certs):
     recent = [(a, c) for a, c in got if a > start_ns]
     assert len(recent) >= 25, err                     # ~20 Hz for 2 s, nothing changing on the server
     ttl = CellConfig.from_toml(CELL.read_text()).source("rtls1").ttl_ns
-    assert all(a - c["t_ns"] < ttl for a, c in recent)
+    assert all(a - int(c["t_ns"]) < ttl for a, c in recent)
     assert all(_by_tag(c) == {"PARKED": [4.0 + TX, 1.0]} for _, c in recent)   # the mover parked off the floor
 
 

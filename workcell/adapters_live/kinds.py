@@ -91,7 +91,10 @@ def depth_adapter(rec: Recording, stream_name: str, cfg, source: str):
         raise RecordingError(rec.where, f"streams.{stream_name}.reference", "a depth stream needs its empty-room "
                                                                            "reference frames")
     adapter.record_reference([intr.xyz_from_depth(load_depth(rec.path(r), intr.width, intr.height)) for r in refs])
-    return adapter, intr
+    # the sensor-fault stages every depth claim goes through (frozen, moved, blinded; docs/RELIABILITY.md), as in
+    # the simulator, so a live claim equals the simulator's frame for frame
+    from perception_adapters.diagnostics import DiagnosedDepth, FrozenStream
+    return DiagnosedDepth(adapter, frozen=FrozenStream(window=3)), intr
 
 
 def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None) -> LoopStats:
@@ -128,9 +131,12 @@ def run_depth(ctx: Context, rec: Recording, stream_name: str, snapshots_to=None)
 
 # --- HOG person evidence (seed 001 §3.3, Algorithm 2) ----------------------------------------------------------------
 def _person_adapter(cfg, source: str, stream: dict, intr, pose, mode: str | None, min_person_px: float | None):
+    from perception_adapters.diagnostics import DiagnosedPersonDetector, FrozenStream
     from perception_adapters.person_evidence import PersonDetectorAdapter
-    return PersonDetectorAdapter(source, cfg.grid, intr, pose, mode=mode or stream.get("hog_mode", "gated"),
-                                 min_person_px=float(min_person_px or stream.get("min_person_px", 110)))
+    detector = PersonDetectorAdapter(source, cfg.grid, intr, pose, mode=mode or stream.get("hog_mode", "gated"),
+                                     min_person_px=float(min_person_px or stream.get("min_person_px", 110)))
+    # frozen and blinded images leave the detector's coverage (H3), as in the simulator
+    return DiagnosedPersonDetector(detector, frozen=FrozenStream(window=3, min_noise=0.25))
 
 
 def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, mode=None, min_person_px=None,

@@ -84,7 +84,8 @@ class ClaimStamper:
 
     def stamp(self, claim: dict) -> dict:
         claim = dict(claim)
-        claim["source"], claim["epoch"], claim["seq"] = self.source.id, self.epoch, self.seq
+        # seq travels as a decimal string (docs/WIRE_FORMAT.md "64-bit integers")
+        claim["source"], claim["epoch"], claim["seq"] = self.source.id, self.epoch, str(self.seq)
         self.seq += 1
         return wire.seal(claim, self.source.integrity, self.source.key)
 
