@@ -292,7 +292,8 @@ def test_claims_pass_the_kernels_validation(cam, rng):
     t = 1_000_000_000
     for scene in ([], [person(0.5, 2.0), trolley(-1.5, 3.0, yaw=0.3)], [person(2.8, 5.8)]):
         snap = ad.process(cam.render(ROOM, scene, rng).xyz, t)
-        claim = wire.seal(snap.claim, "crc32")
+        src = cfg.source("cam1")
+        claim = wire.seal(snap.claim, src.integrity, src.key)         # as the cell configures the source
         checked = check_claim(claim, t + 20_000_000, cfg, None)
         assert not isinstance(checked, Rejection), checked
         assert claim["meta"]["processing_ns"] > 0 and claim["t_ns"] == str(t)
@@ -417,7 +418,8 @@ def test_footprint_at_the_floor_edge_is_inside_the_floor_in_float64(rng):
         assert (pts[:, 1] >= cfg.grid.ymin).all() and (pts[:, 0] >= cfg.grid.xmin).all()
         assert (pts[:, 1] <= cfg.grid.ymax).all() and (pts[:, 0] <= cfg.grid.xmax).all()
         assert pts[:, 1].min() == cfg.grid.ymin                                # clipped, to the floor's edge
-        checked = check_claim(wire.seal(snap.claim, "crc32"), 1_000_000_000 + k + 20_000_000, cfg, None)
+        src = cfg.source("cam1")
+        checked = check_claim(wire.seal(snap.claim, src.integrity, src.key), 1_000_000_000 + k + 20_000_000, cfg, None)
         assert not isinstance(checked, Rejection), checked
         on_floor = clip_to_rect(box.footprint(), cfg.grid.xmin, cfg.grid.ymin, cfg.grid.xmax, cfg.grid.ymax)
         shape = Shape.hull(blob.footprint, ad.config.footprint_margin_m)

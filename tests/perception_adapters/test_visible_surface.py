@@ -106,7 +106,8 @@ def test_agv_visible_part_stays_within_the_self_band(agv_cell, x, y, yaw):
     agv = Box(x, y, 0.8, 0.5, 0.3, yaw)
     t = 1_000_000_000 + int(x * 1e6)
     snap = ad.process(cam.render(ROOM, [agv], rng=rng).xyz, t)
-    checked = check_claim(wire.seal(snap.claim, "crc32"), t + 1_000_000, cfg, None)
+    src = cfg.source(snap.claim["source"])
+    checked = check_claim(wire.seal(snap.claim, src.integrity, src.key), t + 1_000_000, cfg, None)
     assert not isinstance(checked, Rejection), checked       # the kernel's validation accepts `visible`
     entries = snap.claim["body"]["objects"]
     assert entries and all("visible" in e for e in entries)   # the box may come out as a few blobs
