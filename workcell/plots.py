@@ -27,11 +27,12 @@ ZONE_COLOUR = {"interlock": "#6a1b9a", "danger": "#c62828", "warning": "#f9a825"
 MAX_MAPS = 12
 
 
-def drawings_at(log: Path, times_ns) -> dict[int, dict]:
-    """The drawing model of the decisions at the given ``now`` values, from the run's audit log."""
+def drawings_at(log: Path, times_ns, config: dict | None = None) -> dict[int, dict]:
+    """The drawing model of the decisions at the given ``now`` values, from the run's audit log. ``config``: the
+    run's kernel configuration with its keys (the log carries key fingerprints only, C4)."""
     from workcell.view.follower import Follower
     wanted, found = set(times_ns), {}
-    follower = Follower()
+    follower = Follower(config)
     with open(log) as f:
         for line in f:
             record = json.loads(line)
@@ -168,7 +169,8 @@ def write_all(result, out: Path) -> list[Path]:
         stale.unlink()
     paths = [timeline(result, out / f"{name}.timeline.png")]
     snaps = result.snapshots[:MAX_MAPS]
-    models = drawings_at(result.log, [s.t_ms * 1_000_000 for s in snaps]) if result.log else {}
+    models = (drawings_at(result.log, [s.t_ms * 1_000_000 for s in snaps], result.scenario.config.raw)
+              if result.log else {})
     for n, snap in enumerate(snaps):
         paths.append(cell_map(result, snap, out / f"{name}.map-{n:02d}-{snap.t_ms:06d}ms-{snap.state}.png",
                               models.get(snap.t_ms * 1_000_000)))

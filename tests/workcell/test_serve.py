@@ -277,27 +277,48 @@ def test_sd_notify_ready_watchdog_stopping(tmp_path):
 
 
 def test_http_feed_is_read_only_and_follows_the_log(tmp_path):
+    """``serve --http`` serves the live view (workcell.view): its latest frame is a decision serve logged, drawn by
+    a shadow arbiter that stayed in step with serve's claims (the keys come from the cell, not the log); every
+    request that is not a GET is refused and the page carries no key material."""
+    import urllib.error
+    import urllib.request
     cell = tmp_path / "cell.toml"
     cell.write_text(live.cell_text(None))
     port = live.free_tcp_port()
-    proc, _ = live.start_serve(cell, tmp_path / "log", "--http", f"127.0.0.1:{port}")
-    import urllib.error
-    import urllib.request
+    proc, udp_port = live.start_serve(cell, tmp_path / "log", "--http", f"127.0.0.1:{port}")
+    cam = live.Camera(live.config_of(cell.read_text()), udp_port)
+    base = f"http://127.0.0.1:{port}"
     try:
-        records = []
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not any(r.get("type") == "decision" for r in records):
+        frame = {}
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not (frame.get("sources") and frame["sources"][0]["accepted"] >= 5):
+            cam.send(3.9)                                  # a person in the warning zone (design7: 3.2 m / 4.5 m)
             try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/records?after=-1", timeout=2) as resp:
-                    records = json.loads(resp.read())
+                with urllib.request.urlopen(f"{base}/api/state", timeout=2) as resp:
+                    frame = json.loads(resp.read() or b"{}")
             except (urllib.error.URLError, ConnectionError):
-                time.sleep(0.2)
-        assert records and records[0]["type"] == "header" and records[0]["i"] == 0
-        with pytest.raises(urllib.error.HTTPError) as exc:
-            urllib.request.urlopen(urllib.request.Request(f"http://127.0.0.1:{port}/records", data=b"x"), timeout=2)
-        assert exc.value.code == 405
+                pass
+            time.sleep(0.1)
+        with urllib.request.urlopen(f"{base}/", timeout=2) as resp:
+            page = resp.read().decode()
+        for method in ("POST", "PUT", "DELETE"):
+            with pytest.raises(urllib.error.HTTPError) as exc:
+                urllib.request.urlopen(urllib.request.Request(f"{base}/api/state", data=b"x", method=method),
+                                       timeout=2)
+            assert exc.value.code == 405
     finally:
         live.stop(proc)
+    assert 'id="banner"' in page and "static/app.js" in page
+    assert frame.get("drawing"), "the view never showed a decision"
+    drawing = frame["drawing"]
+    assert drawing["geometry_ok"], drawing["geometry_problem"]        # the shadow arbiter followed serve's claims
+    logged = {json.loads(r["decision"])["counter"]: json.loads(r["decision"])
+              for r in _records(_log_of(tmp_path / "log")) if r["type"] == "decision"}
+    shown = logged[drawing["decision"]["counter"]]
+    assert (drawing["decision"]["state"], drawing["decision"]["now"]) == (shown["state"], shown["now"])
+    assert [r["reason"] for r in drawing["decision"]["reasons"]] == [r["reason"] for r in shown["reasons"]]
+    assert [o["id"] for o in drawing["objects"]] == ["cam1/p1"] and drawing["objects"][0]["zone"] == "warning"
+    assert live.CAM_KEY not in json.dumps(frame)
 
 
 def test_decide_on_claim_decides_right_after_an_accepted_claim_and_replays(tmp_path):

@@ -199,7 +199,7 @@ def test_s001_2b_stop_map_draws_the_cells_that_caused_the_stop(tmp_path):
     paths = plots.write_all(result, tmp_path)
     stop = next(s for s in result.snapshots if s.state == "STOP" and s.t_ms > 2500)      # the person, not the reset
     assert any(p.name.endswith(f"{stop.t_ms:06d}ms-STOP.png") for p in paths)
-    model = plots.drawings_at(result.log, [stop.t_ms * MS])[stop.t_ms * MS]
+    model = plots.drawings_at(result.log, [stop.t_ms * MS], result.scenario.config.raw)[stop.t_ms * MS]
     assert model["geometry_ok"] and model["decision"]["state"] == "STOP"
     cause = [r["subject"] for r in model["decision"]["reasons"] if r["reason"] == "OVERLAP" and r["severity"] == "STOP"]
     person = next(o for o in model["objects"] if o["id"] in cause)
@@ -244,16 +244,17 @@ def test_blockade_machine_and_its_stretched_layers(tmp_path):
     cfg = CellConfig.from_toml((CELLS / "seed000_agv.toml").read_text())
     key = bytes.fromhex(cfg.source("agvc").key.hex())
     arb = Arbiter(cfg)
-    machine = wire.seal(wire.machine_state_claim("agvc", 0, 1, 0, 2.0, 2.0, 0.0, 0.3), "hmac", key)
+    machine = wire.seal(wire.machine_state_claim("agvc", 0, 1, 0, 2.0, 2.0, 0.0, (0.3, 0.0)), "hmac", key)
     person = wire.object_entry("p", [[5.0, 1.8], [5.4, 1.8], [5.4, 2.2], [5.0, 2.2]], "human")
-    camera = wire.seal(wire.objects_claim("ceiling", 0, 1, 0, format_mask(cfg.grid.full_mask), [person]), "crc32")
+    camera = wire.seal(wire.objects_claim("ceiling", 0, 1, 0, format_mask(cfg.grid.full_mask), [person]), "hmac",
+                       cfg.source("ceiling").key)
     assert arb.submit(machine, 5 * MS).accepted and arb.submit(camera, 5 * MS).accepted
     judged = judge(arb, 10 * MS)
     model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
     m = model["machine"]
     speed = max(0.3, cfg.safe_speed * cfg.machine.max_speed_mps)            # permitted speed at SAFE: 1.0 m/s
-    assert m["stretch_speed_mps"] == pytest.approx(speed)
     brake = speed * 0.5 + speed ** 2 / (2 * 1.0)                            # v t_r + v^2 / 2a = 1.0 m
+    assert m["stop_stretch_m"] == pytest.approx(brake)                      # read off the kernel's own layers
     body_front = max(x for x, _ in m["body"]["core"])
     assert body_front == pytest.approx(2.0 + 0.4)
     stop = next(l for l in model["layers"] if l["name"] == "stop")
@@ -267,3 +268,31 @@ def test_blockade_machine_and_its_stretched_layers(tmp_path):
     assert [l["name"] for l in p["layers"]] == ["stop", "warning"]
     assert p["margins_m"][1] == pytest.approx(k_t)
     assert p["layers"][0]["shape"]["radius"] == pytest.approx(k_t)
+
+
+def test_geometry_is_withheld_when_the_views_step_differs_from_the_decision(monkeypatch):
+    """The view draws per-object geometry only if the kernel's step, run on the inputs the view read, gives the
+    decision's state, demand and reasons exactly. Here the view is made to miss the reset edge (as a changed
+    arbiter could): the decision leaves INTERLOCK, the view's step would not, so nothing per object is drawn."""
+    from kernel import Arbiter
+    from workcell.view import kernel_adapter
+    from workcell.view.drawing import drawing
+    cfg = design7()
+    arb = Arbiter(cfg)
+    person = wire.object_entry("p1", [[4.0, -0.2], [4.4, -0.2], [4.4, 0.2], [4.0, 0.2]], "human")
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, format_mask(cfg.grid.full_mask), [person]), "crc32")
+    assert arb.submit(claim, 10 * MS).accepted
+    honest = kernel_adapter._timing
+    monkeypatch.setattr(kernel_adapter, "_timing",
+                        lambda a, now: __import__("dataclasses").replace(honest(a, now), reset_edge=False))
+    arb.set_reset_input(True, 20 * MS)
+    judged = kernel_adapter.judge(arb, 30 * MS)
+    assert judged.decision.state.name == "STOP"                     # the reset was accepted by the arbiter
+    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    assert not model["geometry_ok"] and model["objects"] == []
+    assert "differs from the decision" in model["geometry_problem"]
+    monkeypatch.setattr(kernel_adapter, "_timing", honest)
+    judged = kernel_adapter.judge(arb, 80 * MS)                     # honest again: drawn
+    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    assert model["geometry_ok"] and [o["id"] for o in model["objects"]] == ["cam1/p1"]
+    assert model["objects"][0]["zone"] == "warning" and model["objects"][0]["severity"] == "WARN"

@@ -167,7 +167,7 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
                        "config_hash": d["config_hash"], "state_words": STATE_WORDS.get(d["state"], ""),
                        "reasons": [dict(r, text=reason_text(r)) for r in d["reasons"]]}
     out["exceptions"] = [{"tag": e.tag, "object": e.object, "zone": e.zone, "started_ns": e.started_ns,
-                          "left_ns": e.left_ns, "derived": e.derived} for e in exceptions]
+                          "left_ns": e.left_ns} for e in exceptions]
     out["objects"], out["unknown"], out["tags"], out["self_detections"], out["machine"] = [], [], [], [], None
     out["geometry_ok"] = bool(geometry is not None and geometry.consistent)
     out["geometry_problem"] = "" if out["geometry_ok"] else (geometry.problem if geometry is not None else
@@ -187,9 +187,9 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
         if geometry.machine_pose is not None:
             x, y, heading, speed = geometry.machine_pose
             out["machine"] = {"pose": [x, y, heading], "reported_speed_mps": speed,
-                              "stretch_speed_mps": geometry.stretch_speed_mps,
-                              "label": f"machine (reported {speed:.2f} m/s; layers stretched for "
-                                       f"{geometry.stretch_speed_mps:.2f} m/s)",
+                              "stop_stretch_m": round(geometry.stop_stretch_m, 4),
+                              "label": f"machine (reported {speed:.2f} m/s; stop layer reaches "
+                                       f"{geometry.stop_stretch_m:.2f} m ahead of the body)",
                               "body": shape_json(geometry.machine_body),
                               "own_area": shape_json(geometry.own_area) if geometry.own_area else None}
     elif geometry.own_area is not None:
@@ -197,7 +197,7 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
     names, obj_names = geometry.layer_names, geometry.object_layer_names
     for o in geometry.objects:
         exempt = o.ident in geometry.exempt
-        zone = min((m for m, _ in o.pairs), default=None)
+        zone = o.zone if 0 <= o.zone < len(names) else None       # the kernel's zone_of (NO_ZONE: none)
         layers = [{"name": n, "margin_m": round(m, 4), "shape": shape_json(s)}
                   for n, m, s in zip(obj_names, o.margins_m, o.object_layers)][1:]   # [0] is the footprint
         out["objects"].append({
@@ -213,7 +213,8 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
             "detector_covers": o.detector_covers,
             "allowance": None if o.allowance is None else {
                 "centre": [round(o.allowance[0], 4), round(o.allowance[1], 4)],
-                "envelope_r": o.allowance[2], "allowance_r": o.allowance[3], "fits": o.fits_envelope,
+                "envelope_r": o.allowance[2], "allowance_r": o.allowance[3],
+                "envelope_needed_m": round(o.envelope_needed_m, 4),
                 "label": f"tag {o.tag}: envelope {o.allowance[2]} m, shadow allowance to {o.allowance[3]} m"},
         })
     for ident, mask, pairs in geometry.unknown:
@@ -228,6 +229,9 @@ def drawing(cfg, geometry, decision, exceptions=()) -> dict:
                             "exception": t.has_exception})
     out["self_detections"] = [{"id": i, "source": s, "footprint": shape_json(b)} for i, s, b in
                               geometry.self_detections]
+    out["not_fresh"] = [{"id": i, "source": s, "footprint": shape_json(b),
+                         "label": f"{i}: its source is not fresh (no evidence; the source's staleness decides)"}
+                        for i, s, b in geometry.not_fresh]
     out["stale_sources"], out["lost_sources"] = list(geometry.stale), list(geometry.lost)
     return out
 

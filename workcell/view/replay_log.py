@@ -2,8 +2,9 @@
 
 The log's chain is checked (``workcell.audit.verify_chain``); every record before the first break is followed by a
 shadow arbiter (a link broken at record n leaves record n - 1 out too: it may be the edited one), and the drawing of every decision is built up front, so the page can step, play and jump to the next
-state change. A log whose header carries key fingerprints instead of keys needs ``--cell CELL.toml`` (its hash must
-equal the recorded one).
+state change. A log whose header carries key fingerprints instead of keys needs the configuration with the keys:
+``--cell CELL.toml`` (its hash must equal the recorded one), or, for a simulator log, the bundled scenario the
+header names, whose merged cell is rebuilt as ``safeconfirm replay`` does.
 """
 from __future__ import annotations
 
@@ -39,6 +40,11 @@ class LogReplay:
         if cell_text is not None:
             import tomllib
             config = {k: v for k, v in tomllib.loads(cell_text).items() if k != "serve"}   # the kernel's part
+        elif header.get("writer") == "simulator" and '"key_sha256"' in json.dumps(header.get("config")):
+            from workcell.replay import _scenario_config
+            merged = _scenario_config(header)
+            if merged is not None:
+                config = {k: v for k, v in merged.items() if k != "serve"}
         follower = Follower(config, title=header.get("scenario") or header.get("cell") or log.name)
         self.frames: list[dict] = []
         for record in records:

@@ -36,28 +36,37 @@ def resolve(name: str) -> Path:
                       + f"; bundled: {names}")
 
 
-def simulate(path: Path, out_dir: Path) -> Path:
+def simulate(path: Path, out_dir: Path) -> tuple[Path, CellConfig]:
+    """The scenario simulated into an audit log; and its cell's configuration, keys included (the log carries
+    only key fingerprints, C4)."""
     from workcell import pipeline, scenario
     scen = scenario.load(path)
     result = pipeline.run(scen, out_dir)
-    return result.log
+    return result.log, scen.config
 
 
 class PacedRun:
-    def __init__(self, log: Path, view, speed: float = 1.0):
+    """``config``: the cell's configuration with its keys (its hash must be the log's); without it, the log's own
+    header must carry keys (a log whose sources have no keys, or one written before keys were fingerprinted)."""
+
+    def __init__(self, log: Path, view, speed: float = 1.0, config: CellConfig | None = None):
         if not 0 < speed <= 100:
             raise ValueError("speed must be in (0, 100]")
         self.records = [json.loads(line) for line in open(log)]
         self.view, self.speed = view, speed
         header = self.records[0]
-        self.cfg = CellConfig.from_dict(header["config"])
+        self.cfg = config if config is not None else CellConfig.from_dict(header["config"])
+        if self.cfg.hash != header.get("config_hash"):
+            raise ValueError(f"{log}: the configuration's hash differs from the log's")
         self.arbiter = Arbiter(self.cfg)
         self.lateness_ns: list[int] = []
         self.decide_ns: list[int] = []
         self.decisions: list[dict] = []
 
     def run(self, stop=None) -> None:
+        # the view's shadow arbiter needs the keys to verify the seals, as serve's view feed gives them (in memory)
         header = {k: v for k, v in self.records[0].items() if k not in ("i", "prev")}
+        header["config"] = self.cfg.raw
         self.view.offer(header)
         start = time.perf_counter_ns()
         for rec in self.records[1:]:

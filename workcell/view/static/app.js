@@ -117,7 +117,7 @@ function drawPanels(f) {
   const ex = f.drawing.exceptions || [];
   $("muting").dataset.active = ex.length ? "true" : "false";
   $("muting-none").hidden = ex.length > 0;
-  $("exceptions").innerHTML = ex.map((e) => `<li class="exception" data-tag="${esc(e.tag)}" data-left-ms="${Math.round(e.left_ns / 1e6)}">tag ${esc(e.tag)} on ${esc(e.object)}${e.zone ? " in " + esc(e.zone) : ""}: <b>${(e.left_ns / 1e9).toFixed(1)} s</b> left${e.derived ? " <small>(derived by the view)</small>" : ""}</li>`).join("");
+  $("exceptions").innerHTML = ex.map((e) => `<li class="exception" data-tag="${esc(e.tag)}" data-left-ms="${Math.round(e.left_ns / 1e6)}">tag ${esc(e.tag)} on ${esc(e.object)}${e.zone ? " in " + esc(e.zone) : ""}: <b>${(e.left_ns / 1e9).toFixed(1)} s</b> left</li>`).join("");
   const rows = (f.sources || []).map((s) => {
     const age = s.age_ms === null ? "never heard" : `${s.age_ms} ms`;
     const scale = s.loss_timeout_ms * 1.2;
