@@ -340,12 +340,14 @@ def cmd_view(ns) -> int:
                 return 2
             out = Path(ns.out)
             print(f"safeconfirm view: simulating {path.stem} into {out} ...", flush=True)
-            log, cfg = scenario_feed.simulate(path, out)
+            log, scen = scenario_feed.simulate(path, out)
+            from workcell.view.keypoints3d import scenario_keypoints
+            keypoints = scenario_keypoints(scen)      # seed 002's 3D keypoints for the 3D panel (display only)
             deadline = time.monotonic() + ns.wait_viewer_s
             while ns.wait_viewer_s > 0 and view.clients == 0 and time.monotonic() < deadline:
                 time.sleep(0.05)
             print(f"safeconfirm view: running {path.stem} at {ns.speed}x real time; log {log}", flush=True)
-            run = scenario_feed.PacedRun(log, view, ns.speed, cfg)
+            run = scenario_feed.PacedRun(log, view, ns.speed, scen.config, keypoints)
             run.run(stop)
             if ns.stats:
                 Path(ns.stats).write_text(json.dumps({"lateness_ns": run.lateness_ns, "decide_ns": run.decide_ns,

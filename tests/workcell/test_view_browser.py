@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -163,12 +164,22 @@ def live_2a(browser, tmp_path_factory):
             return {now: svg.dataset.now, state: svg.dataset.state, markers,
                     danger: z ? {tag: z.tagName, cx: +z.getAttribute('cx'), cy: +z.getAttribute('cy'),
                                  r: +z.getAttribute('r')} : null,
-                    banner: document.getElementById('banner').dataset.state}; }""")
+                    banner: document.getElementById('banner').dataset.state,
+                    view3d: window.__view3d && window.__view3d.drawn ? {
+                      drawn: window.__view3d.drawn, draws: window.__view3d.draws,
+                      children: window.__view3d.dynamic.children.length,
+                      objects: window.__view3d.dynamic.children.filter(c => c.name === 'object').length,
+                      spheres: window.__view3d.dynamic.children.filter(c => c.name === 'keypoint')
+                        .map(c => [c.position.x, -c.position.z, c.position.y])} : null,
+                    note3d: document.getElementById('view3d-note').textContent}; }""")
         samples.append(sample)
         state = sample["banner"]
         if state and (not seen or seen[-1] != state):
             seen.append(state)
             shot(page, f"2a-{len(seen):02d}-{state}")       # each checked state
+        if sample["view3d"] and sample["view3d"]["spheres"] and not any(s["view3d"] and s["view3d"]["spheres"]
+                                                                         for s in samples[:-1]):
+            page.locator("#panel3d").screenshot(path=str(SHOTS / "2a-3d-keypoints.png"))
         if not finished and any("scenario finished" in line for line in view.lines):
             finished = True
             deadline = min(deadline, time.monotonic() + 2.0)
@@ -226,6 +237,37 @@ def test_danger_zone_and_person_marker_in_map_coordinates(live_2a):
 
 
 def test_no_console_errors_in_the_live_page(live_2a):
+    assert live_2a["problems"] == []
+
+
+def test_3d_panel_draws_the_keypoint_adapters_3d_keypoints(live_2a):
+    """Seed 002's 3D view: the page's three.js scene holds one sphere per 3D keypoint the keypoint fusion adapter
+    produced for the frame it drew, at that keypoint's position (three.js x, y, z = cell x, height, -y), beside one
+    extruded footprint per judged object. Oracle for the keypoints themselves: the scenario's scripted path of the
+    worker (seed 001 sc. 2, x = 0.5 m) and the skeleton's heights; no keypoints before the worker comes in."""
+    from workcell import scenario
+    worker = scenario.load(scenario.SCENARIOS / "s001_2a_person_in_out.toml").world.body("worker")
+    drawn = [s["view3d"] for s in live_2a["samples"] if s["view3d"]]
+    assert drawn, "the 3D panel never drew a frame: " + (live_2a["samples"][-1]["note3d"] if live_2a["samples"] else "")
+    assert all(s["note3d"].startswith("zones as 2 m volumes") for s in live_2a["samples"] if s["view3d"]), \
+        {s["note3d"] for s in live_2a["samples"]}                    # set up without an error, WebGL present
+    with_points = [d for d in drawn if d["spheres"]]
+    assert len({d["drawn"]["t_ns"] for d in with_points}) >= 5, "keypoints drawn in fewer than 5 frames"
+    for d in drawn:
+        sent = [p for person in d["drawn"]["keypoints3d"] for p in person["points"]]
+        assert len(d["spheres"]) == len(sent) and d["objects"] == d["drawn"]["objects"]
+        assert d["children"] == len(sent) + d["objects"]
+        for sphere, point in zip(d["spheres"], sent):
+            assert max(abs(a - b) for a, b in zip(sphere, point)) < 1e-6, (sphere, point)
+        t_ms = d["drawn"]["t_ns"] / 1e6
+        if not worker.present(t_ms):
+            assert sent == [], f"keypoints at {t_ms} ms while nobody is in the cell"
+    for d in with_points:
+        pose = worker.pose(d["drawn"]["t_ns"] / 1e6)
+        xs, ys, zs = zip(*d["spheres"])
+        centre = (sorted(xs)[len(xs) // 2], sorted(ys)[len(ys) // 2])
+        assert math.hypot(centre[0] - pose.x, centre[1] - pose.y) < 0.3, (centre, pose)
+        assert min(zs) < 0.3 and 1.4 < max(zs) < 1.9                 # feet at 0.08 m, head at 1.66 m
     assert live_2a["problems"] == []
 
 
@@ -330,3 +372,82 @@ def test_muting_indicator_counts_down_in_scenario_1a(browser, tmp_path):
         page.close()
     finally:
         view.stop()
+
+
+def is_subsequence(short, long) -> bool:
+    it = iter(long)
+    return all(any(x == y for y in it) for x in short)
+
+
+def test_banner_follows_serves_live_decisions(browser, tmp_path):
+    """``safeconfirm serve CELL --http 127.0.0.1:PORT`` as a real process, fed over UDP by a sealed camera and the
+    reset button (DESIGN §7's cell, automatic restart): the page's banner goes INTERLOCK -> STOP (reset) -> SAFE
+    (after the hold) -> WARN (a person at 3.9 m) -> STOP (at 3.0 m) -> SAFE (gone, after the hold), as serve's
+    logged decisions do. The banner never shows a state serve did not decide, in that order, and shows every state
+    serve held for 200 ms or more (the page is updated at most 20 times a second)."""
+    from tests.workcell import live
+    hb = live.HeartbeatListener()
+    cell = tmp_path / "cell.toml"
+    cell.write_text(live.cell_text(hb.port))
+    http_port = live.free_tcp_port()
+    proc, udp_port = live.start_serve(cell, tmp_path / "log", "--http", f"127.0.0.1:{http_port}")
+    page = None
+    camera = {"person_at": None, "stop": threading.Event()}
+    try:
+        cam, button = live.Camera(live.config_of(cell.read_text()), udp_port), live.ResetButton(udp_port)
+        page, problems = open_page(browser, f"http://127.0.0.1:{http_port}/")
+        page.evaluate("""() => { window.__states = []; const b = document.getElementById('banner');
+            const note = () => { const s = b.dataset.state;
+              if (s && window.__states[window.__states.length - 1] !== s) window.__states.push(s); };
+            note(); new MutationObserver(note).observe(b, {attributes: true}); }""")
+
+        def send_claims() -> None:              # the camera, every 40 ms, whatever the test's thread is doing
+            deadline = time.monotonic() + 120
+            while not camera["stop"].is_set() and time.monotonic() < deadline:
+                cam.send(camera["person_at"])
+                camera["stop"].wait(0.04)
+        sender = threading.Thread(target=send_claims, daemon=True)
+        sender.start()
+
+        def drive(person_at, state: str, timeout_s: float) -> None:
+            """Show the camera a person at ``person_at`` (None: nobody) until serve's heartbeats say the kernel
+            decided ``state``, then until the banner shows it."""
+            camera["person_at"] = person_at
+            if not hb.until(lambda h: h.get("kernel_state") == state, timeout_s):
+                raise AssertionError(f"serve never decided {state}")
+            page.wait_for_function(f"document.getElementById('banner').dataset.state === '{state}'", timeout=5000)
+            shot(page, f"serve-{len(page.evaluate('window.__states')):02d}-{state}")
+
+        page.wait_for_function("document.getElementById('banner').dataset.state === 'INTERLOCK'", timeout=15000)
+        drive(None, "INTERLOCK", 5)
+        button.send(True)
+        drive(None, "STOP", 5)
+        button.send(False)
+        drive(None, "SAFE", 8)                  # automatic restart once the 1 s hold with fresh evidence passed
+        drive(3.9, "WARN", 5)                   # the warning zone is 4.5 m, the danger zone 3.2 m (design7.toml)
+        drive(3.0, "STOP", 5)
+        drive(None, "SAFE", 8)
+        shown_now, shown_state = page.evaluate(
+            "() => [document.getElementById('map').dataset.now, document.getElementById('map').dataset.state]")
+        states = page.evaluate("window.__states")
+        console = list(problems)
+    finally:
+        camera["stop"].set()
+        if page is not None:
+            page.close()
+        live.stop(proc)
+    logged = [json.loads(r["decision"]) for r in records(next((tmp_path / "log").glob("serve-*.audit.jsonl")))
+              if r["type"] == "decision"]
+    runs = []                                    # (state, decisions in the run) of serve's logged decisions
+    for d in logged:
+        if runs and runs[-1][0] == d["state"]:
+            runs[-1][1] += 1
+        else:
+            runs.append([d["state"], 1])
+    held = [s for s, n in runs if n >= 4]        # 4 decisions of 50 ms: 200 ms
+    shown = collapsed(states)
+    assert is_subsequence(EXPECTED_2A, shown), shown
+    assert is_subsequence(shown, [s for s, _ in runs]), (shown, runs)
+    assert is_subsequence(collapsed(held), shown), (shown, runs)
+    assert next(d["state"] for d in logged if str(d["now"]) == shown_now) == shown_state == "SAFE"
+    assert console == []

@@ -5,10 +5,12 @@ so the scenario is first simulated into an audit log. Then a fresh ``Arbiter`` r
 factor): each claim is submitted, each reset set and each decision made when the wall clock reaches its recorded
 ``now``, and the records the audit log would write are offered to the view (``LiveView.offer``), exactly as
 ``safeconfirm serve`` does from its log-writer side. The arbiter runs on the calling thread; the view on its own.
-``PacedRun.lateness_ns`` records how late each decide ran against its schedule (the cycle jitter figure).
+``PacedRun.lateness_ns`` records how late each decide ran against its schedule (the cycle jitter figure). Display-only
+records (seed 002's 3D keypoints, ``workcell.view.keypoints3d``) are offered at their times beside the audit records.
 """
 from __future__ import annotations
 
+import heapq
 import json
 import time
 from pathlib import Path
@@ -36,23 +38,24 @@ def resolve(name: str) -> Path:
                       + f"; bundled: {names}")
 
 
-def simulate(path: Path, out_dir: Path) -> tuple[Path, CellConfig]:
-    """The scenario simulated into an audit log; and its cell's configuration, keys included (the log carries
-    only key fingerprints, C4)."""
+def simulate(path: Path, out_dir: Path):
+    """The scenario simulated into an audit log; and the scenario (its cell's configuration with the keys: the
+    log carries only key fingerprints, C4)."""
     from workcell import pipeline, scenario
     scen = scenario.load(path)
     result = pipeline.run(scen, out_dir)
-    return result.log, scen.config
+    return result.log, scen
 
 
 class PacedRun:
     """``config``: the cell's configuration with its keys (its hash must be the log's); without it, the log's own
     header must carry keys (a log whose sources have no keys, or one written before keys were fingerprinted)."""
 
-    def __init__(self, log: Path, view, speed: float = 1.0, config: CellConfig | None = None):
+    def __init__(self, log: Path, view, speed: float = 1.0, config: CellConfig | None = None, display=()):
         if not 0 < speed <= 100:
             raise ValueError("speed must be in (0, 100]")
         self.records = [json.loads(line) for line in open(log)]
+        self.display = sorted(display, key=lambda r: r["now"])   # display-only records (3D keypoints), by time
         self.view, self.speed = view, speed
         header = self.records[0]
         self.cfg = config if config is not None else CellConfig.from_dict(header["config"])
@@ -69,7 +72,8 @@ class PacedRun:
         header["config"] = self.cfg.raw
         self.view.offer(header)
         start = time.perf_counter_ns()
-        for rec in self.records[1:]:
+        # display-only records go to the view at their time, never to the arbiter (claims first at equal times)
+        for rec in heapq.merge(self.records[1:], self.display, key=lambda r: r["now"]):
             if stop is not None and stop.is_set():
                 return
             kind, now = rec.get("type"), rec.get("now")
@@ -91,5 +95,7 @@ class PacedRun:
                 self.decide_ns.append(t1 - t0)
                 self.decisions.append({"now": now, "state": decision.state.name, "wall_ns": t1})
                 self.view.offer({"type": "decision", "now": now, "decision": decision.canonical()})
+            elif kind == "keypoints":
+                self.view.offer(rec)
             elif kind == "note":
                 self.view.offer({"type": "note", "now": now, "text": rec.get("text", "")})

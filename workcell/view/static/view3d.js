@@ -45,6 +45,8 @@ export async function setup(container, note, meta) {
   }
   if (meta.static.mask) scene.add(prism(meta.static.mask.shape.outline, 1.2, new THREE.MeshLambertMaterial({ color: 0x9e9e9e })));
   dynamic = new THREE.Group(); scene.add(dynamic);
+  // read-only handles for inspection (the browser tests read the scene graph): nothing here feeds back
+  window.__view3d = { scene, dynamic, drawn: null, draws: 0 };
   ready = true;
   note.textContent = "zones as 2 m volumes; objects as judged footprints; spheres: 3D keypoints (when the feed has them)";
   renderer.render(scene, camera);
@@ -61,14 +63,18 @@ export function update(frame) {
   for (const o of model.objects || []) {
     const colour = o.severity === "SAFE" ? 0x2e7d32 : o.severity === "WARN" ? 0xf9a825 : 0xc62828;
     const mesh = prism(o.footprint.outline, o.human ? 1.75 : 1.0, new THREE.MeshLambertMaterial({ color: colour, transparent: true, opacity: 0.6 }));
+    mesh.name = "object"; mesh.userData.id = o.id;
     dynamic.add(mesh);
   }
   const sphere = new THREE.SphereGeometry(0.04, 8, 6);
   const kmat = new THREE.MeshLambertMaterial({ color: 0xd81b60 });
   for (const person of frame.keypoints3d || []) {
     for (const [x, y, z] of person.points) {
-      const s = new THREE.Mesh(sphere, kmat); s.position.set(x, z, -y); dynamic.add(s);
+      const s = new THREE.Mesh(sphere, kmat); s.position.set(x, z, -y);
+      s.name = "keypoint"; s.userData.person = person.person; dynamic.add(s);
     }
   }
   renderer.render(scene, camera);
+  window.__view3d.drawn = { t_ns: frame.t_ns, keypoints3d: frame.keypoints3d || [], objects: (model.objects || []).length };
+  window.__view3d.draws += 1;
 }
