@@ -7,7 +7,8 @@ const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
 const COLOURS = { SAFE: "#2e7d32", WARN: "#f9a825", STOP: "#c62828", INTERLOCK: "#6a1b9a" };
 const LEVEL = { SAFE: 0, WARN: 1, STOP: 2, INTERLOCK: 3 };
-const stats = { renderMs: [], latencyMs: [], frames: 0 };
+// figures for the benchmark (make bench-view): per frame drawn, [decision counter, wall time, objects, draw ms]
+const stats = { renderMs: [], latencyMs: [], drawn: [], frames: 0 };
 window.__viewStats = stats;
 
 let meta = null, frame = null, ws = null, timeline = [], index = null, current = 0, playing = null;
@@ -198,6 +199,8 @@ function onFrame(f) {
   const t1 = performance.now();
   stats.renderMs.push(t1 - t0);
   if (f.offered_wall_ms) stats.latencyMs.push(Date.now() - f.offered_wall_ms);
+  if (f.drawing.decision) stats.drawn.push([f.drawing.decision.counter, Date.now(), (f.drawing.objects || []).length, t1 - t0]);
+  for (const k of ["renderMs", "latencyMs", "drawn"]) if (stats[k].length > 20000) stats[k].splice(0, 10000);
   stats.frames += 1;
   stats.lastObjects = (f.drawing.objects || []).length;
   if (index) {
