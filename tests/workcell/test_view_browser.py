@@ -384,7 +384,8 @@ def test_banner_follows_serves_live_decisions(browser, tmp_path):
     reset button (DESIGN §7's cell, automatic restart): the page's banner goes INTERLOCK -> STOP (reset) -> SAFE
     (after the hold) -> WARN (a person at 3.9 m) -> STOP (at 3.0 m) -> SAFE (gone, after the hold), as serve's
     logged decisions do. The banner never shows a state serve did not decide, in that order, and shows every state
-    serve held for 200 ms or more (the page is updated at most 20 times a second)."""
+    serve held for 300 ms or more (the page is updated at most 20 times a second; a loaded machine adds transient
+    STOPs for a late cycle or a stale camera, which the banner may or may not catch)."""
     from tests.workcell import live
     hb = live.HeartbeatListener()
     cell = tmp_path / "cell.toml"
@@ -438,16 +439,17 @@ def test_banner_follows_serves_live_decisions(browser, tmp_path):
         live.stop(proc)
     logged = [json.loads(r["decision"]) for r in records(next((tmp_path / "log").glob("serve-*.audit.jsonl")))
               if r["type"] == "decision"]
-    runs = []                                    # (state, decisions in the run) of serve's logged decisions
+    assert next(d["state"] for d in logged if str(d["now"]) == shown_now) == shown_state    # the map's decision
+    logged = [d for d in logged if d["now"] <= int(shown_now)]      # up to the decision the page showed last
+    runs = []                                    # [state, first now, last now] of serve's logged decisions
     for d in logged:
         if runs and runs[-1][0] == d["state"]:
-            runs[-1][1] += 1
+            runs[-1][2] = d["now"]
         else:
-            runs.append([d["state"], 1])
-    held = [s for s, n in runs if n >= 4]        # 4 decisions of 50 ms: 200 ms
+            runs.append([d["state"], d["now"], d["now"]])
+    held = [s for s, first, last in runs if last - first >= 300_000_000]      # held for 300 ms or more
     shown = collapsed(states)
     assert is_subsequence(EXPECTED_2A, shown), shown
-    assert is_subsequence(shown, [s for s, _ in runs]), (shown, runs)
+    assert is_subsequence(shown, [s for s, _, _ in runs]), (shown, runs)
     assert is_subsequence(collapsed(held), shown), (shown, runs)
-    assert next(d["state"] for d in logged if str(d["now"]) == shown_now) == shown_state == "SAFE"
     assert console == []

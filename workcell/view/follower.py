@@ -20,6 +20,7 @@ import json
 from dataclasses import dataclass, field
 
 from kernel import Arbiter, CellConfig, ConfigError
+from kernel.arbiter import withdrawn_guarantees
 from workcell.view.drawing import drawing, nearest_distance, static_drawing
 from workcell.view.kernel_adapter import judge
 
@@ -52,9 +53,7 @@ def redact(config: dict) -> dict:
 
 def meta_of(cfg: CellConfig, title: str = "") -> dict:
     """What the page shows about the configuration: hash, restart mode, withdrawn guarantees, sources."""
-    withdrawn = list(cfg.withdrawn_guarantees())
-    if cfg.restart_mode == "automatic" and cfg.automatic_reason:
-        withdrawn.append(f"restart mode automatic by declaration: {cfg.automatic_reason}")
+    withdrawn = list(withdrawn_guarantees(cfg))     # the kernel's list, the one every Decision carries (S3, C3)
     return {"name": cfg.name, "title": title, "profile": cfg.profile, "config_hash": cfg.hash,
             "restart_mode": cfg.restart_mode, "withdrawn_guarantees": withdrawn,
             "danger_distance_mm": round(cfg.danger_distance_mm, 1) if cfg.profile == "zones" else None,
