@@ -196,8 +196,10 @@ def live_2a(browser, tmp_path_factory):
         page.wait_for_timeout(100)
     log = out / "s001-2a-person-in-out.audit.jsonl"
     states = page.evaluate("window.__states")
+    history3d = page.evaluate("window.__view3d ? window.__view3d.history : []")
     shot(page, "2a-end")
-    yield {"states": states, "samples": samples, "log": log, "page": page, "problems": problems, "out": out}
+    yield {"states": states, "samples": samples, "log": log, "page": page, "problems": problems, "out": out,
+           "history3d": history3d}
     page.close()
     view.stop()
 
@@ -252,7 +254,13 @@ def test_3d_panel_draws_the_keypoint_adapters_3d_keypoints(live_2a):
     assert all(s["note3d"].startswith("zones as 2 m volumes") for s in live_2a["samples"] if s["view3d"]), \
         {s["note3d"] for s in live_2a["samples"]}                    # set up without an error, WebGL present
     with_points = [d for d in drawn if d["spheres"]]
-    assert len({d["drawn"]["t_ns"] for d in with_points}) >= 5, "keypoints drawn in fewer than 5 frames"
+    assert with_points, "no sampled frame of the 3D panel held keypoints"
+    # the panel kept drawing (at most 5 times a second) while the worker was in the cell: every draw with
+    # keypoints holds them beside the objects, none while the cell was empty
+    history = live_2a["history3d"]
+    assert len([h for h in history if h[1]]) >= 5, history
+    assert all(h[1] == 0 for h in history if not worker.present(h[0] / 1e6)), history
+    assert all(h[2] >= h[1] for h in history)
     for d in drawn:
         sent = [p for person in d["drawn"]["keypoints3d"] for p in person["points"]]
         assert len(d["spheres"]) == len(sent) and d["objects"] == d["drawn"]["objects"]

@@ -296,3 +296,43 @@ def test_geometry_is_withheld_when_the_views_step_differs_from_the_decision(monk
     model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
     assert model["geometry_ok"] and [o["id"] for o in model["objects"]] == ["cam1/p1"]
     assert model["objects"][0]["zone"] == "warning" and model["objects"][0]["severity"] == "WARN"
+
+
+def test_source_status_is_the_kernels_judgement(cells_stop_log):
+    """C2: the page's per-source status is kernel.step's (fresh below the TTL, stale, lost at the loss timeout), and
+    "unknown" once the view is out of step, never "fresh" by the view's own reckoning."""
+    cfg, log = cells_stop_log
+    follower = Follower()
+    rows = {}
+    for line in open(log):
+        frame = follower.feed(json.loads(line))
+        if frame:
+            rows[frame["t_ns"]] = frame["sources"][0]
+    assert rows[0]["status"] == "lost"                       # never heard (the first claim is submitted at 20 ms)
+    assert rows[50 * MS]["status"] == "fresh"                # sampled at 0 ms, 50 ms old: below the 200 ms TTL
+    follower.lost_records(1)
+    rec = {"type": "decision", "now": 5000 * MS, "decision": json.dumps({"state": "INTERLOCK", "speed": 0.0,
+           "energy": False, "reasons": [], "counter": 999, "now": 5000 * MS, "valid_until": 0,
+           "demand": "INTERLOCK", "config_hash": cfg.hash})}
+    assert follower.feed(rec)["sources"][0]["status"] == "unknown"
+
+
+def test_a_silent_camera_goes_stale_then_lost_as_the_kernel_judges(tmp_path):
+    """The camera reports until 1000 ms and falls silent: fresh while its newest claim is younger than the 200 ms
+    TTL, stale after, lost once 1000 ms old (design7.toml's TTL and loss timeout)."""
+    from kernel import Arbiter
+    from workcell.audit import AuditWriter
+    cfg = design7()
+    arb, writer = Arbiter(cfg), AuditWriter(tmp_path / "silent.audit.jsonl")
+    writer.header("test", cfg.raw, cfg.hash)
+    for t in range(0, 2501, 50):
+        if t % 100 == 0 and t <= 1000:
+            claim = wire.seal(wire.objects_claim("cam1", 0, t // 100 + 1, t * MS, format_mask(cfg.grid.full_mask),
+                                                 []), "crc32")
+            writer.claim(t * MS, claim, arb.submit(claim, t * MS).to_json())
+        writer.decision(t * MS, arb.decide(t * MS).canonical())
+    writer.close()
+    _, frames = frames_of(tmp_path / "silent.audit.jsonl")
+    status = {f["t_ns"] // MS: f["sources"][0]["status"] for f in frames}
+    assert status[1150] == "fresh" and status[1200] == "stale"      # sampled at 1000 ms: 150 ms, then 200 ms old
+    assert status[1950] == "stale" and status[2000] == "lost"

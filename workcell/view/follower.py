@@ -202,9 +202,10 @@ class Follower:
 
     def _decision(self, record: dict, now: int, with_geometry: bool) -> dict:
         recorded = json.loads(record["decision"])
-        model = None
+        model = health = None
         if not self.out_of_step:
             judged = judge(self.arbiter, now, with_geometry)
+            health = judged.health
             if judged.decision.canonical() != record["decision"]:
                 self.out_of_step = f"decision {recorded.get('counter')} at now={now} differs from the recorded one"
             elif with_geometry:
@@ -221,22 +222,29 @@ class Follower:
         keypoints = [p for k in self.keypoints.values() for p in k["persons"]
                      if isinstance(k["now"], int) and 0 <= now - k["now"] < self.cfg.timing.ttl_ns]
         return {"t_ns": now, "record": record.get("i"), "drawing": model, "nearest_m": near, "keypoints3d": keypoints,
-                "sources": self.source_table(now), "point": {"t_ns": now, "state": recorded["state"],
+                "sources": self.source_table(now, None if self.out_of_step else health), "point": {"t_ns": now, "state": recorded["state"],
                                                              "speed": recorded["speed"], "nearest_m": near}}
 
-    def source_table(self, now: int) -> list[dict]:
+    def source_table(self, now: int, health=None) -> list[dict]:
+        """Per source: its age (now - t_eff of its newest accepted claim, as the follower saw it), epoch, sequence
+        and rejections; its status is the kernel's judgement (``kernel.step.source_health``, C2), "unknown" when
+        the view has none (out of step)."""
         rows = []
         for s in self.cfg.sources:
             st = self.sources.get(s.id, SourceStats())
             ttl = s.ttl_ns or self.cfg.timing.ttl_ns
             loss = s.loss_timeout_ns or self.cfg.timing.loss_timeout_ns
             age = None if st.newest_t_eff is None else now - st.newest_t_eff
-            if age is None or age >= loss:
-                status = "lost" if s.required else "silent"
-            elif age >= ttl:
+            if health is None:
+                status = "unknown"
+            elif s.id in health.fresh:
+                status = "fresh"
+            elif s.id in health.lost:
+                status = "lost"
+            elif s.id in health.stale:
                 status = "stale"
             else:
-                status = "fresh"
+                status = "not-fresh"          # an optional source: the kernel judges only its freshness
             rows.append({"id": s.id, "role": s.role, "required": s.required,
                          "age_ms": None if age is None else round(age / 1e6, 1), "ttl_ms": ttl / 1e6,
                          "loss_timeout_ms": loss / 1e6, "status": status, "epoch": st.epoch, "seq": st.seq,

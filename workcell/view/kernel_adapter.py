@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 from kernel import abstract as K
 from kernel import step as S
-from kernel.facts import TimingInput
+from kernel.facts import AbstractInput, TimingInput
 from kernel.severity import Reason, ReasonCode, Severity
 from models.geometry import Shape
 from models.tagmatch import camera_error_m, match_radius
@@ -108,6 +108,7 @@ class Judged:
     geometry: KernelGeometry | None
     decision: object                         # kernel.Decision
     exceptions: list[ActiveException]
+    health: object = None                    # kernel.step.Health of this decision's sources (C2); None if unread
 
 
 def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
@@ -117,7 +118,12 @@ def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
     decision. Never raises on a geometry problem: the geometry is then marked inconsistent and the decision is
     still the arbiter's own.
     """
-    geometry = None
+    geometry = health = None
+    try:                           # C2 as the step judges it: fresh, stale and lost sources (cheap: ages only)
+        facts = AbstractInput(sources=K.source_facts(arbiter.config, arbiter._context(now)))
+        health = S.source_health(facts, _timing(arbiter, now), arbiter.limits)
+    except Exception:              # the page then says "unknown", never "fresh"
+        health = None
     if with_geometry:
         try:
             geometry = _geometry(arbiter, now)
@@ -128,7 +134,7 @@ def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
         geometry = _failed(arbiter, now, "the kernel's step on the view's inputs differs from the decision")
     exceptions = [ActiveException(e.tag, e.object, e.zone, arbiter._exceptions.get(e.tag), max(e.time_left_ns, 0))
                   for e in decision.exceptions]
-    return Judged(geometry, decision, exceptions)
+    return Judged(geometry, decision, exceptions, health)
 
 
 def _failed(arbiter, now: int, problem: str) -> KernelGeometry:

@@ -46,7 +46,7 @@ export async function setup(container, note, meta) {
   if (meta.static.mask) scene.add(prism(meta.static.mask.shape.outline, 1.2, new THREE.MeshLambertMaterial({ color: 0x9e9e9e })));
   dynamic = new THREE.Group(); scene.add(dynamic);
   // read-only handles for inspection (the browser tests read the scene graph): nothing here feeds back
-  window.__view3d = { scene, dynamic, drawn: null, draws: 0 };
+  window.__view3d = { scene, dynamic, drawn: null, draws: 0, history: [] };
   ready = true;
   note.textContent = "zones as 2 m volumes; objects as judged footprints; spheres: 3D keypoints (when the feed has them)";
   renderer.render(scene, camera);
@@ -77,4 +77,7 @@ export function update(frame) {
   renderer.render(scene, camera);
   window.__view3d.drawn = { t_ns: frame.t_ns, keypoints3d: frame.keypoints3d || [], objects: (model.objects || []).length };
   window.__view3d.draws += 1;
+  const h = window.__view3d.history;        // every draw: its decision time, keypoints received, scene objects
+  h.push([frame.t_ns, (frame.keypoints3d || []).reduce((n, p) => n + p.points.length, 0), dynamic.children.length]);
+  if (h.length > 500) h.splice(0, 100);
 }
