@@ -183,7 +183,7 @@ def live_2a(browser, tmp_path_factory):
         if not finished and any("scenario finished" in line for line in view.lines):
             finished = True
             deadline = min(deadline, time.monotonic() + 2.0)
-        if view.proc.poll() is not None or finished:
+        if view.proc.poll() is not None and not finished:     # the scenario ran and the process exited
             try:
                 while True:
                     line = view.proc.stdout.readline()
@@ -193,6 +193,7 @@ def live_2a(browser, tmp_path_factory):
             except ValueError:
                 pass
             finished = True
+            deadline = min(deadline, time.monotonic() + 2.0)    # the page's last frames
         page.wait_for_timeout(100)
     log = out / "s001-2a-person-in-out.audit.jsonl"
     states = page.evaluate("window.__states")

@@ -28,7 +28,9 @@ def head_for(cfg, bodies):
     xs = [x for b in bodies for _, x, _ in b.path]
     ys = [y for b in bodies for _, _, y in b.path]
     cx, cy = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
-    return StereoHead(pose=StereoPose.looking_at((cfg.grid.xmin, cy, HEAD_HEIGHT_M), (cx, cy, TARGET_HEIGHT_M)))
+    # half the simulator's default 640 x 400 head (same field of view): a quarter of the rendering work
+    return StereoHead(focal_px=225.0, cx=159.5, cy=99.5, width=320, height=200,
+                      pose=StereoPose.looking_at((cfg.grid.xmin, cy, HEAD_HEIGHT_M), (cx, cy, TARGET_HEIGHT_M)))
 
 
 def scenario_keypoints(scen, period_ms: int = PERIOD_MS) -> list[dict]:
