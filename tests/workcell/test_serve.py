@@ -291,7 +291,8 @@ def test_http_feed_is_read_only_and_follows_the_log(tmp_path):
     try:
         frame = {}
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and not (frame.get("sources") and frame["sources"][0]["accepted"] >= 5):
+        while time.monotonic() < deadline and not (frame.get("sources") and frame["sources"][0]["accepted"] >= 5
+                                                   and frame["drawing"]["objects"]):
             cam.send(3.9)                                  # a person in the warning zone (design7: 3.2 m / 4.5 m)
             try:
                 with urllib.request.urlopen(f"{base}/api/state", timeout=2) as resp:
