@@ -187,8 +187,8 @@ class Follower:
         if verdict.get("accepted"):
             stats.accepted += 1
             t = claim.get("t_ns") if isinstance(claim, dict) else None
-            if isinstance(t, str) and t.isdigit() and len(t) <= 19:   # the wire's decimal string
-                t = int(t)
+            if isinstance(t, str) and t.lstrip("-").isdigit() and len(t.lstrip("-")) <= 19:   # the wire's decimal
+                t = int(t)                                                                    # string (may be < 0)
             if isinstance(t, int):
                 stats.newest_t_eff = min(t, now)
             stats.epoch, stats.seq = claim.get("epoch"), claim.get("seq")
