@@ -336,3 +336,28 @@ def test_a_silent_camera_goes_stale_then_lost_as_the_kernel_judges(tmp_path):
     status = {f["t_ns"] // MS: f["sources"][0]["status"] for f in frames}
     assert status[1150] == "fresh" and status[1200] == "stale"      # sampled at 1000 ms: 150 ms, then 200 ms old
     assert status[1950] == "stale" and status[2000] == "lost"
+
+
+def test_geometry_is_withheld_when_the_views_measurement_differs_from_the_abstraction(monkeypatch):
+    """Per-object drawings are attributed to abstract()'s facts by position: a measurement that names other
+    objects (here one detection lost, as a changed abstract() could make happen) draws no object at all."""
+    from kernel import Arbiter
+    from workcell.view import kernel_adapter
+    from workcell.view.drawing import drawing
+    cfg = design7()
+    arb = Arbiter(cfg)
+    people = [wire.object_entry(f"p{k}", [[x, -0.2], [x + 0.4, -0.2], [x + 0.4, 0.2], [x, 0.2]], "human")
+              for k, x in enumerate((3.9, -4.2))]
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, format_mask(cfg.grid.full_mask), people), "crc32")
+    assert arb.submit(claim, 10 * MS).accepted
+    honest = kernel_adapter._measure
+
+    def one_lost(*args):
+        layers, seen, tags, observed, regions = honest(*args)
+        return layers, seen[1:], tags, observed, regions
+    monkeypatch.setattr(kernel_adapter, "_measure", one_lost)
+    judged = kernel_adapter.judge(arb, 20 * MS)
+    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    assert not model["geometry_ok"] and model["objects"] == []
+    assert "measurement differs" in model["geometry_problem"]
+    assert {r["subject"] for r in model["decision"]["reasons"] if r["reason"] == "OVERLAP"} == {"cam1/p0", "cam1/p1"}
