@@ -36,13 +36,6 @@ KNOWN_MERGE_BREAKAGE = {
     "tests/workcell/test_end_to_end_live.py::test_scenario_2a_live_equals_the_simulator_and_sigterm_leaves_energy_off",
     "tests/workcell/test_rtls_opcua.py::test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_stall",
     "tests/workcell/test_rtls_opcua.py::test_parked_tags_stay_fresh_with_keepalives_only",
-    "tests/workcell/test_serve.py::test_http_feed_is_read_only_and_follows_the_log",
-    "tests/workcell/test_view_browser.py::test_banner_follows_the_decisions_of_scenario_2a",
-    "tests/workcell/test_view_browser.py::test_danger_zone_and_person_marker_in_map_coordinates",
-    "tests/workcell/test_view_browser.py::test_muting_indicator_counts_down_in_scenario_1a",
-    "tests/workcell/test_view_browser.py::test_replay_scrubber_reaches_a_decision_and_shows_its_reasons",
-    "tests/workcell/test_view_drawing.py::test_blockade_machine_and_its_stretched_layers",
-    "tests/workcell/test_view_drawing.py::test_s001_2b_stop_map_draws_the_cells_that_caused_the_stop",
 }
 
 
