@@ -50,13 +50,18 @@ class UdpSink:
         self.port = self.sock.getsockname()[1]
         self.url = f"udp://127.0.0.1:{self.port}"
 
-    def collect(self, until, timeout_s: float = 30.0) -> list[tuple[int, bytes]]:
-        """(arrival monotonic ns, datagram) until ``until(list)`` is true or ``timeout_s`` passes."""
+    def collect(self, until, timeout_s: float = 30.0, sender: subprocess.Popen | None = None
+                ) -> list[tuple[int, bytes]]:
+        """(arrival monotonic ns, datagram) until ``until(list)`` is true or ``timeout_s`` passes, or, when
+        ``sender`` is given, once that process has exited and nothing more is queued (a crashed adapter fails
+        the test at once instead of after the whole timeout)."""
         got, deadline = [], time.monotonic() + timeout_s
         while time.monotonic() < deadline and not until(got):
             try:
                 data = self.sock.recv(70000)
             except socket.timeout:
+                if sender is not None and sender.poll() is not None:
+                    break
                 continue
             got.append((time.monotonic_ns(), data))
         return got

@@ -25,7 +25,7 @@ def _run(kind, source, rec_dir, n):
     sink = UdpSink()
     p = start(adapter_cmd(kind, source, sink.url, "--input", str(rec_dir), "--rate", "max"))
     try:
-        got = claims_of(sink.collect(lambda g: len(g) >= n, timeout_s=90))
+        got = claims_of(sink.collect(lambda g: len(g) >= n, timeout_s=90, sender=p))
     finally:
         _, err = stop(p)
     return got, err
@@ -70,7 +70,7 @@ def test_stereo_process_matches_the_adapter_in_process(tmp_path):
 
 
 def test_omni_process_matches_the_adapter_in_process(tmp_path):
-    from models.omni_geometry import CameraPose, PanoramaGeometry
+    from perception_adapters.geometry.omni_geometry import CameraPose, PanoramaGeometry
     from perception_adapters.omni import OmniCamera, OmniPresenceAdapter
     from workcell.sim.omni_scene import Cylinder, OmniRig, render
     cfg = CellConfig.from_toml(CELL.read_text())
@@ -114,7 +114,7 @@ def test_keypoint_process_matches_the_adapter_in_process(tmp_path):
     """Seed 002's keypoint fusion as a process: a person walking towards the robot, keypoints and depth maps rendered
     by workcell.sim.keypoint_tracks; the claims equal the in-process adapter's on the same files."""
     import numpy as np
-    from models.stereo_geometry import StereoPose
+    from perception_adapters.geometry.stereo_geometry import StereoPose
     from perception_adapters.keypoint_fusion import KeypointFusionAdapter, PersonKeypoints, StereoRig
     from workcell.sim.keypoint_tracks import StereoHead, render_track, straight
     cfg = CellConfig.from_toml(CELL.read_text())

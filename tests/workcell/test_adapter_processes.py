@@ -100,12 +100,12 @@ def test_gate_adapter_counts_the_scripts_entry_and_exit_with_hmac_claims(rec2a, 
     sink = UdpSink()
     p = start(adapter_cmd("gate", "gate1", sink.url, "--input", str(rec2a), "--rate", "max"))
     try:
-        got = claims_of(sink.collect(lambda g: len(g) >= 120, timeout_s=30))
+        got = claims_of(sink.collect(lambda g: len(g) >= 120, timeout_s=30, sender=p))
     finally:
         stop(p)
     assert len(got) == 120                      # ticks at 7, 107, ... 11907 ms
     arb = Arbiter(cfg)
-    t0 = got[0][1]["t_ns"]
+    t0 = int(got[0][1]["t_ns"])
     assert all(arb.submit(c, max(a, int(c["t_ns"]))).accepted for a, c in got)
     assert all("hmac" in c for _, c in got)
     counts = [c["body"]["count"] for _, c in got]

@@ -289,7 +289,7 @@ def run_stereo(ctx: Context, rec: Recording, stream_name: str) -> LoopStats:
     """Left/right image pairs -> ``perception_adapters.stereo.StereoMonitor`` claims. The stream gives the rectified
     head (``focal_px``, ``baseline_m``, ``width``, ``height``, ``pose``: position, target or rotation) and the
     empty-scene reference pairs; each frame entry has ``file`` (left) and ``right``."""
-    from models.stereo_geometry import StereoPose
+    from perception_adapters.geometry.stereo_geometry import StereoPose
     from perception_adapters import stereo
     stream = rec.stream(stream_name)
     try:
@@ -329,7 +329,7 @@ def omni_adapter(rec: Recording, stream_name: str, cfg, source: str):
     """The stream gives the monitored region and each cone-mirror camera (pose, panorama, image shape, range,
     blind sectors, its empty-area reference image)."""
     import cv2
-    from models.omni_geometry import AzimuthZone, CameraPose as OmniPose, PanoramaGeometry
+    from perception_adapters.geometry.omni_geometry import AzimuthZone, CameraPose as OmniPose, PanoramaGeometry
     from perception_adapters.omni import OmniCamera, OmniPresenceAdapter
     stream = rec.stream(stream_name)
     try:
@@ -388,7 +388,7 @@ def _keypoints(rows, what: str):
 
 
 def keypoint_adapter(rec: Recording, stream_name: str, cfg, source: str):
-    from models.stereo_geometry import StereoPose
+    from perception_adapters.geometry.stereo_geometry import StereoPose
     from perception_adapters.keypoint_fusion import FusionSettings, KeypointFusionAdapter, StereoRig
     stream = rec.stream(stream_name)
     try:
