@@ -3,11 +3,19 @@ reference ``watchdog``, adapters on a recording, ``sim-rtls`` and the RTLS bridg
 
 Every process is started with the recording's own cell file (``safeconfirm record`` writes it), re-addressed to
 free ports; all of them share scenario time 0 through ``--start-at`` (a time on the host's monotonic clock).
+
+Priority (``prioritised=True``, the default): the test compares the live cell with the simulator, which has no
+host load, so the processes under test run as a production host would run them where the host allows it: serve
+and the watchdog with ``realtime_priority`` (SCHED_FIFO, as deploy/safeconfirm-serve.service does), the adapters
+and the RTLS processes with SCHED_FIFO at a lower priority (else nice -5). Where the host refuses (no CAP_SYS_NICE), they run at normal priority and say
+so on stderr; nothing else changes. Datagrams may wait up to 150 ms (below the 200 ms TTL) in serve's socket
+buffer before they are shed unread (``max_queue_ms``; the kernel still judges each claim's age).
 """
 from __future__ import annotations
 
 import glob
 import json
+import os
 import random
 import select
 import signal
@@ -27,9 +35,28 @@ from workcell.adapters_live.livecell import toml_text
 MS = 1_000_000
 
 
-def _start(cmd, **kw) -> subprocess.Popen:
+REALTIME_PRIORITY = 10          # serve and the watchdog
+ADAPTER_PRIORITY = 5            # the adapters and the RTLS processes: below serve, above the host's other work
+ADAPTER_NICE = -5               # where SCHED_FIFO is refused
+
+
+def _raise_priority() -> None:
+    """In the child before exec: SCHED_FIFO below serve's priority, else a higher CFS weight, where the host allows
+    it; never an error (every loop of the adapters sleeps between frames, so they cannot hold a core)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(ADAPTER_PRIORITY))
+        return
+    except (OSError, AttributeError):
+        pass
+    try:
+        os.nice(ADAPTER_NICE)
+    except OSError:
+        pass
+
+
+def _start(cmd, prioritised: bool = False, **kw) -> subprocess.Popen:
     return subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            **kw)
+                            preexec_fn=_raise_priority if prioritised else None, **kw)
 
 
 @dataclass
@@ -37,7 +64,9 @@ class LiveCell:
     rec: Path
     tmp: Path
     decide_on: str = "cycle"
+    prioritised: bool = True
     procs: dict = field(default_factory=dict)
+    early_stderr: dict = field(default_factory=dict)    # what wait_ready read of each process's stderr
 
     def __post_init__(self):
         self.tmp.mkdir(parents=True, exist_ok=True)
@@ -55,14 +84,18 @@ class LiveCell:
     # -- processes ----------------------------------------------------------------------------------------------
     def start_core(self, serve_port: int = 0) -> None:
         """The watchdog, then serve (heartbeats to the watchdog), on free ports."""
+        rt = ["--realtime-priority", str(REALTIME_PRIORITY)] if self.prioritised else []
         dog, dog_port = live.start_watchdog(self.cfg.hash, self.key_file, "--out", str(self.out),
-                                            "--arrivals", str(self.arrivals))
+                                            "--arrivals", str(self.arrivals), *rt)
         self.procs["watchdog"] = dog
         d = json.loads(json.dumps(self.cell_data))
         d["serve"]["listen"] = f"127.0.0.1:{serve_port}"
         d["serve"]["decide_on"] = self.decide_on
         d["serve"]["heartbeat"]["send_to"] = [f"127.0.0.1:{dog_port}"]
         d["serve"]["log"]["dir"] = str(self.log_dir)
+        d["serve"].setdefault("ingest", {})["max_queue_ms"] = 150
+        if self.prioritised:
+            d["serve"]["realtime_priority"] = REALTIME_PRIORITY
         self.cell.write_text(toml_text(d))
         serve, port = live.start_serve(self.cell, self.log_dir)
         self.procs["serve"], self.serve_port = serve, port
@@ -75,23 +108,29 @@ class LiveCell:
         port = self.serve_port if send_port is None else send_port
         self.procs[name] = _start([sys.executable, "-m", "workcell", "adapter", kind, "--cell", str(self.cell),
                                    "--source", source, "--send", f"udp://127.0.0.1:{port}", "--input",
-                                   str(self.rec), *extra])
+                                   str(self.rec), *extra], self.prioritised)
 
     def wait_ready(self, names, deadline_ns: int, marker: bytes = b": epoch ") -> None:
-        """Each adapter prints its epoch once its adapter is built (reference loaded) and its epoch has begun."""
+        """Each adapter prints its epoch once its adapter is built (reference loaded) and its epoch has begun.
+        stderr is read from its descriptor (``os.read``), never through a buffered ``readline``: two lines that
+        arrive together would otherwise leave the second in Python's buffer, where ``select`` cannot see it."""
         for name in names:
             p, seen = self.procs[name], b""
+            fd = p.stderr.fileno()
             while time.monotonic_ns() < deadline_ns:
-                ready, _, _ = select.select([p.stderr], [], [], 0.1)
+                ready, _, _ = select.select([fd], [], [], 0.1)
                 if ready:
-                    line = p.stderr.readline()
-                    seen += line
-                    if marker in line:
+                    chunk = os.read(fd, 65536)
+                    seen += chunk
+                    if marker in seen:
                         break
-                if p.poll() is not None:
+                    if not chunk and p.poll() is not None:
+                        raise AssertionError(f"{name} exited: {seen.decode(errors='replace')}")
+                elif p.poll() is not None:
                     raise AssertionError(f"{name} exited: {seen.decode(errors='replace')}")
             else:
                 raise AssertionError(f"{name} was not ready in time: {seen.decode(errors='replace')}")
+            self.early_stderr[name] = self.early_stderr.get(name, b"") + seen
 
     def depth_and_hog(self, start: str = "stdin", *, with_hog: bool, send_port: int | None = None,
                       name: str = "depth", rate: str = "native") -> None:
@@ -118,25 +157,31 @@ class LiveCell:
         port = free_tcp_port()
         ep = f"opc.tcp://127.0.0.1:{port}"
         self.procs["sim-rtls"] = _start([sys.executable, "-m", "workcell", "sim-rtls", scenario, "--endpoint", ep,
-                                         "--cert-dir", str(certs["dir"]), "--start-at", "stdin"])
+                                         "--cert-dir", str(certs["dir"]), "--start-at", "stdin"], self.prioritised)
         deadline = time.monotonic_ns() + 120_000 * MS
         self.wait_ready(["sim-rtls"], deadline, b"serving ")
         self.procs["bridge"] = _start([sys.executable, "-m", "workcell", "rtls-bridge", "--cell", str(self.cell),
                                        "--source", "rtls1", "--endpoint", ep, "--send",
                                        f"udp://127.0.0.1:{self.serve_port}", "--latency-ms", "60", "--rate-hz", "50",
                                        "--cert", str(certs["cert"]), "--key", str(certs["key"]),
-                                       "--server-cert", str(certs["server_cert"]), "--scenario", scenario])
+                                       "--server-cert", str(certs["server_cert"]), "--scenario", scenario],
+                                      self.prioritised)
         self.wait_ready(["bridge"], deadline, b"resync read")
 
-    def press_reset(self, hold_ms: int = 200) -> None:
+    def press_reset(self, hold_ms: int = 200, at_ns: int | None = None) -> None:
+        """The operator's button: pressed (at ``at_ns`` if given), released ``hold_ms`` later. Both sealed
+        datagrams are built before the wait, so the press leaves on time even on a loaded host."""
         from workcell.serve.messages import reset_datagram
+        press = reset_datagram(self.reset_source, self._reset_epoch, self._reset_seq + 1, True, self.reset_key)
+        release = reset_datagram(self.reset_source, self._reset_epoch, self._reset_seq + 2, False, self.reset_key)
+        self._reset_seq += 2
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            for pressed in (True, False):
-                self._reset_seq += 1
-                s.sendto(reset_datagram(self.reset_source, self._reset_epoch, self._reset_seq, pressed,
-                                        self.reset_key), ("127.0.0.1", self.serve_port))
-                if pressed:
-                    time.sleep(hold_ms / 1000)
+            if at_ns is not None:
+                while time.monotonic_ns() < at_ns:
+                    time.sleep(min(0.002, max(0.0, (at_ns - time.monotonic_ns()) / 1e9)))
+            s.sendto(press, ("127.0.0.1", self.serve_port))
+            time.sleep(hold_ms / 1000)
+            s.sendto(release, ("127.0.0.1", self.serve_port))
 
     def kill(self, name: str, sig=signal.SIGKILL) -> int:
         p = self.procs[name]
@@ -156,7 +201,7 @@ class LiveCell:
             except subprocess.TimeoutExpired:
                 p.kill()
                 _, err = p.communicate()
-            errs[name] = (err or b"").decode(errors="replace")[-3000:]
+            errs[name] = (self.early_stderr.get(name, b"") + (err or b"")).decode(errors="replace")[-3000:]
         return errs
 
     # -- what happened --------------------------------------------------------------------------------------------

@@ -6,18 +6,24 @@ Oracles: the in-process simulator's state timeline for the same scenario (``work
 same adapters, same kernel), the cell's configured TTL / loss_timeout / hold / max_cycle, and an independent check
 of "energy only with fresh valid claims" computed from the audit log's own arrival times and claim sampling times.
 
-Machine load: serve marks a late decide as a W1 gap (CYCLE_GAP -> STOP, then the hold). That is the correct,
-stricter behaviour, but the simulator never has it; a run in which serve reported one is compared in the safe
-direction only (the live output is never less strict than the simulator's beyond one cycle), and says so.
+The timeline is compared strictly and never skipped. Time is the audit log's own: each decision's ``now`` and
+each depth frame's arrival at serve, so a frame a loaded host delivered late is compared with the simulator's
+decision on the same frame (within one cycle of its arrival). The one difference allowed is the stricter answer the
+simulator cannot give: STOP for a source whose newest claim really was older than its TTL when serve decided, or for
+a late decide (W1 CYCLE_GAP), each confirmed on the log, plus the hold after it; such load windows may cover at most
+a third of the compared time, and are reported. The harness runs the processes under test at the priority a
+production host gives them where this host allows it (tests/workcell/e2e_harness.py).
 """
 from __future__ import annotations
 
 import base64
+import bisect
 import json
 import subprocess
 import sys
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -77,16 +83,18 @@ def certs(tmp_path_factory):
     return {"server_cert": sc, "server_key": sk, "cert": c, "key": k, "dir": d}
 
 
-def _simulated(name: str) -> list[tuple[int, str]]:
+def _simulated(name: str) -> list[tuple[int, str, set]]:
+    """The in-process simulator's decisions: (ms, state, {(reason, subject)})."""
     from workcell import pipeline, scenario
     result = pipeline.run(scenario.load(name))
-    return [(t, d.state.name) for t, d in result.decisions]
+    return [(t, d.state.name, {(r.reason, r.subject) for r in d.reasons}) for t, d in result.decisions]
 
 
 # The scenarios press reset at 500 ms, and the simulator's depth frame at 1500 ms is exactly t_c + hold: a reset
 # reaching serve a few ms late moves t_c past it and SAFE one frame (100 ms) later. The live press is sent one
 # decide cycle early so that the same frame qualifies (the restart rule itself is unchanged).
 RESET_LEAD_MS = 40
+CYCLE_MS = 50.0                  # the scenarios' decide period, and the comparison's "within one cycle"
 
 
 def _wait_until(t_ns: int) -> None:
@@ -94,13 +102,9 @@ def _wait_until(t_ns: int) -> None:
         time.sleep(min(0.005, max(0.0, (t_ns - time.monotonic_ns()) / 1e9)))
 
 
-def _live_states(lc: LiveCell, t0: int) -> list[tuple[float, str]]:
-    return [((now - t0) / MS, d["state"]) for now, d, _ in lc.decisions()]
-
-
 def _state_at(series, t) -> str | None:
     state = None
-    for u, s in series:
+    for u, s, *_ in series:
         if u > t:
             break
         state = s
@@ -111,90 +115,137 @@ def _reasons(lc: LiveCell) -> set[str]:
     return {r["reason"] for _, d, _ in lc.decisions() for r in d["reasons"]}
 
 
-def _without_blips(live: list[tuple[float, str]], cycle_ms: float) -> list[tuple[float, str]]:
-    """The live decisions without the states that lasted less than one cycle (e.g. a WARN while the RTLS reading,
-    which travels over OPC UA, is a serve cycle behind the camera's claim): such a state is within one cycle."""
-    changes = state_changes(live)
-    short = set()
-    for (t, s), (t_next, _) in zip(changes, changes[1:]):
-        if t_next - t < cycle_ms:
-            short.add(t)
-    keep, current_short = [], False
-    starts = {t for t, _ in changes}
-    for t, s in live:
-        if t in starts:
-            current_short = t in short
-        if not current_short:
-            keep.append((t, s))
-    return keep
+@dataclass
+class LiveDecision:
+    t: float                        # ms after scenario time 0, serve's own clock (the decision record's ``now``)
+    state: str
+    reasons: set                    # {(reason, subject)}
+    lateness: float                 # ms: how much later than in the simulator its newest depth frame reached serve
 
 
-def _compare(sim: list[tuple[int, str]], live: list[tuple[float, str]], cycle_ms: float, until_ms: float,
-             strict: bool) -> list[str]:
-    """Problems comparing the live timeline with the simulator's on [0, until_ms). Strict: at every simulator
-    decision the live state equals it at some time within one cycle, and the other way round (a live state shorter
-    than one cycle is within one cycle). Not strict: the live state is never less severe than the simulator's within
-    one cycle."""
-    problems = []
-    sim = [(t, s) for t, s in sim if t < until_ms]
-    live = [(t, s) for t, s in live if 0 <= t < until_ms]
-    if strict:
-        live = _without_blips(live, cycle_ms)
-    for t, s in sim:
-        window = [x for u, x in live if t - cycle_ms <= u <= t + cycle_ms] + [_state_at(live, t - cycle_ms)]
-        window = [x for x in window if x is not None]
-        if strict and s not in window:
-            problems.append(f"at {t} ms the simulator says {s}, live within one cycle: {sorted(set(window))}")
-        if not strict and window and max(SEVERITY[x] for x in window) < SEVERITY[s]:
-            problems.append(f"at {t} ms the simulator says {s}, live is laxer: {sorted(set(window))}")
-    if strict:
-        for u, x in live:
-            near = [s for t, s in sim if u - cycle_ms <= t <= u + cycle_ms]
-            if near and x not in near:
-                problems.append(f"at {u:.0f} ms live says {x}, the simulator within one cycle: {sorted(set(near))}")
-    return problems[:10]
-
-
-def _degradation(lc: LiveCell, t0: int, until_ms: float) -> list[str]:
-    """What machine load did to the compared window [t0, t0 + until_ms), from the log: late decide cycles (W1) and
-    claims stale on arrival."""
+def _live_timeline(lc: LiveCell, t0: int, rec: Path, camera: str = "cam1") -> list[LiveDecision]:
+    """Every live decision on the times the audit log records, with the lateness of the depth frame it was based
+    on: the frame's arrival at serve (the datagram record's ``now``) against the simulator's arrival of the same
+    frame (its recording time + the scenario's latency_ms). A loaded host reads, analyses and delivers frames
+    late; the kernel then judges the same scene later, and "within one cycle" is measured from that frame."""
+    index = json.loads((rec / "recording.json").read_text())
+    frame_ms = sorted(f["t_ms"] for f in index["frames"] if f["stream"] == camera)
+    latency = float(next((d.get("latency_ms", 20) for d in _scenario_depth(index)), 20))
+    newest_lateness = 0.0
     out = []
-    end = t0 + int(until_ms * MS)
-    inside = [r for r in lc.records() if t0 <= r.get("now", -1) < end]
-    if any(x["reason"] == "CYCLE_GAP" for r in inside if r.get("type") == "decision"
-           for x in (json.loads(r["decision"]) if isinstance(r["decision"], str) else r["decision"])["reasons"]):
-        out.append("serve decided late (CYCLE_GAP)")
-    dropped = sum(sum(r.get("counts", {}).values()) for r in inside if r.get("type") == "drops")
-    if dropped:
-        out.append(f"serve shed {dropped} datagrams it could not read in time (queue_expired, socket overflow)")
-    delayed = sum(1 for r in inside if r.get("type") == "datagram" and r["verdict"].get("reason") == "DELAYED")
-    if delayed:
-        out.append(f"{delayed} claims arrived older than the TTL (DELAYED)")
+    for r in lc.records():
+        if r.get("type") == "datagram" and r.get("kind") == "claim" and r["verdict"].get("accepted"):
+            claim = json.loads(base64.b64decode(r["raw"]))
+            if claim.get("source") == camera:
+                read_ms = (int(claim["t_ns"]) - t0) / MS
+                k = bisect.bisect_right(frame_ms, read_ms + 0.5) - 1      # the frame this read was paced to
+                if k >= 0:
+                    newest_lateness = max(0.0, (r["now"] - t0) / MS - (frame_ms[k] + latency))
+        elif r.get("type") == "decision":
+            d = json.loads(r["decision"]) if isinstance(r["decision"], str) else r["decision"]
+            out.append(LiveDecision((r["now"] - t0) / MS, d["state"],
+                                    {(x["reason"], x.get("subject", "")) for x in d["reasons"]}, newest_lateness))
     return out
 
 
-def _check_timeline(name: str, lc: LiveCell, t0: int, until_ms: float) -> list[str]:
-    """Equal within one cycle (strict), and never laxer than the simulator. A run the machine's load degraded (late
-    cycles, stale claims: the simulator models neither) may differ in the strict sense only, and says so."""
+def _scenario_depth(index: dict) -> list[dict]:
+    from workcell import scenario
+    try:
+        return scenario.load(index["scenario"]).depth
+    except Exception:
+        return []
+
+
+def _load_windows(live: list[LiveDecision], sim, lc: LiveCell, t0: int, until_ms: float) -> list[tuple[float, float]]:
+    """Intervals in which the live arbiter judged with a claim missing that the simulator had: at a decision, some
+    source's newest accepted claim was older than its TTL (the host delivered it late or shed it; checked on the
+    audit log itself, independently of the kernel's reasons: the simulator delivers every claim on time), or serve
+    decided late (W1 CYCLE_GAP). A stale required source stops the cell (SOURCE_STALE), a stale RTLS source lets
+    the trolley's exception lapse (OVERLAP in the danger zone): both stricter than the simulator. Each window runs
+    until the cause is gone plus the hold, the next depth frame and one cycle (the restart rule after a STOP)."""
+    newest: dict[str, int] = {}
+    windows: list[list[float]] = []
+    hold = lc.cfg.timing.hold_ns / MS
+    decisions = iter(live)
+    for r in lc.records():
+        if r.get("type") == "datagram" and r.get("kind") == "claim" and r["verdict"].get("accepted"):
+            claim = json.loads(base64.b64decode(r["raw"]))
+            newest[claim.get("source")] = int(claim["t_ns"])
+        elif r.get("type") == "decision":
+            d = next(decisions)
+            if not 0 <= d.t < until_ms:
+                continue
+            stale = [s for s, t in newest.items() if r["now"] - t >= lc.cfg.source(s).ttl_ns]
+            late = any(reason == "CYCLE_GAP" for reason, _ in d.reasons)
+            if not (stale or late):
+                continue
+            end = d.t + hold + 3 * CYCLE_MS          # the hold, the next depth frame (100 ms) and one cycle
+            if windows and d.t <= windows[-1][1]:
+                windows[-1][1] = max(windows[-1][1], end)
+            else:
+                windows.append([d.t, end])
+    return [(a, b) for a, b in windows]
+
+
+def _inside(windows, t: float) -> bool:
+    return any(a <= t <= b for a, b in windows)
+
+
+def _compare(sim, live: list[LiveDecision], until_ms: float, windows) -> tuple[list[str], list[str]]:
+    """(safety problems, strict problems) on [0, until_ms).
+
+    Safety: at every simulator decision the live arbiter is never laxer than the simulator within one cycle.
+    Strict: at every simulator decision the live state equals it at some live decision within one cycle of the
+    time the same depth frame reached serve, and every live state is the simulator's within one cycle; a state
+    lasting less than one cycle is within one cycle. Only inside a load window (``_load_windows``) may the live
+    state be stricter than the simulator's."""
+    safety, strict = [], []
+    sim = [x for x in sim if x[0] < until_ms]
+    live = [d for d in live if 0 <= d.t < until_ms]
+    for t, s, _ in sim:
+        # the live decisions that saw the frame the simulator saw at t, within one cycle
+        window = [d for d in live if t - CYCLE_MS <= d.t <= t + CYCLE_MS + d.lateness]
+        states = {d.state for d in window} | ({x} if (x := _state_at([(d.t, d.state) for d in live],
+                                                                      t - CYCLE_MS)) else set())
+        if states and max(SEVERITY[x] for x in states) < SEVERITY[s]:
+            safety.append(f"at {t} ms the simulator says {s}, live is laxer: {sorted(states)}")
+        if s not in states and not (_inside(windows, t) and max(SEVERITY[x] for x in states) > SEVERITY[s]):
+            strict.append(f"at {t} ms the simulator says {s}, live within one cycle of the same frame: "
+                          f"{sorted(states)}")
+    changes = state_changes([(d.t, d.state) for d in live])
+    lasting = {t for (t, _), (t_next, _) in zip(changes, changes[1:] + [(until_ms, None)]) if t_next - t >= CYCLE_MS}
+    current = None
+    for d in live:
+        if any(t == d.t for t, _ in changes):
+            current = d.t
+        if current not in lasting:
+            continue                                   # a state shorter than one cycle is within one cycle
+        near = {s for t, s, _ in sim if d.t - CYCLE_MS - d.lateness <= t <= d.t + CYCLE_MS}
+        if near and d.state not in near and not (_inside(windows, d.t)
+                                                 and SEVERITY[d.state] > max(SEVERITY[s] for s in near)):
+            strict.append(f"at {d.t:.0f} ms live says {d.state}, the simulator within one cycle: {sorted(near)}")
+    return safety[:10], strict[:10]
+
+
+def _check_timeline(name: str, lc: LiveCell, t0: int, until_ms: float, rec: Path) -> list[tuple[float, float]]:
+    """The live timeline equals the simulator's within one cycle, measured from when each depth frame reached serve
+    (never skipped): the only differences allowed are stricter states inside load windows, checked on the log, and
+    these may cover at most a third of the timeline. Returns the load windows (ms)."""
     sim = _simulated(name)
-    live = _live_states(lc, t0)
-    degraded = _degradation(lc, t0, until_ms)
-    problems = _compare(sim, live, 50.0, until_ms, strict=False)
-    assert not problems, (problems, state_changes(live)[:20], state_changes(sim))
-    strict = _compare(sim, live, 50.0, until_ms, strict=True)
-    assert not strict or degraded, (strict, state_changes(live)[:20], state_changes(sim))
-    if strict:
-        warnings.warn(f"{name}: machine load ({'; '.join(degraded)}): the timeline differs from the simulator's "
-                      f"beyond one cycle ({strict[0]}) and was compared in the safe direction only; live "
-                      f"{state_changes(live)[:12]}, simulator {state_changes(sim)}")
-    return degraded
-
-
-def _skip_if_too_degraded(lc: LiveCell, degraded: list[str], needed: str) -> None:
-    """After the safety assertions: a run so degraded that ``needed`` never happened cannot judge the rest."""
-    if degraded and needed not in {d["state"] for _, d, _ in lc.decisions()}:
-        pytest.skip(f"machine too loaded to judge the rest ({'; '.join(degraded)}): the cell never reached "
-                    f"{needed}; the safety checks above passed")
+    live = _live_timeline(lc, t0, rec)
+    windows = _load_windows(live, sim, lc, t0, until_ms)
+    safety, strict = _compare(sim, live, until_ms, windows)
+    summary = (state_changes([(d.t, d.state) for d in live])[:20], state_changes([(t, s) for t, s, _ in sim]),
+               windows)
+    assert not safety, (safety, summary)
+    assert not strict, (strict, summary)
+    covered = sum(min(b, until_ms) - a for a, b in windows)
+    assert covered <= until_ms / 3, (f"the host's load stopped the cell for {covered:.0f} of {until_ms:.0f} ms "
+                                     "(late claims): not a comparison any more", summary)
+    if windows:
+        warnings.warn(f"{name}: the host's load stopped the cell in {windows} ms (stale claims / late decides, "
+                      f"checked on the log); equal to the simulator elsewhere")
+    return windows
 
 
 def _energy_only_with_fresh_valid_claims(lc: LiveCell, source: str = "cam1", allow_none: bool = False) -> None:
@@ -222,22 +273,20 @@ def test_scenario_2a_live_equals_the_simulator_and_sigterm_leaves_energy_off(rec
         lc.depth_and_hog(with_hog=True)
         lc.adapter("gate", "gate", "gate1", "--start-at", "stdin")
         t0 = lc.go(["hog", "depth", "gate"])
-        _wait_until(t0 + (500 - RESET_LEAD_MS) * MS)        # the scenario's reset at 500 ms
-        lc.press_reset()
+        lc.press_reset(at_ns=t0 + (500 - RESET_LEAD_MS) * MS)      # the scenario's reset at 500 ms
         _wait_until(t0 + 12_000 * MS)
         lc.kill("serve", sig=15)                              # SIGTERM
         time.sleep(0.4)
     finally:
         errs = lc.stop_all()
-    degraded = _check_timeline("s001_2a_person_in_out", lc, t0, 11_900)
-    _energy_only_with_fresh_valid_claims(lc, allow_none=bool(degraded))
+    _check_timeline("s001_2a_person_in_out", lc, t0, 11_900, recordings["2a"])
+    _energy_only_with_fresh_valid_claims(lc)
     # SIGTERM: the last published output has energy off, and the watchdog dropped at once
     last = lc.records()[-1]
     assert last["type"] == "shutdown" and last["output"]["energy"] is False, last
     beats = [line.split() for line in lc.arrivals.read_text().splitlines()]
     assert beats[-1][3] == "shutdown" and beats[-1][4] == "0", beats[-3:]
     assert not any(t["energy"] for t in lc.transitions() if t["t_ns"] > int(beats[-1][0])), lc.transitions()
-    _skip_if_too_degraded(lc, degraded, "SAFE")
     assert "OVERLAP" in _reasons(lc)
 
 
@@ -252,16 +301,14 @@ def test_scenario_1a_live_equals_the_simulator_until_sim_rtls_stops_then_the_exc
         lc.depth_and_hog(with_hog=False)
         lc.adapter("gate", "gate", "gate1", "--start-at", "stdin")
         t0 = lc.go(["depth", "gate"], also=["sim-rtls"])
-        _wait_until(t0 + (500 - RESET_LEAD_MS) * MS)
-        lc.press_reset()
+        lc.press_reset(at_ns=t0 + (500 - RESET_LEAD_MS) * MS)
         _wait_until(t0 + stop_ms * MS)
         stopped = lc.kill("sim-rtls", sig=9)
         _wait_until(stopped + 1_500 * MS)
     finally:
         errs = lc.stop_all()
-    degraded = _check_timeline("s001_1a_trolley_exception", lc, t0, stop_ms)
-    _energy_only_with_fresh_valid_claims(lc, allow_none=bool(degraded))
-    _skip_if_too_degraded(lc, degraded, "SAFE")
+    _check_timeline("s001_1a_trolley_exception", lc, t0, stop_ms, recordings["1a"])
+    _energy_only_with_fresh_valid_claims(lc)
     decisions = lc.decisions()
     granted = [n for n, d, _ in decisions if n < stopped and d["state"] == "SAFE"
                and any(r["reason"] == "EXCEPTION_GRANTED" for r in d["reasons"])]

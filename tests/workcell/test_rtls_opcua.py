@@ -130,7 +130,7 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     assert "stall" in err or "late_message" in err or "sequence_gap" in err, err
     assert err.count("resync read") >= 2, err
     after = [c for a, c in claims if a > resumed_at]
-    assert after and all(c["t_ns"] >= frozen_at for c in after)
+    assert after and all(int(c["t_ns"]) >= frozen_at for c in after)
     # a parked tag stays in every claim (keep-alives confirm it) and the mover's changes never erase it
     assert all(_by_tag(c)["PARKED"] == [4.0 + TX, 1.0] for _, c in claims)
     # fresh at a fixed rate: claims keep coming while PARKED never changes; the kernel accepts them all
@@ -211,7 +211,7 @@ def test_sim_rtls_serves_the_scenarios_readings_and_the_bridge_converts_them_to_
     assert positions and all(p in expected for p in positions), err
     assert all(t["dispersion"] == transform["dispersion_m"] for _, c in got for t in c["body"]["tags"])
     # the server is gone: within the stall bound (3 x 20 ms + 60 ms) the bridge sends nothing more
-    assert all(c["t_ns"] < stopped_at for _, c in after)
+    assert all(int(c["t_ns"]) < stopped_at for _, c in after)
     assert all(a < stopped_at + 400_000_000 for a, _ in after)
 
 
