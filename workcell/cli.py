@@ -237,7 +237,26 @@ def cmd_check_config(ns) -> int:
               "any human evidence exists)")
     for g in info["withdrawn_guarantees"]:
         print(f"withdrawn guarantee: {g}")
+    _print_serve_section(text, info["withdrawn_guarantees"])
     return 0
+
+
+def _print_serve_section(text: str, shown: list[str]) -> None:
+    """A live cell's [serve] parts that check-config can show: the RTLS bridges' OPC UA settings and serve's own
+    withdrawn guarantees (those the kernel's list does not already hold)."""
+    import tomllib
+    if "serve" not in tomllib.loads(text):
+        return
+    from workcell.serve.config import load_cell, withdrawn_guarantees
+    cfg, scfg = load_cell(text)
+    for r in scfg.rtls:
+        where = (f"folder {r.folder!r} in {r.namespace}" if r.folder else f"{len(r.nodes)} configured tag nodes")
+        print(f"rtls bridge {r.source}: {r.endpoint or '(endpoint on the command line)'}, {where}, security "
+              f"{r.security}, latency {r.latency_ms if r.latency_ms is not None else '(command line)'} ms, "
+              f"publishing {r.publishing_ms:g} ms x {r.keepalive_count} keep-alive, {r.rate_hz:g} claims/s")
+    for g in withdrawn_guarantees(cfg, scfg):
+        if g not in shown:
+            print(f"withdrawn guarantee: {g}")
 
 
 # --- live cell: adapters as processes, recordings, the simulated RTLS and its OPC UA bridge ------------------------

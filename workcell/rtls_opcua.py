@@ -234,6 +234,14 @@ def _xy(value) -> tuple[float, float] | None:
     return (float(value[0]), float(value[1]))
 
 
+async def _resolve_node_id(client, text: str) -> str:
+    """'nsu=URI;s=...' -> 'ns=<the server's index of URI>;s=...' (indices are the server's, URIs are stable)."""
+    if text.startswith("nsu="):
+        uri, _, rest = text[4:].partition(";")
+        return f"ns={await client.get_namespace_index(uri)};{rest}"
+    return text
+
+
 def _utc_ns(dt) -> int | None:
     try:
         return int(dt.timestamp() * 1e9) if dt is not None else None
@@ -244,7 +252,8 @@ def _utc_ns(dt) -> int | None:
 class Bridge:
     def __init__(self, cfg, source_id: str, endpoint: str, send, settings: BridgeSettings, *,
                  cert: Path | None = None, key: Path | None = None, server_cert: Path | None = None,
-                 epoch: int | None = None, log=None):
+                 epoch: int | None = None, log=None, namespace: str = NAMESPACE, folder: str | None = FOLDER,
+                 node_ids: tuple[tuple[str, str], ...] = ()):
         from perception_adapters.rtls import RtlsToCell
         from workcell.adapters_live.transport import ClaimStamper, UdpSender, new_epoch
         src = cfg.source(source_id)
@@ -252,9 +261,11 @@ class Bridge:
             raise ValueError(f"--source {source_id!r} must be an rtls (tags) source of the cell")
         settings.check(src.ttl_ns)
         if not settings.insecure and not (cert and key and server_cert):
-            raise ValueError("SignAndEncrypt needs --cert, --key and --server-cert (or --insecure, a withdrawn "
-                             "guarantee)")
+            raise ValueError("SignAndEncrypt needs the bridge's certificate and key and the server's certificate "
+                             "(serve.rtls.<source> certificate, private_key, server_certificate; or --cert, --key "
+                             "and --server-cert, or --cert-dir; or --insecure, a withdrawn guarantee)")
         self.cfg, self.endpoint, self.settings = cfg, endpoint, settings
+        self.namespace, self.folder, self.node_ids = namespace, folder, tuple(node_ids)
         self.cert, self.key, self.server_cert = cert, key, server_cert
         self.to_cell = RtlsToCell(settings.yaw_rad, settings.tx, settings.ty)
         self.sender = UdpSender(send)
@@ -284,12 +295,15 @@ class Bridge:
     async def _subscribe(self, client) -> None:
         from asyncua import ua
         from asyncua.common.subscription import Subscription
-        idx = await client.get_namespace_index(NAMESPACE)
-        folder = client.get_node(ua.NodeId(FOLDER, idx))
-        children = await folder.get_children()
-        self.nodes = {(await n.read_browse_name()).Name: n for n in children}
+        if self.node_ids:                    # configured node ids, one per tag
+            self.nodes = {tag: client.get_node(await _resolve_node_id(client, text)) for tag, text in self.node_ids}
+        else:                                # every variable of the configured folder is a tag
+            idx = await client.get_namespace_index(self.namespace)
+            folder = client.get_node(ua.NodeId(self.folder, idx))
+            children = await folder.get_children()
+            self.nodes = {(await n.read_browse_name()).Name: n for n in children}
         if not self.nodes:
-            raise ValueError(f"{self.endpoint}: the tags folder has no tag variables")
+            raise ValueError(f"{self.endpoint}: the folder {self.folder!r} has no tag variables")
         bridge = self
 
         class Watched(Subscription):
@@ -387,8 +401,9 @@ class Bridge:
                 continue
             try:
                 await self._subscribe(client)
-                self.log(f"subscribed to {len(self.nodes)} tags at {self.state.interval_ns / 1e6:g} ms x "
-                         f"{self.state.keepalive_count} keep-alive; sending to {self.sender.address}")
+                self.log(f"subscribed to {len(self.nodes)} tags on {self.endpoint} at "
+                         f"{self.state.interval_ns / 1e6:g} ms x {self.state.keepalive_count} keep-alive; sending to "
+                         f"{self.sender.address}")
                 await self._session_loop(client, period, end)
             except ValueError:
                 raise
@@ -427,25 +442,30 @@ def add_parsers(sub) -> None:
     s.add_argument("--start-at", help="monotonic ns at which scenario time 0 begins, or 'stdin' (read it once "
                                       "the server is up)")
     s.set_defaults(fn=cmd_sim_rtls)
-    b = sub.add_parser("rtls-bridge", help="RTLS OPC UA ingress: subscribe to tag nodes, send tags claims over UDP")
+    b = sub.add_parser("rtls-bridge", help="RTLS OPC UA ingress: subscribe to tag nodes, send tags claims over UDP",
+                       description="Settings come from the cell's [serve.rtls.<source>] table (docs/SERVE.md); "
+                                   "each flag given here overrides that key.")
     b.add_argument("--cell", required=True)
     b.add_argument("--source", required=True)
-    b.add_argument("--endpoint", required=True)
     b.add_argument("--send", required=True, help="udp://HOST:PORT of serve's claim ingress")
-    b.add_argument("--latency-ms", type=int, required=True,
+    b.add_argument("--endpoint", help="opc.tcp://HOST:PORT (cell: endpoint)")
+    b.add_argument("--latency-ms", type=int,
                    help="the source's worst-case latency: sampling + publishing + transport (readings are stamped "
-                        "at arrival minus this)")
-    b.add_argument("--cert", help="the bridge's certificate (DER)")
-    b.add_argument("--key", help="the bridge's private key (PEM)")
-    b.add_argument("--server-cert", help="the server's certificate (DER), pinned")
+                        "at arrival minus this; cell: latency_ms)")
+    b.add_argument("--namespace", help="namespace URI of the tag folder (cell: namespace)")
+    b.add_argument("--folder", help="string id of the folder whose variables are the tags (cell: folder)")
+    b.add_argument("--cert", help="the bridge's certificate (DER; cell: certificate)")
+    b.add_argument("--key", help="the bridge's private key (PEM; cell: private_key)")
+    b.add_argument("--server-cert", help="the server's certificate (DER), pinned (cell: server_certificate)")
     b.add_argument("--cert-dir", help="instead of --cert/--key/--server-cert: DIR/bridge.der and bridge.pem (made if "
                                       "absent) and the server's DIR/server.der (as sim-rtls --cert-dir writes it)")
-    b.add_argument("--insecure", action="store_true", help="no security (a withdrawn guarantee, printed)")
-    b.add_argument("--publishing-ms", type=float, default=20.0)
-    b.add_argument("--keepalive-count", type=int, default=3)
-    b.add_argument("--rate-hz", type=float, default=20.0)
-    b.add_argument("--dispersion-m", type=float, default=0.20, help="seed 001 Table 3 dispersion of the setting")
-    b.add_argument("--to-cell", default="0,0,0", help="RTLS -> cell transform: yaw_deg,tx,ty (default 0,0,0)")
+    b.add_argument("--insecure", action="store_true",
+                   help="no security (a withdrawn guarantee, printed; cell: security = 'none')")
+    b.add_argument("--publishing-ms", type=float, help="cell: publishing_ms (default 20)")
+    b.add_argument("--keepalive-count", type=int, help="cell: keepalive_count (default 3)")
+    b.add_argument("--rate-hz", type=float, help="claims per second (cell: rate_hz, default 20)")
+    b.add_argument("--dispersion-m", type=float, help="seed 001 Table 3 dispersion (cell: dispersion_m, default 0.2)")
+    b.add_argument("--to-cell", help="RTLS -> cell transform: yaw_deg,tx,ty (cell: to_cell, default 0,0,0)")
     b.add_argument("--scenario", help="take --to-cell and --dispersion-m from a bundled scenario's [rtls]")
     b.add_argument("--duration-s", type=float, default=1e9)
     b.set_defaults(fn=cmd_rtls_bridge)
@@ -496,37 +516,88 @@ def cmd_sim_rtls(ns) -> int:
     return 0
 
 
+def bridge_settings(cell_path: str, source: str, ns):
+    """The bridge's settings: the cell's [serve.rtls.<source>] table (file names relative to the cell file), each
+    key the command line gives replaced by it, checked by serve's own parser (the rules check-config applies).
+    Returns (RtlsIngress, kernel CellConfig); raises ValueError naming the key."""
+    import tomllib
+    from kernel import ConfigError
+    from workcell.adapters_live.main import _load_cell
+    from workcell.serve.config import parse_rtls_ingress
+    cfg = _load_cell(cell_path)
+    src = cfg.source(source)
+    if src is None or src.kind != "tags":
+        raise ValueError(f"--source {source!r} must be an rtls (tags) source of the cell")
+    data = tomllib.loads(Path(cell_path).read_text())
+    serve = data.get("serve", {}) if isinstance(data, dict) else {}
+    table = serve.get("rtls", {}).get(source, {}) if isinstance(serve, dict) and isinstance(
+        serve.get("rtls", {}), dict) else {}
+    table = dict(table) if isinstance(table, dict) else {}
+    base = Path(cell_path).resolve().parent
+    for k in ("certificate", "private_key", "server_certificate"):
+        if isinstance(table.get(k), str):
+            table[k] = str(base / table[k])
+    overrides = {"endpoint": ns.endpoint, "latency_ms": ns.latency_ms, "namespace": ns.namespace,
+                 "folder": ns.folder, "certificate": ns.cert, "private_key": ns.key,
+                 "server_certificate": ns.server_cert, "publishing_ms": ns.publishing_ms,
+                 "keepalive_count": ns.keepalive_count, "rate_hz": ns.rate_hz, "dispersion_m": ns.dispersion_m}
+    for k, v in overrides.items():
+        if v is not None:
+            table[k] = v
+    if ns.folder is not None:
+        table.pop("nodes", None)
+    if ns.insecure:
+        table["security"], table["insecure_reason"] = "none", "--insecure on the command line"
+    if ns.to_cell is not None:
+        try:
+            table["to_cell"] = [float(v) for v in ns.to_cell.split(",")]
+        except ValueError:
+            raise ValueError(f"--to-cell {ns.to_cell!r} must be yaw_deg,tx,ty") from None
+    if ns.scenario:
+        from workcell import scenario as scenario_mod
+        from workcell.record import tag_readings
+        _, transform = tag_readings(scenario_mod.load(ns.scenario))
+        table["to_cell"] = [math.degrees(transform["yaw_rad"]), transform["tx"], transform["ty"]]
+        table["dispersion_m"] = transform["dispersion_m"]
+    path = f"serve.rtls.{source}"
+    try:
+        ingress = parse_rtls_ingress(table, source, path, src.ttl_ns)
+    except ConfigError as exc:
+        raise ValueError(f"{exc.key}: {exc.rule}") from None
+    if ingress.endpoint is None:
+        raise ValueError(f"{path}.endpoint: no OPC UA endpoint (give it in the cell or as --endpoint)")
+    if ingress.latency_ms is None:
+        raise ValueError(f"{path}.latency_ms: the source's worst-case latency must be declared (in the cell or as "
+                         f"--latency-ms; 0 never means 'no latency')")
+    return ingress, cfg
+
+
 def cmd_rtls_bridge(ns) -> int:
     import signal
-    from workcell.adapters_live.main import _load_cell
     from workcell.adapters_live.transport import TransportError, parse_udp
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
-        cfg = _load_cell(ns.cell)
-        yaw_deg, tx, ty = (float(v) for v in ns.to_cell.split(","))
-        dispersion = ns.dispersion_m
-        if ns.scenario:
-            from workcell.record import tag_readings
-            from workcell import scenario as scenario_mod
-            _, transform = tag_readings(scenario_mod.load(ns.scenario))
-            yaw_deg, tx, ty = math.degrees(transform["yaw_rad"]), transform["tx"], transform["ty"]
-            dispersion = transform["dispersion_m"]
-        if ns.cert_dir and not ns.insecure:
+        ingress, cfg = bridge_settings(ns.cell, ns.source, ns)
+        insecure = ingress.security == "none"
+        cert, key, server_cert = ingress.certificate, ingress.private_key, ingress.server_certificate
+        if ns.cert_dir and not insecure:
             d = Path(ns.cert_dir)
             if not (d / "server.der").exists():
                 raise ValueError(f"{d / 'server.der'}: the server's certificate is needed (sim-rtls --cert-dir "
                                  f"writes it; for a real server, copy its certificate there)")
-            ns.cert, ns.key = (str(p) for p in asyncio.run(ensure_certificate(d, "bridge", CLIENT_URI, False)))
-            ns.server_cert = str(d / "server.der")
-        settings = BridgeSettings(ns.latency_ms * 1_000_000, ns.publishing_ms, ns.keepalive_count, ns.rate_hz,
-                                  dispersion, math.radians(yaw_deg), tx, ty, ns.insecure)
+            cert, key = (str(p) for p in asyncio.run(ensure_certificate(d, "bridge", CLIENT_URI, False)))
+            server_cert = str(d / "server.der")
+        yaw_deg, tx, ty = ingress.to_cell
+        settings = BridgeSettings(ingress.latency_ms * 1_000_000, ingress.publishing_ms, ingress.keepalive_count,
+                                  ingress.rate_hz, ingress.dispersion_m, math.radians(yaw_deg), tx, ty, insecure)
         log = lambda text: sys.stderr.write(f"safeconfirm rtls-bridge: {text}\n")   # noqa: E731
-        bridge = Bridge(cfg, ns.source, ns.endpoint, parse_udp(ns.send), settings,
-                        cert=Path(ns.cert) if ns.cert else None, key=Path(ns.key) if ns.key else None,
-                        server_cert=Path(ns.server_cert) if ns.server_cert else None, log=log)
+        bridge = Bridge(cfg, ns.source, ingress.endpoint, parse_udp(ns.send), settings,
+                        cert=Path(cert) if cert else None, key=Path(key) if key else None,
+                        server_cert=Path(server_cert) if server_cert else None, log=log,
+                        namespace=ingress.namespace, folder=ingress.folder, node_ids=ingress.nodes)
     except (ValueError, TransportError) as exc:
         return _err("rtls-bridge", str(exc))
-    if ns.insecure:
+    if insecure:
         log(f"warning: withdrawn guarantee: {WITHDRAWN_INSECURE}")
     try:
         asyncio.run(bridge.run(ns.duration_s))

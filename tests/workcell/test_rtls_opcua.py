@@ -141,24 +141,40 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     assert ages[len(ages) // 2] < cfg.source("rtls1").ttl_ns
 
 
-def test_parked_tags_stay_fresh_with_keepalives_only(certs):
+def test_parked_tags_stay_fresh_with_keepalives_only(certs, tmp_path):
     """After the mover stops, nothing changes on the server: claims still come at the fixed rate (confirmed by
-    keep-alives), each younger than the TTL on arrival."""
+    keep-alives), each younger than the TTL on arrival. The bridge takes its settings from the cell file
+    ([serve.rtls.rtls1]: endpoint, the two tag nodes by namespace URI, certificates, latency, a 10 Hz rate); the
+    command line overrides only the rate (20 Hz) and the transform."""
     server = TrajectoryServer(certs, free_tcp_port(), move_s=0.5)
+    cell = tmp_path / "cell.toml"
+    cell.write_text(CELL.read_text() + f"""
+[serve.rtls.rtls1]
+endpoint = "{server.endpoint}"
+nodes = {{ MOVER = "nsu={rtls_opcua.NAMESPACE};s=tag/MOVER", PARKED = "nsu={rtls_opcua.NAMESPACE};s=tag/PARKED" }}
+security = "sign_encrypt"
+certificate = "{certs['cert']}"
+private_key = "{certs['key']}"
+server_certificate = "{certs['server_cert']}"
+latency_ms = 60
+rate_hz = 10
+""")
     sink = UdpSink()
-    p = start(bridge_cmd(server.endpoint, sink.url, certs, "--rate-hz", "20", "--to-cell", TO_CELL))
+    p = start([sys.executable, "-m", "workcell", "rtls-bridge", "--cell", str(cell), "--source", "rtls1", "--send",
+               sink.url, "--rate-hz", "20", "--to-cell", TO_CELL])
     try:
-        sink.collect(lambda g: len(g) >= 1, timeout_s=90)      # connected; the mover parked at 0.5 s
+        sink.collect(lambda g: len(g) >= 1, timeout_s=90, sender=p)      # connected; the mover parked at 0.5 s
         start_ns = time.monotonic_ns()
         got = claims_of(sink.collect(lambda g: False, timeout_s=2.0))
     finally:
         _, err = stop(p)
         server.close()
     recent = [(a, c) for a, c in got if a > start_ns]
-    assert len(recent) >= 25, err                     # ~20 Hz for 2 s, nothing changing on the server
+    assert len(recent) >= 25, err                     # ~20 Hz (the override, not the cell's 10 Hz) for 2 s
     ttl = CellConfig.from_toml(CELL.read_text()).source("rtls1").ttl_ns
     assert all(a - int(c["t_ns"]) < ttl for a, c in recent)
     assert all(_by_tag(c) == {"PARKED": [4.0 + TX, 1.0]} for _, c in recent)   # the mover parked off the floor
+    assert "subscribed to 2 tags" in err and server.endpoint in err
 
 
 def test_a_secure_bridge_gets_nothing_from_an_insecure_server_and_insecure_is_shown(certs, tmp_path):

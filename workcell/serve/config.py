@@ -83,6 +83,30 @@ class OpcUa:
 
 
 @dataclass(frozen=True)
+class RtlsIngress:
+    """``[serve.rtls.<source>]``: how ``safeconfirm rtls-bridge`` reaches the RTLS's OPC UA server for one ``rtls``
+    source (DESIGN §8). File names are relative to the cell file's folder. Every value can be overridden by the
+    bridge's command line; the bound checks below apply to the values finally used."""
+
+    source: str
+    endpoint: str | None = None
+    namespace: str = "urn:safeconfirm:rtls"
+    folder: str | None = "tags"          # browse this folder's variables, one per tag ...
+    nodes: tuple[tuple[str, str], ...] = ()   # ... or these node ids, tag -> "ns=N;s=..." / "nsu=URI;s=..."
+    security: str = "sign_encrypt"       # or "none": a withdrawn guarantee, with insecure_reason
+    insecure_reason: str = ""
+    certificate: str | None = None       # the bridge's certificate (DER)
+    private_key: str | None = None       # the bridge's private key (PEM)
+    server_certificate: str | None = None   # the server's certificate (DER), pinned
+    latency_ms: int | None = None        # worst-case latency: sampling + publishing + transport (required somewhere)
+    publishing_ms: float = 20.0
+    keepalive_count: int = 3
+    rate_hz: float = 20.0
+    dispersion_m: float = 0.20
+    to_cell: tuple[float, float, float] = (0.0, 0.0, 0.0)    # yaw_deg, tx, ty: RTLS frame -> cell frame
+
+
+@dataclass(frozen=True)
 class ServeConfig:
     listen: Address
     max_datagram_bytes: int
@@ -94,6 +118,7 @@ class ServeConfig:
     log: LogPolicy
     opcua: OpcUa | None
     realtime_priority: int | None = None   # SCHED_FIFO priority for the arbiter's process; None: normal scheduling
+    rtls: tuple[RtlsIngress, ...] = ()     # [serve.rtls.<source>]: the RTLS bridges' OPC UA settings
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -179,7 +204,7 @@ def _key(data: Mapping, path: str) -> bytes:
 
 def parse_serve(data: Any, cfg: CellConfig) -> ServeConfig:
     d = _table(data, "serve", {"listen", "max_datagram_bytes", "decide_on", "masquerade_withdrawn", "ingest",
-                               "reset", "heartbeat", "log", "opcua", "realtime_priority"})
+                               "reset", "heartbeat", "log", "opcua", "realtime_priority", "rtls"})
     listen = _address(d.get("listen", f"127.0.0.1:{DEFAULT_PORT}"), "serve.listen", any_port=True)
     default_size = min(UDP_MAX_PAYLOAD, cfg.limits.max_claim_bytes + 1024)
     max_bytes = _get(d, "max_datagram_bytes", "serve", int, default_size, lambda v: 256 <= v <= UDP_MAX_PAYLOAD,
@@ -230,8 +255,81 @@ def parse_serve(data: Any, cfg: CellConfig) -> ServeConfig:
                       tuple(trusted))
     rt = _get(d, "realtime_priority", "serve", int, None, lambda v: 1 <= v <= 50,
               "must be 1..50 (SCHED_FIFO; leave it out for normal scheduling)")
+    rtls = _rtls_ingresses(d.get("rtls", {}), cfg)
     return ServeConfig(listen, max_bytes, decide_on, tuple(withdrawn), ingest, reset, heartbeat, log, opcua, rt,
-                       raw=json.loads(json.dumps(dict(d), default=str)))
+                       rtls=rtls, raw=json.loads(json.dumps(dict(d), default=str)))
+
+
+RTLS_KEYS = {"endpoint", "namespace", "folder", "nodes", "security", "insecure_reason", "certificate", "private_key",
+             "server_certificate", "latency_ms", "publishing_ms", "keepalive_count", "rate_hz", "dispersion_m",
+             "to_cell"}
+
+
+def _rtls_ingresses(data: Any, cfg: CellConfig) -> tuple[RtlsIngress, ...]:
+    if not isinstance(data, Mapping):
+        raise ConfigError("serve.rtls", "must be a table of [serve.rtls.<source>] tables")
+    out = []
+    for sid in sorted(data):
+        path = f"serve.rtls.{sid}"
+        src = cfg.source(sid)
+        if src is None or src.kind != "tags":
+            raise ConfigError(path, "must name a configured source with role 'rtls'")
+        out.append(parse_rtls_ingress(_table(data[sid], path, RTLS_KEYS), sid, path, src.ttl_ns))
+    return tuple(out)
+
+
+def parse_rtls_ingress(r: Mapping[str, Any], sid: str, path: str, ttl_ns: int) -> RtlsIngress:
+    """One bridge's settings, checked: the cell's table, or the cell's table with the command line's overrides
+    merged in (the same rules either way)."""
+    text = lambda v: isinstance(v, str) and 0 < len(v) <= 4096     # noqa: E731
+    endpoint = _get(r, "endpoint", path, str, None, lambda v: v.startswith("opc.tcp://") and len(v) <= 4096,
+                    "must start with opc.tcp://")
+    namespace = _get(r, "namespace", path, str, "urn:safeconfirm:rtls", text, "1..4096 characters")
+    nodes_table = r.get("nodes")
+    if nodes_table is not None:
+        if "folder" in r:
+            raise ConfigError(f"{path}.nodes", "give either folder (browse its variables) or nodes, not both")
+        nodes_table = _table(nodes_table, f"{path}.nodes", set(nodes_table) if isinstance(nodes_table, Mapping)
+                             else set())
+        if not 0 < len(nodes_table) <= 256:
+            raise ConfigError(f"{path}.nodes", "must map 1..256 tag ids to OPC UA node ids")
+        for tag, node in nodes_table.items():
+            if not (isinstance(node, str) and node.split(";", 1)[0].startswith(("ns=", "nsu=", "i=", "s="))):
+                raise ConfigError(f"{path}.nodes.{tag}", "must be an OPC UA node id ('ns=2;s=...' or "
+                                  "'nsu=URI;s=...')")
+        folder = None
+    else:
+        folder = _get(r, "folder", path, str, "tags", text, "1..4096 characters")
+    security = _get(r, "security", path, str, "sign_encrypt", lambda v: v in ("sign_encrypt", "none"),
+                    "must be 'sign_encrypt' (Basic256Sha256) or 'none' (a withdrawn guarantee)")
+    reason = _get(r, "insecure_reason", path, str, "", lambda v: len(v) <= 500, "at most 500 characters")
+    if security == "none" and not reason.strip():
+        raise ConfigError(f"{path}.insecure_reason", "security = 'none' withdraws masquerade and corruption "
+                          "detection of the tag readings: say why (shown as a withdrawn guarantee)")
+    files = {k: _get(r, k, path, str, None, text, "must be a file name")
+             for k in ("certificate", "private_key", "server_certificate")}
+    latency = _get(r, "latency_ms", path, int, None, lambda v: 0 < v <= 10_000,
+                   "must be 1..10000 ms (0 never means 'no latency')")
+    publishing = _get(r, "publishing_ms", path, float, 20.0, lambda v: 1.0 <= v <= 10_000, "must be 1..10000 ms")
+    keepalive = _get(r, "keepalive_count", path, int, 3, lambda v: 1 <= v <= 1000, "must be 1..1000")
+    rate = _get(r, "rate_hz", path, float, 20.0, lambda v: 0.1 <= v <= 1000, "must be 0.1..1000 Hz")
+    dispersion = _get(r, "dispersion_m", path, float, 0.20, lambda v: 0 < v <= 100, "must be > 0 and <= 100 m")
+    to_cell = _get(r, "to_cell", path, list, [0.0, 0.0, 0.0], lambda v: len(v) == 3 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v),
+        "must be [yaw_deg, tx, ty] (finite numbers)")
+    if latency is not None:
+        # a parked tag is confirmed only by keep-alives: that bound must fit in the source's TTL (H2)
+        confirm_ns = int(publishing * keepalive * MS) + latency * MS
+        if confirm_ns >= ttl_ns:
+            raise ConfigError(f"{path}.keepalive_count", f"a parked tag is confirmed every {confirm_ns / MS:.0f} ms "
+                              f"(keepalive_count x publishing_ms + latency_ms), not within the source's TTL "
+                              f"{ttl_ns / MS:.0f} ms")
+        if publishing * MS > latency * MS:
+            raise ConfigError(f"{path}.latency_ms", "must cover at least one publishing interval (publishing_ms)")
+    return RtlsIngress(sid, endpoint, namespace, folder,
+                       tuple(sorted(nodes_table.items())) if nodes_table is not None else (), security, reason,
+                       files["certificate"], files["private_key"], files["server_certificate"], latency, publishing,
+                       keepalive, rate, dispersion, tuple(float(x) for x in to_cell))
 
 
 def _ingest(data: Any, cfg: CellConfig) -> IngestBudget:
@@ -270,6 +368,9 @@ def withdrawn_guarantees(cfg: CellConfig, serve: ServeConfig) -> list[str]:
             for sid in serve.masquerade_withdrawn]
     if serve.reset is None:
         out.append("no reset input is configured: the arbiter stays in INTERLOCK")
+    out += [f"source {r.source}: OPC UA session without security: masquerade and corruption of tag readings are "
+            f"not detected (serve.rtls.{r.source}.security = 'none': {r.insecure_reason})"
+            for r in serve.rtls if r.security == "none"]
     return out
 
 
