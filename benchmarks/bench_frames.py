@@ -82,10 +82,12 @@ def make_recording(root: Path, w: int, h: int, frames: int, period_ms: int) -> P
     return out
 
 
-def measure(rec: Path, work: Path, rate: str, frames: int) -> dict:
-    """Run serve + watchdog + depth + hog on ``rec``; return per-frame latencies and the decided-frame rate."""
+def measure(rec: Path, work: Path, rate: str, frames: int, prioritised: bool = True) -> dict:
+    """Run serve + watchdog + depth + hog on ``rec``; return per-frame latencies and the decided-frame rate.
+    ``prioritised``: serve and the watchdog with SCHED_FIFO, the adapters with SCHED_FIFO below them (where the
+    host allows it; tests/workcell/e2e_harness.py), as a production host runs them; else normal scheduling."""
     from tests.workcell.e2e_harness import LiveCell
-    lc = LiveCell(rec, work, decide_on="claim")
+    lc = LiveCell(rec, work, decide_on="claim", prioritised=prioritised)
     try:
         lc.start_core()
         lc.depth_and_hog(with_hog=True, rate=rate)
@@ -197,32 +199,41 @@ def main(argv=None) -> int:
     p.add_argument("--frames", type=int, default=60, help="frames per pass at 672 x 376")
     p.add_argument("--frames-hd", type=int, default=12, help="frames per pass at 1920 x 1080")
     p.add_argument("--work", help="keep recordings and logs here (default: a temporary directory)")
+    p.add_argument("--priority", choices=("production", "normal", "both"), default="production",
+                   help="production: serve, watchdog and adapters with real-time priority where the host allows "
+                        "(default); normal: ordinary scheduling; both: each, one after the other")
+    p.add_argument("--hd", choices=("yes", "no"), default="yes", help="also 1920x1080")
     ns = p.parse_args(argv)
     root = Path(ns.work) if ns.work else Path(tempfile.mkdtemp(prefix="bench-frames-"))
     root.mkdir(parents=True, exist_ok=True)
     print(f"bench_frames: shared machine, load average {os.getloadavg()[0]:.1f} at start; work in {root}",
           flush=True)
     results = {}
-    for (w, h), n, period in (((672, 376), ns.frames, 100), ((1920, 1080), ns.frames_hd, 400)):
+    sizes = [((672, 376), ns.frames, 100)] + ([((1920, 1080), ns.frames_hd, 400)] if ns.hd == "yes" else [])
+    priorities = ("production", "normal") if ns.priority == "both" else (ns.priority,)
+    for (w, h), n, period in sizes:
         rec = make_recording(root, w, h, n, period)
         base = in_process_baseline(rec, n)
         results[(w, h, "baseline")] = {"latencies_ms": base}
         print(f"{w}x{h} baseline (one process, no sockets): read -> depth -> gated HOG -> kernel p50 "
               f"{statistics.median(base):.1f} ms, p99 {percentile(base, 99):.1f} ms (load {os.getloadavg()[0]:.1f})",
               flush=True)
-        for rate in ("native", "max"):
-            r = measure(rec, root / f"run_{w}x{h}_{rate}", rate, n)
-            results[(w, h, rate)] = r
+        for prio, rate in ((p_, r_) for p_ in priorities for r_ in ("native", "max")):
+            r = measure(rec, root / f"run_{w}x{h}_{rate}_{prio}", rate, n, prio == "production")
+            key = rate if prio == priorities[0] else f"{rate}-{prio}"
+            results[(w, h, key)] = r
             lat = r["latencies_ms"]
             text = (f"p50 {statistics.median(lat):.1f} ms, p99 {percentile(lat, 99):.1f} ms" if lat else "no frame "
                     "decided on its own claims")
-            print(f"{w}x{h} rate={rate}: {r['decided']}/{r['frames']} frames decided on their own claims; "
+            print(f"{w}x{h} rate={rate} priority={prio}: {r['decided']}/{r['frames']} frames decided on their own claims; "
                   f"frame to decision {text}; {r['rate_fps']:.1f} frames/s decided "
                   f"(load {os.getloadavg()[0]:.1f})", flush=True)
             print(f"    adapter processing p50 {r['processing_ms_p50']} ms; claim age on arrival at serve p50 "
                   f"{r['age_on_arrival_ms_p50']} ms; rejected {r['rejected'] or 'none'}", flush=True)
     print()
     for (w, h), seed_mm, target in (((672, 376), 3200, 15.0), ((1920, 1080), 5500, None)):
+        if (w, h, "native") not in results:
+            continue
         lat = results[(w, h, "native")]["latencies_ms"]
         if not lat:
             continue

@@ -48,6 +48,10 @@ def cell_text(cycle_ms: int, hb_ports: list[int], ingest: str = "", realtime: bo
 
 # --- the sender process ---------------------------------------------------------------------------------------------
 def sender(port: int, rate: float, seconds: float, first: int, start_at_ns: int, sources: int = 1) -> None:
+    """Offers ``rate`` claims/s from ``start_at_ns`` for ``seconds``. Every claim is sealed (HMAC-SHA256) *before*
+    the offered window, stamped with the moment it is due and sent at or just after it: the sender's own sealing
+    is not what is measured (with sealing in the loop, Python senders on a shared 2-core machine were the limit,
+    not serve), and a claim is never stamped later than it is sent."""
     import hashlib
     import hmac as _hmac
     from kernel import wire
@@ -60,30 +64,41 @@ def sender(port: int, rate: float, seconds: float, first: int, start_at_ns: int,
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
     names = SOURCES[first:first + sources]
     seq = {s: 0 for s in names}
+    planned = []
+    # One claim per source made and canonicalised by the wire module with marker values for seq and t_ns; each
+    # claim is that canonical text with its own decimal seq and t_ns put in (string values: the key order and
+    # every other byte stay canonical), sealed over those bytes. The kernel checks the seal on its own
+    # canonicalisation, so a wrong template would show as HMAC_MISMATCH rejections.
+    seq_mark, t_mark = "918273645", "192837465564738291"
+    templates = {}
+    for src in names:
+        # each run re-bases its sequence with a higher epoch (the same serve takes several runs)
+        claim = wire.objects_claim(src, start_at_ns // 1_000_000_000, int(seq_mark), int(t_mark), coverage, [])
+        templates[src] = wire.canonical_bytes(claim).decode()
+    for i in range(int(rate * seconds)):
+        due = start_at_ns + int(i * 1e9 / rate)
+        src = names[i % len(names)]
+        seq[src] += 1
+        body = templates[src].replace(f'"{seq_mark}"', f'"{seq[src]}"').replace(f'"{t_mark}"', f'"{due}"')
+        seal = _hmac.new(key, body.encode(), hashlib.sha256).hexdigest()
+        planned.append((due, (body[:-1] + f',"hmac":"{seal}"}}').encode()))
+    late_start = max(0, time.monotonic_ns() - start_at_ns)
     while time.monotonic_ns() < start_at_ns:        # every sender starts at the same moment
         time.sleep(0.001)
-    start = time.monotonic()
     start_ns = time.monotonic_ns()
     sent = 0
-    while True:
-        elapsed = time.monotonic() - start
-        if elapsed >= seconds:
-            break
-        due = int(elapsed * rate) + 1
-        while sent < due:
-            src = names[sent % len(names)]
-            seq[src] += 1
-            # each run re-bases its sequence with a higher epoch (the same serve takes several runs)
-            claim = wire.objects_claim(src, start_at_ns // 1_000_000_000, seq[src], time.monotonic_ns(), coverage, [])
-            body = wire.canonical_bytes(claim)
-            claim["hmac"] = _hmac.new(key, body, hashlib.sha256).hexdigest()
-            try:
-                sock.sendto(json.dumps(claim, separators=(",", ":")).encode(), ("127.0.0.1", port))
-            except OSError:
-                pass
-            sent += 1
-        time.sleep(0.0005)
-    print(sent, start_ns, time.monotonic_ns(), flush=True)
+    for due, data in planned:
+        while True:
+            now = time.monotonic_ns()
+            if now >= due:
+                break
+            time.sleep(min(0.0005, (due - now) / 1e9))
+        try:
+            sock.sendto(data, ("127.0.0.1", port))
+        except OSError:
+            pass
+        sent += 1
+    print(sent, start_ns, time.monotonic_ns(), late_start, flush=True)
 
 
 # --- measuring ------------------------------------------------------------------------------------------------------
@@ -151,6 +166,9 @@ class Senders:
     def wait(self, timeout: float = 60) -> tuple[int, int, int]:
         """(claims sent, first start, last end) on CLOCK_MONOTONIC, shared with serve and the watchdog."""
         rows = [[int(x) for x in p.communicate(timeout=timeout)[0].split()] for p in self.procs]
+        if any(r[3] for r in rows):
+            print(f"    (a sender finished sealing {max(r[3] for r in rows) / 1e6:.0f} ms after the common start: "
+                  "its first claims were due in the past)", flush=True)
         return sum(r[0] for r in rows), min(r[1] for r in rows), max(r[2] for r in rows)
 
     def running(self) -> bool:

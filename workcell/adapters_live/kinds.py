@@ -7,6 +7,8 @@ claim that cannot be sent is counted (the kernel sees the gap).
 """
 from __future__ import annotations
 
+import bisect
+
 import json
 import sys
 import time
@@ -158,6 +160,28 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
         last = len(by_depth_frame) - 1 if ctx.max_frames is None else min(len(by_depth_frame), ctx.max_frames) - 1
     position = 0
     stamper, stats = ctx.stamper("objects"), LoopStats()
+    order = sorted(by_depth_frame)
+    # The RGB image of a frame does not depend on its depth snapshot: it is decoded while this process waits for
+    # the snapshot (frame k + 1's image right after frame k's claim is sent), so the decode is off the frame to
+    # decision path, as with a camera, whose image is in memory when it is captured.
+    prefetched: dict[int, object] = {}
+
+    def decode(k: int):
+        return load_image(rec.path(by_depth_frame[k].entry["file"]), intr.width, intr.height)
+
+    def prefetch(k: int | None) -> None:
+        prefetched.clear()
+        if video is None and k is not None and k <= last:
+            try:
+                prefetched[k] = decode(k)
+            except (ValueError, KeyError):
+                pass                                      # decoded again on demand, where the error is counted
+
+    def following(k: int) -> int | None:
+        i = bisect.bisect_right(order, k)
+        return order[i] if i < len(order) else None
+
+    prefetch(order[0] if order else None)
     for _ in range(len(by_depth_frame) * 4 + 10):        # bounded: at most a few datagrams per frame
         view = receiver.receive(idle_timeout_s if stats.frames else first_timeout_s)
         if view is None:
@@ -166,7 +190,9 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
             continue
         try:
             if video is None:
-                image = load_image(rec.path(by_depth_frame[view.frame].entry["file"]), intr.width, intr.height)
+                image = prefetched.pop(view.frame, None)
+                if image is None:
+                    image = decode(view.frame)
             else:
                 image = None
                 while position <= view.frame:             # a video is read in order; frames the depth skipped too
@@ -183,6 +209,7 @@ def run_hog_recording(ctx: Context, rec: Recording, stream_name: str, receiver, 
         receiver.ack(view.frame)
         if view.frame >= last:
             break
+        prefetch(following(view.frame))
     return stats
 
 
