@@ -178,18 +178,37 @@ def test_a_recordings_rgb_stream_as_one_video_file(tmp_path, rec2a, cfg):
     assert all(arb.submit(c, int(c["t_ns"]) + 1).accepted for _, c in sorted(got, key=lambda x: x[1]["t_ns"]))
 
 
+@pytest.fixture
+def cli_in_process(capsys):
+    """``safeconfirm adapter`` called in this process for the usage errors (no process needed to refuse an
+    argument; a process costs seconds of start-up on a loaded host): returns (exit code, stderr). The command
+    installs a SIGTERM handler; pytest's is restored."""
+    import signal
+    from workcell import cli
+    saved = signal.getsignal(signal.SIGTERM)
+
+    def run(argv):
+        try:
+            rc = cli.main(argv[3:])            # adapter_cmd() starts with python -m workcell
+        except SystemExit as exc:
+            rc = exc.code
+        finally:
+            signal.signal(signal.SIGTERM, saved)
+        return rc, capsys.readouterr().err
+    return run
+
+
 @pytest.mark.parametrize("broken, needle", [
     ({"format": "something-else"}, "format"),
     ({"frames": [{"t_ms": 0, "stream": "cam1", "file": "../../etc/passwd"}]}, "inside the recording"),
     ({"frames": [{"t_ms": -5, "stream": "cam1", "file": "cam1/000000.npy"}]}, "t_ms"),
 ])
-def test_a_bad_recording_is_refused_naming_the_key(tmp_path, rec2a, broken, needle):
+def test_a_bad_recording_is_refused_naming_the_key(tmp_path, rec2a, broken, needle, cli_in_process):
     index = json.loads((rec2a / "recording.json").read_text())
     index.update(broken)
     (tmp_path / "recording.json").write_text(json.dumps(index))
-    out = subprocess.run(adapter_cmd("depth", "cam1", "udp://127.0.0.1:9", "--input", str(tmp_path)), cwd=ROOT,
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and needle in out.stderr, out.stderr
+    rc, err = cli_in_process(adapter_cmd("depth", "cam1", "udp://127.0.0.1:9", "--input", str(tmp_path)))
+    assert rc == 2 and needle in err, err
 
 
 def test_a_corrupt_frame_is_skipped_and_counted_never_replaced(tmp_path, rec2a):
@@ -205,10 +224,9 @@ def test_a_corrupt_frame_is_skipped_and_counted_never_replaced(tmp_path, rec2a):
     assert [int(c["seq"]) for _, c in got] == [0, 1] and len(got) == 2
 
 
-def test_unknown_source_and_bad_address_are_usage_errors(rec2a):
+def test_unknown_source_and_bad_address_are_usage_errors(rec2a, cli_in_process):
     for args, needle in ((("depth", "nope", "udp://127.0.0.1:9"), "not a source"),
                          (("depth", "cam1", "tcp://127.0.0.1:9"), "udp://"),
                          (("gate", "cam1", "udp://127.0.0.1:9"), "stream feeding")):
-        out = subprocess.run(adapter_cmd(*args, "--input", str(rec2a), "--frames", "1"), cwd=ROOT,
-                             capture_output=True, text=True, timeout=60)
-        assert out.returncode == 2 and needle in out.stderr, out.stderr
+        rc, err = cli_in_process(adapter_cmd(*args, "--input", str(rec2a), "--frames", "1"))
+        assert rc == 2 and needle in err, err

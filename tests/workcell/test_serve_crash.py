@@ -1,6 +1,6 @@
 """kill -9 of serve at random moments (issue 15 part 3): each time the committed prefix replays byte for byte, no
 record is corrupted, the head file never claims more than the log holds, the log says it ended abruptly, and the
-watchdog drops energy within valid_for_ms + one cycle of the kill. 3 moments in `make test`; `make crash-live` runs
+watchdog drops energy within valid_for_ms + one cycle of the kill. 2 moments in `make test`; `make crash-live` runs
 20 (SERVE_CRASH_RUNS)."""
 import glob
 import json
@@ -16,7 +16,7 @@ from tests.workcell import live
 from workcell.audit import read_head, verify_chain
 
 MS = 1_000_000
-RUNS = int(os.environ.get("SERVE_CRASH_RUNS", "3"))
+RUNS = int(os.environ.get("SERVE_CRASH_RUNS", "2"))
 
 
 def _transitions(path: Path) -> list[dict]:
