@@ -18,6 +18,7 @@ stated detector model (they have no frames to record).
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -174,6 +175,14 @@ def _write_live_cell(scen, out: Path) -> None:
     section; heartbeat.key: the watchdog's key. Serve and every adapter of the recording read the same cell file."""
     from workcell.adapters_live.livecell import live_cell, toml_text
     cell, hb_key = live_cell(scen.cell_dict)
+    if scen.rtls:
+        # the RTLS bridge's settings for sim-rtls on this host (docs/SERVE.md [serve.rtls.<source>]); certificates
+        # come from the command line (--cert-dir), where sim-rtls writes them
+        _, transform = tag_readings(scen)
+        cell.setdefault("serve", {}).setdefault("rtls", {})[scen.rtls["source"]] = {
+            "endpoint": "opc.tcp://127.0.0.1:4840", "latency_ms": 60, "publishing_ms": 20, "keepalive_count": 3,
+            "rate_hz": 50, "dispersion_m": transform["dispersion_m"],
+            "to_cell": [math.degrees(transform["yaw_rad"]), transform["tx"], transform["ty"]]}
     header = (f"Live cell for the recording of {scen.name} ({scen.title}), written by safeconfirm record.\n"
               f"The kernel part is {scen.cell_file.name} with the scenario's cell_overrides; every source is sealed\n"
               f"with hmac (fresh keys: keep this file private) and [serve] wires the live arbiter (docs/SERVE.md).")

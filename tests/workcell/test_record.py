@@ -68,6 +68,13 @@ def test_the_live_cell_is_the_scenarios_cell_with_hmac_and_a_serve_section(rec1a
     assert cfg.people_excluded
     assert bytes.fromhex((rec1a / "heartbeat.key").read_text().strip()) == scfg.heartbeat.key
     assert (rec1a / "cell.toml").stat().st_mode & 0o077 == 0
+    # the RTLS bridge's settings for sim-rtls, with the scenario's own RTLS -> cell transform (the RTLS origin)
+    from workcell.record import tag_readings
+    _, transform = tag_readings(scen)
+    (bridge,) = scfg.rtls
+    assert (bridge.source, bridge.endpoint, bridge.latency_ms) == ("rtls1", "opc.tcp://127.0.0.1:4840", 60)
+    assert bridge.to_cell == (0.0, transform["tx"], transform["ty"])
+    assert bridge.dispersion_m == transform["dispersion_m"]
 
 
 @pytest.mark.parametrize("name, needle", [("s000_agv_dummy", "AGV"), ("fault_camera_silent", "faults")])
