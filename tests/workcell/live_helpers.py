@@ -18,13 +18,19 @@ CELL = ROOT / "workcell" / "cells" / "seed001.toml"
 BUILT = ROOT / "build" / "recordings"
 
 
+_RECORDED: dict[str, Path] = {}        # this test session's recordings: each bundled scenario is recorded once
+
+
 def recording(name: str, tmp_root: Path) -> Path:
-    """The recording of bundled scenario ``name`` (e.g. "s001_2a_person_in_out")."""
+    """The recording of bundled scenario ``name`` (e.g. "s001_2a_person_in_out"). Tests read recordings and never
+    change them (a test that needs a changed one copies it first), so one recording serves the whole session."""
     from workcell.record import record
-    for base in (BUILT, tmp_root):
+    earlier = _RECORDED.get(name)
+    for base in (BUILT, tmp_root) + ((earlier.parent,) if earlier else ()):
         if (base / name / "recording.json").exists():
             return base / name
     record(name, tmp_root / name)
+    _RECORDED[name] = tmp_root / name
     return tmp_root / name
 
 
