@@ -18,13 +18,19 @@ CELL = ROOT / "workcell" / "cells" / "seed001.toml"
 BUILT = ROOT / "build" / "recordings"
 
 
+_RECORDED: dict[str, Path] = {}        # this test session's recordings: each bundled scenario is recorded once
+
+
 def recording(name: str, tmp_root: Path) -> Path:
-    """The recording of bundled scenario ``name`` (e.g. "s001_2a_person_in_out")."""
+    """The recording of bundled scenario ``name`` (e.g. "s001_2a_person_in_out"). Tests read recordings and never
+    change them (a test that needs a changed one copies it first), so one recording serves the whole session."""
     from workcell.record import record
-    for base in (BUILT, tmp_root):
+    earlier = _RECORDED.get(name)
+    for base in (BUILT, tmp_root) + ((earlier.parent,) if earlier else ()):
         if (base / name / "recording.json").exists():
             return base / name
     record(name, tmp_root / name)
+    _RECORDED[name] = tmp_root / name
     return tmp_root / name
 
 
@@ -50,13 +56,18 @@ class UdpSink:
         self.port = self.sock.getsockname()[1]
         self.url = f"udp://127.0.0.1:{self.port}"
 
-    def collect(self, until, timeout_s: float = 30.0) -> list[tuple[int, bytes]]:
-        """(arrival monotonic ns, datagram) until ``until(list)`` is true or ``timeout_s`` passes."""
+    def collect(self, until, timeout_s: float = 30.0, sender: subprocess.Popen | None = None
+                ) -> list[tuple[int, bytes]]:
+        """(arrival monotonic ns, datagram) until ``until(list)`` is true or ``timeout_s`` passes, or, when
+        ``sender`` is given, once that process has exited and nothing more is queued (a crashed adapter fails
+        the test at once instead of after the whole timeout)."""
         got, deadline = [], time.monotonic() + timeout_s
         while time.monotonic() < deadline and not until(got):
             try:
                 data = self.sock.recv(70000)
             except socket.timeout:
+                if sender is not None and sender.poll() is not None:
+                    break
                 continue
             got.append((time.monotonic_ns(), data))
         return got
