@@ -27,15 +27,6 @@ KNOWN_MERGE_BREAKAGE = {
     "tests/perception_adapters/geometry/test_outside_the_trusted_base.py::test_models_holds_exactly_what_the_kernel_imports",
     "tests/proofs/test_faults.py::test_every_requirement_has_a_fault_and_every_site_is_there",
     "tests/reliability/test_soak_short.py::test_two_minute_soak_no_energy_without_fresh_valid_evidence_and_none_near_a_person",
-    "tests/workcell/test_adapter_players.py::test_keypoint_process_matches_the_adapter_in_process",
-    "tests/workcell/test_adapter_players.py::test_omni_process_matches_the_adapter_in_process",
-    "tests/workcell/test_adapter_players.py::test_stereo_process_matches_the_adapter_in_process",
-    "tests/workcell/test_adapter_processes.py::test_gate_adapter_counts_the_scripts_entry_and_exit_with_hmac_claims",
-    "tests/workcell/test_end_to_end_live.py::test_adapter_kill_restart_fault_proxy_and_kill_9_of_serve",
-    "tests/workcell/test_end_to_end_live.py::test_scenario_1a_live_equals_the_simulator_until_sim_rtls_stops_then_the_exception_is_withdrawn",
-    "tests/workcell/test_end_to_end_live.py::test_scenario_2a_live_equals_the_simulator_and_sigterm_leaves_energy_off",
-    "tests/workcell/test_rtls_opcua.py::test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_stall",
-    "tests/workcell/test_rtls_opcua.py::test_parked_tags_stay_fresh_with_keepalives_only",
 }
 
 
