@@ -28,8 +28,11 @@ chromium:
 	    exit 1; \
 	  fi; }
 
+# The suite runs in TEST_WORKERS processes (pytest-xdist), a test file per worker at a time: the live tests' module
+# fixtures (recordings, a scenario behind a browser) are made once per file. TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
 test: $(STAMP) chromium
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 	$(PY) -m proofs
 
 proofs: $(STAMP)
