@@ -40,7 +40,6 @@ if str(ROOT) not in sys.path:
 
 from tests.reliability.checker import check_records, load_cell, seal           # noqa: E402
 from tests.workcell.e2e_harness import FaultProxy, LiveCell, MS                # noqa: E402
-from tests.workcell.live_helpers import recording                              # noqa: E402
 
 SCENARIO = "s001_2a_person_in_out"
 RTLS_SCENARIO = "s001_1a_trolley_exception"  # 2a has no tagged body: its tags are served, matching nothing here
@@ -112,6 +111,44 @@ def energy_while_inside(transitions, inside_ns) -> list[dict]:
     return bad
 
 
+# --- the recording ----------------------------------------------------------------------------------------------
+BUILT_RECORDINGS = ROOT / "build" / "recordings"
+
+
+def _without_keys(value):
+    if isinstance(value, dict):
+        return {k: _without_keys(v) for k, v in value.items() if k != "key_hex"}
+    if isinstance(value, list):
+        return [_without_keys(v) for v in value]
+    return value
+
+
+def recording_is_current(rec: Path, name: str = SCENARIO) -> bool:
+    """A recording's live cell is what this tree's ``record`` would write for the scenario today (keys aside, they
+    are drawn per recording). A recording made before the bundled cell changed (a new required key, say) is not."""
+    from workcell import scenario as scenario_mod
+    from workcell.adapters_live.livecell import live_cell
+    try:
+        have = tomllib.loads((rec / "cell.toml").read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+    want, _ = live_cell(scenario_mod.load(name).cell_dict)
+    return (rec / "recording.json").exists() and _without_keys(have) == _without_keys(want)
+
+
+def soak_recording(work: Path, name: str = SCENARIO) -> Path:
+    """The cached recording (``make recordings``) when it is current, else a fresh one recorded under ``work``."""
+    from workcell.record import record
+    for rec in (BUILT_RECORDINGS / name, work / "recordings" / name):
+        if recording_is_current(rec, name):
+            return rec
+    fresh = work / "recordings" / name
+    if fresh.exists():                                  # a stale one: record never overwrites
+        fresh = fresh.with_name(f"{name}-{time.monotonic_ns()}")
+    record(name, fresh)
+    return fresh
+
+
 # --- measurements --------------------------------------------------------------------------------------------------
 def rss_kb(pid: int) -> int | None:
     try:
@@ -172,7 +209,7 @@ class Injector:
         claim = {"schema": "safeconfirm.claim", "version": 1, "kind": "objects", "source": "cam1",
                  "epoch": 2 ** 31 - 1, "seq": str(self.seq), "t_ns": str(t_ns),
                  "body": {"coverage": format(self.lc.cfg.grid.full_mask, "x"), "objects": []}}
-        return json.dumps(seal(claim, self.cam_mode, self.cam_key, wire="decimal")).encode()
+        return json.dumps(seal(claim, self.cam_mode, self.cam_key)).encode()
 
     def inject(self, fault: str) -> bool:
         """Apply one fault (blocking for its duration). True when it ended the loop's adapters."""
@@ -245,7 +282,10 @@ def certificates(folder: Path) -> dict:
 def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bool = True,
         faults_per_loop: int = 2, fault_kinds: tuple = PROXY_FAULTS + OTHER_FAULTS) -> dict:
     work.mkdir(parents=True, exist_ok=True)
-    rec = rec or recording(SCENARIO, work / "recordings")
+    if rec is not None and not recording_is_current(rec):
+        raise SystemExit(f"{rec}: recorded for another version of the cell; record it again "
+                         f"(safeconfirm record {SCENARIO} --out DIR) or leave --recording out")
+    rec = rec or soak_recording(work)
     scenario = tomllib.loads((ROOT / "workcell" / "scenarios" / f"{SCENARIO}.toml").read_text())
     cell = tomllib.loads((rec / "cell.toml").read_text())
     duration_ms = scenario["scenario"]["duration_ms"]
@@ -311,7 +351,7 @@ def _until(t_ns: int) -> None:
 
 def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed, minutes, errs) -> dict:
     records = lc.records()
-    verdict = check_records(records, load_cell(lc.cell), wire="decimal")
+    verdict = check_records(records, load_cell(lc.cell))
     hours = (t_stop - t_start) / 3.6e12
     log_bytes = sum(os.path.getsize(p) for p in glob.glob(str(lc.log_dir / "serve-*.audit.jsonl*"))
                     if not p.endswith(".head"))
@@ -372,9 +412,7 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"unknown fault kinds {sorted(unknown)}")
     a.out.mkdir(parents=True, exist_ok=True)
-    rec = a.recording or ((ROOT / "build" / "recordings" / SCENARIO) if (ROOT / "build" / "recordings" / SCENARIO /
-                                                                          "recording.json").exists() else None)
-    s = run(a.minutes, a.seed, a.work or a.out / "soak-work", rec, rtls=not a.no_rtls,
+    s = run(a.minutes, a.seed, a.work or a.out / "soak-work", a.recording, rtls=not a.no_rtls,
             faults_per_loop=a.faults_per_loop, fault_kinds=kinds)
     (a.out / "soak.json").write_text(json.dumps(s, indent=1))
     text = text_summary(s)

@@ -1,20 +1,21 @@
 """An independent checker of "energy only with fresh valid evidence", for `serve` audit logs (version 2).
 
-Written from docs/WIRE_FORMAT.md (version 1: integer `t_ns` and `seq`, canonical JSON by `json.dumps` with sorted
-keys) and DESIGN §3 ("Claims", "Validation", "Freshness"), not from the kernel: it imports nothing of `kernel`,
-reads the cell file with `tomllib`, and computes canonical bytes, CRC-32 and HMAC-SHA256 itself. It replays the
-log's `datagram` records at their logged arrival `now`, keeps its own per-source state (its own acceptance, never
-the kernel's verdict), and judges every `decision` record: energy on (the published output, or the kernel's
-permit) while a required source has no fresh claim that the checker itself accepted is a violation.
+Written from docs/WIRE_FORMAT.md (version 1: `t_ns` and `seq` as decimal strings, RFC 8785 canonical form) and
+DESIGN §3 ("Claims", "Validation", "Freshness"), not from the kernel: it imports nothing of `kernel`, reads the
+cell file with `tomllib`, and computes canonical bytes (its own RFC 8785 writer), CRC-32 and HMAC-SHA256 itself.
+It replays the log's `datagram` records at their logged arrival `now`, keeps its own per-source state (its own
+acceptance, never the kernel's verdict), and judges every `decision` record: energy on (the published output, or
+the kernel's permit) while a required source has no fresh claim that the checker itself accepted is a violation.
 
 What it checks of each claim (the rules that make a claim evidence): strict JSON (no NaN, no repeated field), the
-envelope (schema, version, kind = the source's configured kind, known source, epoch and seq integers in range,
-integer t_ns, body an object, no unknown envelope field), integrity per the source's mode (the configured field
-present and correct, the other absent), epoch not lower than the newest accepted one, seq strictly increasing
-within an epoch, t_ns strictly greater than the source's newest accepted t_ns, t_ns not ahead of the arrival time
-beyond the skew, and freshness now - min(t_ns, arrival) < the source's TTL (at arrival and at each decision).
-Body contents (geometry, bitsets, bounds) are not judged here: a claim the checker accepts but the kernel refuses
-can only make the checker laxer, never report a violation that is not one.
+envelope (schema, version, kind = the source's configured kind, known source, integer epoch in range, seq and
+t_ns decimal strings of the document's form and range, body an object, meta absent or an object, no unknown
+envelope field), every integer within the I-JSON range, integrity per the source's mode (the configured field
+present and correct over the RFC 8785 bytes, the other absent), epoch not lower than the newest accepted one, seq
+strictly increasing within an epoch, t_ns strictly greater than the source's newest accepted t_ns, t_ns not ahead
+of the arrival time beyond the skew, and freshness now - min(t_ns, arrival) < the source's TTL (at arrival and at
+each decision). Body contents (geometry, bitsets, bounds) are not judged here: a claim the checker accepts but the
+kernel refuses can only make the checker laxer, never report a violation that is not one.
 """
 from __future__ import annotations
 
@@ -34,17 +35,9 @@ ENVELOPE = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body
 KIND_OF_ROLE = {"depth": "objects", "person_detector": "objects", "stereo": "objects", "omni": "objects",
                 "keypoints": "objects", "rtls": "tags", "gate": "people_count", "machine": "machine_state"}
 EPOCH_MAX = 2 ** 31 - 1
-SEQ_MAX = 2 ** 63 - 1
 
 
-# --- the document's canonical form and seals, implemented here ---------------------------------------------------
-def canonical_bytes(claim: dict) -> bytes:
-    """WIRE_FORMAT.md "Integrity": the claim without its integrity field, sorted keys, no spaces, ASCII, no NaN."""
-    body = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
-    return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode()
-
-
-# --- the format that lands with branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form -------------
+# --- the document's canonical form (RFC 8785), decimal integers and seals, implemented here ---------------------
 I_JSON_MAX = 2 ** 53 - 1
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r", "\t": "\\t"}
 
@@ -108,12 +101,14 @@ def jcs(value) -> str:
     raise TypeError(f"not JSON: {type(value).__name__}")
 
 
-def canonical_bytes_jcs(claim: dict) -> bytes:
+def canonical_bytes(claim: dict) -> bytes:
+    """WIRE_FORMAT.md "Integrity": the claim without its integrity field, RFC 8785, UTF-8."""
     return jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}).encode("utf-8")
 
 
 def decimal_int(text, signed: bool) -> int | None:
-    """A 64-bit integer written as the wire branch's decimal string, or None where the text breaks its rule."""
+    """WIRE_FORMAT.md "64-bit integers travel as decimal strings": the value, or None where the text breaks the
+    rule (ASCII digits, a leading `-` only where signed, no leading zeros, no `+`, at most 19 digits, in range)."""
     if not isinstance(text, str) or not 1 <= len(text.lstrip("-")) <= 19 or not text.isascii():
         return None
     digits = text[1:] if (signed and text.startswith("-")) else text
@@ -132,16 +127,13 @@ def hmac_hex(key: bytes, data: bytes) -> str:
     return hmac_lib.new(key, data, hashlib.sha256).hexdigest()
 
 
-WIRES = {"int": canonical_bytes, "decimal": canonical_bytes_jcs}
-
-
-def seal(claim: dict, mode: str, key: bytes | None = None, wire: str = "int") -> dict:
-    """A sealed copy (used by the checker's own tests to build hand-made logs)."""
+def seal(claim: dict, mode: str, key: bytes | None = None) -> dict:
+    """A sealed copy (used by the checker's own tests, the fuzz and the soak to build claims)."""
     out = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
     if mode == "crc32":
-        out["crc32"] = crc32_hex(WIRES[wire](out))
+        out["crc32"] = crc32_hex(canonical_bytes(out))
     elif mode == "hmac":
-        out["hmac"] = hmac_hex(key, WIRES[wire](out))
+        out["hmac"] = hmac_hex(key, canonical_bytes(out))
     return out
 
 
@@ -215,10 +207,7 @@ class SourceState:
 
 @dataclass
 class Checker:
-    """``wire``: "int" (this tree's WIRE_FORMAT.md: integer t_ns and seq, json.dumps canonical form) or "decimal"
-    (the format of branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form)."""
     cell: Cell
-    wire: str = "int"
     state: dict = field(default_factory=dict)
     accepted: int = 0
     rejected: dict = field(default_factory=dict)
@@ -245,12 +234,9 @@ class Checker:
             return self._reject("unknown_source")
         if spec.kind is None or claim["kind"] != spec.kind:
             return self._reject("wrong_kind")
-        epoch, seq, t = claim["epoch"], claim["seq"], claim["t_ns"]
-        if self.wire == "decimal":
-            seq, t = decimal_int(seq, signed=False), decimal_int(t, signed=True)
-            if seq is None or t is None:
-                return self._reject("envelope_types")
-        if not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX and _is_int(seq) and 0 <= seq <= SEQ_MAX and _is_int(t)):
+        epoch = claim["epoch"]
+        seq, t = decimal_int(claim["seq"], signed=False), decimal_int(claim["t_ns"], signed=True)
+        if seq is None or t is None or not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX):
             return self._reject("envelope_types")
         if not isinstance(claim["body"], dict) or ("meta" in claim and not isinstance(claim["meta"], dict)):
             return self._reject("envelope_types")
@@ -281,7 +267,7 @@ class Checker:
         if wanted is None or present != wanted:
             return "integrity_field"
         try:
-            data = WIRES[self.wire](claim)
+            data = canonical_bytes(claim)           # refuses NaN, +-inf and integers beyond +-(2^53-1)
         except (ValueError, TypeError, RecursionError):
             return "not_canonical"
         if mode == "crc32" and claim["crc32"] != crc32_hex(data):
@@ -323,8 +309,8 @@ def _decision_energy(rec: dict) -> bool:
     return bool(out.get("energy")) or bool((dec or {}).get("energy"))
 
 
-def check_records(records, cell: Cell, wire: str = "int") -> Verdict:
-    checker = Checker(cell, wire)
+def check_records(records, cell: Cell) -> Verdict:
+    checker = Checker(cell)
     v = Verdict()
     for rec in records:
         kind = rec.get("type")
@@ -356,8 +342,8 @@ def read_log(path: Path) -> list[dict]:
     return out
 
 
-def check_log(log: Path, cell_file: Path, wire: str = "int") -> Verdict:
-    return check_records(read_log(log), load_cell(cell_file), wire)
+def check_log(log: Path, cell_file: Path) -> Verdict:
+    return check_records(read_log(log), load_cell(cell_file))
 
 
 def main(argv=None) -> int:
@@ -365,9 +351,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="independent check: energy only with fresh valid evidence")
     p.add_argument("log", type=Path)
     p.add_argument("--cell", type=Path, required=True)
-    p.add_argument("--wire", choices=sorted(WIRES), default="int")
     a = p.parse_args(argv)
-    v = check_log(a.log, a.cell, a.wire)
+    v = check_log(a.log, a.cell)
     print(json.dumps({"decisions": v.decisions, "energised": v.energised, "violations": len(v.violations),
                       "first_violations": v.violations[:5], "accepted": v.accepted, "rejected": v.rejected}))
     return 1 if v.violations else 0

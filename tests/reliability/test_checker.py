@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from tests.reliability.checker import check_records, crc32_hex, hmac_hex, load_cell, seal, canonical_bytes
+from tests.reliability.checker import canonical_bytes, check_records, crc32_hex, decimal_int, hmac_hex, jcs, load_cell, seal
 
 MS = 1_000_000
 CAM_KEY = bytes.fromhex("5a" * 32)
@@ -39,8 +39,8 @@ integrity = "crc32"
 def claim(source="cam1", seq=1, t_ns=1_000 * MS, epoch=0, kind=None, mode=None, key=None):
     kind = kind or {"cam1": "objects", "gate1": "people_count", "hog1": "objects"}.get(source, "objects")
     body = {"coverage": "ff", "objects": []} if kind == "objects" else {"count": 0, "rezero": False}
-    c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch, "seq": seq,
-         "t_ns": t_ns, "body": body}
+    c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch,
+         "seq": str(seq), "t_ns": str(t_ns), "body": body}                # 64-bit values as decimal strings
     mode = mode or ("crc32" if source == "hog1" else "hmac")
     key = key if key is not None else {"cam1": CAM_KEY, "gate1": GATE_KEY}.get(source)
     return seal(c, mode, key)
@@ -65,9 +65,10 @@ def gate_ok(now):
 
 
 def test_canonical_bytes_and_seals_follow_the_document_by_hand():
-    c = {"t_ns": 5, "b": [1.5, "x"], "a": {"z": 1, "y": None}}
-    assert canonical_bytes(c) == b'{"a":{"y":null,"z":1},"b":[1.5,"x"],"t_ns":5}'
+    c = {"t_ns": "5", "b": [1.5, "x", 2.0, -0.0, "\u20ac"], "a": {"z": 1, "y": None}}
+    assert canonical_bytes(c) == '{"a":{"y":null,"z":1},"b":[1.5,"x",2,0,"\u20ac"],"t_ns":"5"}'.encode()
     assert canonical_bytes({**c, "crc32": "00000000"}) == canonical_bytes(c)
+    assert canonical_bytes({**c, "hmac": "00"}) == canonical_bytes(c)
     assert crc32_hex(b"123456789") == "cbf43926"                      # the CRC-32 check value (IEEE 802.3)
     # RFC 4231 test case 2
     assert hmac_hex(b"Jefe", b"what do ya want for nothing?") == \
@@ -170,10 +171,17 @@ def test_an_epoch_change_rebases_the_sequence_but_a_lower_epoch_is_refused():
     lambda c: {**c, "schema": "other"},
     lambda c: {**c, "version": 2},
     lambda c: {**c, "version": True},
-    lambda c: {**c, "seq": -1},
-    lambda c: {**c, "seq": 2 ** 63},
+    lambda c: {**c, "seq": "-1"},
+    lambda c: {**c, "seq": str(2 ** 63)},
+    lambda c: {**c, "seq": 1},                                           # an integer: the removed format
+    lambda c: {**c, "seq": "01"},
+    lambda c: {**c, "t_ns": 995 * MS},                                   # an integer: the removed format
+    lambda c: {**c, "t_ns": str(995.0 * MS)},
+    lambda c: {**c, "t_ns": "-0"},
+    lambda c: {**c, "t_ns": "+" + c["t_ns"]},
     lambda c: {**c, "epoch": 2 ** 31},
-    lambda c: {**c, "t_ns": 995.0 * MS},
+    lambda c: {**c, "epoch": "0"},
+    lambda c: {**c, "meta": None},
     lambda c: {**c, "extra": 1},
     lambda c: {k: v for k, v in c.items() if k != "body"},
 ])
@@ -197,10 +205,7 @@ def test_a_decision_counts_only_claims_logged_before_it():
     assert [n for _, n, _ in v.violations] == [1_000 * MS]
 
 
-# --- the format of branch `wire`: decimal strings and RFC 8785 -------------------------------------------------------
-from tests.reliability.checker import decimal_int, jcs      # noqa: E402
-
-
+# --- RFC 8785 and the decimal strings, from their documents ----------------------------------------------------------
 @pytest.mark.parametrize("value, text", [      # RFC 8785 appendix B and §3.2.2.3 (ECMAScript Number::toString)
     (0.0, "0"), (-0.0, "0"), (5e-324, "5e-324"), (1.7976931348623157e308, "1.7976931348623157e+308"),
     (9007199254740992.0, "9007199254740992"), (295147905179352830000.0, "295147905179352830000"),
@@ -221,24 +226,34 @@ def test_jcs_strings_and_member_order_follow_rfc_8785():
     ("9223372036854775808", False, None), ("007", False, None), ("-0", True, None), ("-5", False, None),
     ("1e3", False, None), ("+1", True, None), (1500, False, None), ("", False, None), ("\u0661", False, None),
     ("-9223372036854775808", True, -(2 ** 63)), ("-9223372036854775809", True, None)])
-def test_decimal_strings_follow_the_wire_branch_rule(text, signed, value):
+def test_decimal_strings_follow_the_wire_format_rule(text, signed, value):
     assert decimal_int(text, signed) == value
 
 
-def _decimal(source="cam1", seq=1, t_ns=995 * MS, key=None):
-    c = claim(source, seq=seq, t_ns=t_ns, key=key)
-    c = {k: v for k, v in c.items() if k != "hmac"}
-    c["seq"], c["t_ns"] = str(seq), str(t_ns)
-    return seal(c, "hmac", key or {"cam1": CAM_KEY, "gate1": GATE_KEY}[source], wire="decimal")
-
-
-def test_the_decimal_wire_allows_a_fresh_valid_claim_and_refuses_integers_and_replays():
-    cell = load_cell(CELL)
-    ok = [dgram(1_000 * MS, _decimal("gate1", t_ns=995 * MS)), dgram(1_000 * MS, _decimal())]
-    assert check_records(ok + [decision(1_100 * MS)], cell, wire="decimal").violations == []
-    assert check_records(ok + [decision(1_100 * MS)], cell, wire="int").violations    # the other format's rules
-    replay = ok + [dgram(1_150 * MS, _decimal()), decision(1_300 * MS)]
-    assert check_records(replay, cell, wire="decimal").rejected == {"seq_not_increasing": 1}
-    as_int = seal({**{k: v for k, v in _decimal().items() if k != "hmac"}, "seq": 1}, "hmac", CAM_KEY, wire="decimal")
-    v = check_records([ok[0], dgram(1_000 * MS, as_int), decision(1_010 * MS)], cell, wire="decimal")
+def test_a_claim_in_the_removed_integer_format_is_not_evidence_even_when_sealed():
+    c = claim(t_ns=995 * MS)
+    as_int = seal({**{k: v for k, v in c.items() if k != "hmac"}, "seq": 1, "t_ns": 995 * MS}, "hmac", CAM_KEY)
+    v = _only_bad_cam(as_int)
     assert v.violations and v.rejected == {"envelope_types": 1}
+
+
+def test_a_seal_over_the_old_json_dumps_bytes_is_not_valid():
+    # json.dumps writes 2.0 as "2.0" where RFC 8785 writes "2": a seal over those bytes must fail
+    c = claim(t_ns=995 * MS)
+    c = {k: v for k, v in c.items() if k != "hmac"}
+    c["body"] = {"coverage": "ff", "objects": [{"id": "a", "footprint": [[2.0, 1.0]]}]}
+    old = json.dumps(c, sort_keys=True, separators=(",", ":")).encode()
+    assert old != canonical_bytes(c)
+    forged = {**c, "hmac": hmac_hex(CAM_KEY, old)}
+    assert _only_bad_cam(forged).rejected == {"hmac_mismatch": 1}
+    assert _only_bad_cam(seal(c, "hmac", CAM_KEY)).violations == []
+
+
+def test_an_integer_beyond_i_json_is_not_evidence_whatever_its_seal():
+    # no RFC 8785 bytes exist for 2^53 (a double cannot hold 2^53 + 1 exactly); a producer writing its digits anyway
+    c = claim(t_ns=995 * MS)
+    c = {k: v for k, v in c.items() if k != "hmac"}
+    c["body"] = {"coverage": "ff", "objects": [], "n": 2 ** 53 + 1}
+    digits = jcs({**c, "body": {**c["body"], "n": 0}}).replace('"n":0', f'"n":{2 ** 53 + 1}').encode()
+    v = _only_bad_cam({**c, "hmac": hmac_hex(CAM_KEY, digits)})
+    assert v.violations and v.rejected == {"not_canonical": 1}

@@ -25,7 +25,6 @@ ROOT = Path(__file__).resolve().parents[2]
 CELL_TEXT = (ROOT / "workcell" / "cells" / "seed001.toml").read_text()
 CFG = CellConfig.from_toml(CELL_TEXT)
 CELL = load_cell(CELL_TEXT)
-WIRE = "decimal"          # the checker's reading of docs/WIRE_FORMAT.md: decimal-string t_ns and seq, RFC 8785
 MS = 1_000_000
 T0 = 10_000 * MS
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", 300))
@@ -54,7 +53,7 @@ def base(source: str, seq: int, t_ns: int, epoch: int = 0) -> dict:
             "people_count": {"count": 0, "rezero": False}}[kind]
     c = {"schema": "safeconfirm.claim", "version": 1, "kind": kind, "source": source, "epoch": epoch,
          "seq": str(seq), "t_ns": str(t_ns), "body": copy.deepcopy(body)}
-    return seal(c, MODES[source], KEYS[source], wire=WIRE)
+    return seal(c, MODES[source], KEYS[source])
 
 
 def _paths(c, prefix=()):
@@ -116,7 +115,7 @@ def hostile_claims(draw):
     reseal = op != "bytes" and draw(st.booleans()) and isinstance(c, dict)
     if reseal and op != "resend":
         try:
-            c = seal(c, MODES[source], KEYS[source], wire=WIRE)
+            c = seal(c, MODES[source], KEYS[source])
         except (ValueError, TypeError, RecursionError):
             pass
     return source, c, op == "resend"
@@ -124,7 +123,7 @@ def hostile_claims(draw):
 
 def primed():
     """A kernel and the checker that both saw a fresh valid claim from every source at T0."""
-    arb, chk = Arbiter(CFG), Checker(CELL, wire=WIRE)
+    arb, chk = Arbiter(CFG), Checker(CELL)
     for i, s in enumerate(sorted(CELL.sources)):
         c = base(s, 1, T0 - 5 * MS)
         v = arb.submit(copy.deepcopy(c), T0)
