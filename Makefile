@@ -67,9 +67,18 @@ soak: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[live]"
 	SOAK_MIN=$(SOAK_MIN) $(PY) benchmarks/soak.py --out out
 
-# Wire fuzz (issue 15 part 1): 10^6 hostile claims against the independent checker (FUZZ_EXAMPLES to change).
-FUZZ_EXAMPLES ?= 1000000
+# Wire fuzz (issue 15 part 1, docs/RELIABILITY.md "Wire fuzz"): FUZZ_CASES (10^6) hostile claims on FUZZ_WORKERS
+# processes against the independent checker, the two controls (a kernel with freshness or integrity switched off
+# must be caught), then FUZZ_EXAMPLES of the hypothesis fuzz. Figures in out/fuzz*.json and out/fuzz*.txt.
+FUZZ_CASES ?= 1000000
+FUZZ_WORKERS ?= 2
+FUZZ_EXAMPLES ?= 1000
 fuzz: $(STAMP)
+	$(PY) -m tests.reliability.wire_campaign --cases $(FUZZ_CASES) --workers $(FUZZ_WORKERS) --out out/fuzz.json
+	$(PY) -m tests.reliability.wire_campaign --cases 100000 --workers 1 --broken freshness --expect-failure \
+		--out out/fuzz-control-freshness.json
+	$(PY) -m tests.reliability.wire_campaign --cases 100000 --workers 1 --broken integrity --expect-failure \
+		--out out/fuzz-control-integrity.json
 	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest tests/reliability/test_wire_fuzz.py -q -p no:cacheprovider \
 		--hypothesis-show-statistics
 

@@ -23,6 +23,8 @@ import base64
 import hashlib
 import hmac as hmac_lib
 import json
+import math
+import re
 import tomllib
 import zlib
 from dataclasses import dataclass, field
@@ -42,16 +44,17 @@ I_JSON_MAX = 2 ** 53 - 1
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r", "\t": "\\t"}
 
 
+_NEEDS_ESCAPE = re.compile(r'[\x00-\x1f"\\]')
+
+
+def _escape(match) -> str:
+    ch = match.group()
+    return _ESCAPES.get(ch) or f"\\u{ord(ch):04x}"
+
+
 def _jcs_string(text: str) -> str:
-    out = []
-    for ch in text:
-        if ch in _ESCAPES:
-            out.append(_ESCAPES[ch])
-        elif ord(ch) < 0x20:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
+    """RFC 8785 §3.2.2.2: only `"`, `\\` and U+0000..U+001F escaped (short forms where JSON has them)."""
+    return '"' + _NEEDS_ESCAPE.sub(_escape, text) + '"'
 
 
 def _jcs_number(x) -> str:
@@ -82,28 +85,84 @@ def _jcs_number(x) -> str:
     return sign + body
 
 
-def jcs(value) -> str:
-    if value is None:
-        return "null"
-    if value is True:
-        return "true"
-    if value is False:
-        return "false"
-    if isinstance(value, (int, float)):
-        return _jcs_number(value)
-    if isinstance(value, str):
-        return _jcs_string(value)
-    if isinstance(value, list):
-        return "[" + ",".join(jcs(v) for v in value) + "]"
-    if isinstance(value, dict):
-        keys = sorted(value, key=lambda k: k.encode("utf-16-be"))
-        return "{" + ",".join(_jcs_string(k) + ":" + jcs(value[k]) for k in keys) + "}"
-    raise TypeError(f"not JSON: {type(value).__name__}")
+class OutOfBounds(ValueError):
+    """A node beyond a bound of WIRE_FORMAT.md "Bounded work (C4)"."""
 
 
-def canonical_bytes(claim: dict) -> bytes:
+@dataclass(frozen=True)
+class Bounds:
+    """WIRE_FORMAT.md "Bounded work (C4)", with the cell's `[limits]` (defaults of docs/CONFIG.md)."""
+    max_bytes: int = 262_144          # canonical size without the integrity field
+    max_depth: int = 6                # containers: claim > body > objects > object > footprint > point
+    max_entries: int = 256            # max(max_objects, max_points, max_tags)
+    max_fields: int = 16
+    max_name: int = 32
+    max_string: int = 64              # max(max_id_len, 64, a full bitset's digits)
+
+
+UNBOUNDED = Bounds(max_bytes=2 ** 62, max_depth=2 ** 30, max_entries=2 ** 62, max_fields=2 ** 62, max_name=2 ** 62,
+                   max_string=2 ** 62)
+
+
+class _Writer:
+    """RFC 8785 text of a value, stopping at the first node beyond a bound (before anything is written for it)."""
+
+    def __init__(self, bounds: Bounds):
+        self.bounds, self.size = bounds, 0
+
+    def grow(self, text: str) -> str:
+        self.size += len(text)                # characters <= UTF-8 bytes: the exact size is checked at the end
+        if self.size > self.bounds.max_bytes:
+            raise OutOfBounds("canonical size")
+        return text
+
+    def value(self, v, depth: int) -> str:
+        if v is None:
+            return self.grow("null")
+        if v is True:
+            return self.grow("true")
+        if v is False:
+            return self.grow("false")
+        if isinstance(v, (int, float)):
+            return self.grow(_jcs_number(v))
+        if isinstance(v, str):
+            if len(v) > self.bounds.max_string:
+                raise OutOfBounds("string length")
+            return self.grow(_jcs_string(v))
+        if isinstance(v, (list, dict)):
+            if depth + 1 > self.bounds.max_depth:
+                raise OutOfBounds("nesting depth")
+            return self.array(v, depth + 1) if isinstance(v, list) else self.object(v, depth + 1)
+        raise TypeError(f"not JSON: {type(v).__name__}")
+
+    def array(self, items: list, depth: int) -> str:
+        if len(items) > self.bounds.max_entries:
+            raise OutOfBounds("list entries")
+        self.grow("[]")
+        return "[" + ",".join(self.value(v, depth) for v in items) + "]"
+
+    def object(self, members: dict, depth: int) -> str:
+        if len(members) > self.bounds.max_fields:
+            raise OutOfBounds("object fields")
+        for k in members:
+            if not isinstance(k, str) or not 1 <= len(k) <= self.bounds.max_name or not k.isascii():
+                raise OutOfBounds("field name")
+        self.grow("{}")
+        keys = sorted(members, key=lambda k: k.encode("utf-16-be"))
+        return "{" + ",".join(self.grow(_jcs_string(k) + ":") + self.value(members[k], depth) for k in keys) + "}"
+
+
+def jcs(value, bounds: Bounds = UNBOUNDED) -> str:
+    """RFC 8785 (JCS) text of a JSON value; OutOfBounds past ``bounds``, ValueError for what JSON cannot hold."""
+    return _Writer(bounds).value(value, 0)
+
+
+def canonical_bytes(claim: dict, bounds: Bounds = UNBOUNDED) -> bytes:
     """WIRE_FORMAT.md "Integrity": the claim without its integrity field, RFC 8785, UTF-8."""
-    return jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}).encode("utf-8")
+    data = jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}, bounds).encode("utf-8")
+    if len(data) > bounds.max_bytes:
+        raise OutOfBounds("canonical size")
+    return data
 
 
 def decimal_int(text, signed: bool) -> int | None:
@@ -152,6 +211,7 @@ class SourceSpec:
 class Cell:
     sources: dict
     skew_ns: int
+    bounds: Bounds = Bounds()
 
     @property
     def required(self) -> list[str]:
@@ -170,7 +230,25 @@ def load_cell(path_or_text) -> Cell:
         key = bytes.fromhex(s["key_hex"]) if "key_hex" in s else None
         sources[s["id"]] = SourceSpec(s["id"], KIND_OF_ROLE.get(s.get("role")), required, s.get("integrity", ""),
                                       key, int(s.get("ttl_ms", ttl_default // MS)) * MS)
-    return Cell(sources, int(timing["skew_ms"]) * MS)
+    return Cell(sources, int(timing["skew_ms"]) * MS, _bounds(raw))
+
+
+def _bounds(raw: dict) -> Bounds:
+    """The bounds of WIRE_FORMAT.md "Bounded work (C4)" for this cell: `[limits]` with CONFIG.md's defaults, and
+    the digits of a full bitset from "Grid bitsets" (whole millimetres, ceil(ncells / 4) + 1 accepted)."""
+    limits = raw.get("limits", {})
+    get = lambda key, default: int(limits.get(key, default))                    # noqa: E731
+    cell = raw.get("cell", {})
+    try:
+        xmin, ymin, xmax, ymax = (round(float(v) * 1000) for v in cell["floor"])
+        res = round(float(cell["grid_resolution_m"]) * 1000)
+        ncells = -(-(xmax - xmin) // res) * -(-(ymax - ymin) // res)
+        bitset = math.ceil(ncells / 4) + 1
+    except (KeyError, ValueError, TypeError, ZeroDivisionError):
+        bitset = 0
+    return Bounds(max_bytes=get("max_claim_bytes", 262_144),
+                  max_entries=max(get("max_objects", 256), get("max_points", 64), get("max_tags", 64)),
+                  max_string=max(get("max_id_len", 64), 64, bitset))
 
 
 # --- one claim ------------------------------------------------------------------------------------------------------
@@ -224,6 +302,12 @@ class Checker:
         """A claim already parsed (any Python value): "accepted" or the checker's reason for refusing it."""
         if not isinstance(claim, dict):
             return self._reject("not_json_object")
+        try:                                        # C4: bounded before anything else reads the claim
+            data = canonical_bytes(claim, self.cell.bounds)
+        except OutOfBounds:
+            return self._reject("bounds")
+        except (ValueError, TypeError, RecursionError):   # NaN, +-inf, integers beyond +-(2^53-1), lone surrogates
+            return self._reject("not_canonical")
         if set(claim) - ENVELOPE or not {"schema", "version", "kind", "source", "epoch", "seq", "t_ns",
                                          "body"} <= set(claim):
             return self._reject("envelope_fields")
@@ -240,7 +324,7 @@ class Checker:
             return self._reject("envelope_types")
         if not isinstance(claim["body"], dict) or ("meta" in claim and not isinstance(claim["meta"], dict)):
             return self._reject("envelope_types")
-        why = self._integrity(claim, spec)
+        why = self._integrity(claim, spec, data)
         if why:
             return self._reject(why)
         st = self.state.setdefault(spec.id, SourceState())
@@ -260,20 +344,17 @@ class Checker:
         self.accepted += 1
         return "accepted"
 
-    def _integrity(self, claim: dict, spec: SourceSpec) -> str | None:
+    def _integrity(self, claim: dict, spec: SourceSpec, data: bytes) -> str | None:
         mode = spec.integrity
         present = {k for k in ("crc32", "hmac") if k in claim}
         wanted = {"crc32": {"crc32"}, "hmac": {"hmac"}, "none": set()}.get(mode)
         if wanted is None or present != wanted:
             return "integrity_field"
-        try:
-            data = canonical_bytes(claim)           # refuses NaN, +-inf and integers beyond +-(2^53-1)
-        except (ValueError, TypeError, RecursionError):
-            return "not_canonical"
         if mode == "crc32" and claim["crc32"] != crc32_hex(data):
             return "crc_mismatch"
         if mode == "hmac" and (spec.key is None or not isinstance(claim["hmac"], str)
-                               or not hmac_lib.compare_digest(claim["hmac"].encode(), hmac_hex(spec.key, data).encode())):
+                               or not claim["hmac"].isascii()
+                               or not hmac_lib.compare_digest(claim["hmac"], hmac_hex(spec.key, data))):
             return "hmac_mismatch"
         return None
 

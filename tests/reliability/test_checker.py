@@ -257,3 +257,57 @@ def test_an_integer_beyond_i_json_is_not_evidence_whatever_its_seal():
     digits = jcs({**c, "body": {**c["body"], "n": 0}}).replace('"n":0', f'"n":{2 ** 53 + 1}').encode()
     v = _only_bad_cam({**c, "hmac": hmac_hex(CAM_KEY, digits)})
     assert v.violations and v.rejected == {"not_canonical": 1}
+
+
+# --- bounded work (WIRE_FORMAT.md "Bounded work (C4)"), the defaults of docs/CONFIG.md --------------------------------
+def _cam_with_body(body):
+    c = {k: v for k, v in claim(t_ns=995 * MS).items() if k != "hmac"}
+    return seal({**c, "body": body}, "hmac", CAM_KEY) if _sealable(c, body) else {**c, "body": body, "hmac": "0" * 64}
+
+
+def _sealable(c, body):
+    try:
+        canonical_bytes({**c, "body": body})
+        return True
+    except (ValueError, RecursionError):
+        return False
+
+
+def _nested(n):
+    v = 0
+    for _ in range(n):
+        v = [v]
+    return v
+
+
+@pytest.mark.parametrize("body, reason", [
+    ({"coverage": "ff", "objects": [], "x": _nested(4)}, None),                 # claim > body > x: depth 6
+    ({"coverage": "ff", "objects": [], "x": _nested(5)}, "bounds"),             # depth 7
+    ({"coverage": "ff", "objects": [], "x": _nested(500)}, "bounds"),
+    ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(256)]}, None),
+    ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(257)]}, "bounds"),
+    ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(10 ** 5)]}, "bounds"),
+    ({"coverage": "ff", "objects": [], **{f"f{i}": 0 for i in range(14)}}, None),  # 16 fields
+    ({"coverage": "ff", "objects": [], **{f"f{i}": 0 for i in range(15)}}, "bounds"),
+    ({"coverage": "ff", "objects": [], "x" * 33: 0}, "bounds"),
+    ({"coverage": "ff", "objects": [], "x": "y" * (1 << 20)}, "bounds"),
+])
+def test_nodes_beyond_the_documented_bounds_are_not_evidence(body, reason):
+    # the checker judges no body field, so an unknown field within the bounds is still evidence here
+    v = _only_bad_cam(_cam_with_body(body))
+    assert (v.rejected == {reason: 1} and v.violations) if reason else (v.violations == [] and v.rejected == {})
+
+
+def test_the_canonical_size_bound_is_the_cells_max_claim_bytes():
+    cell = load_cell(CELL + "\n[limits]\nmax_claim_bytes = 300\n")
+    body = {"coverage": "ff", "objects": [{"id": "a" * 60} for _ in range(4)]}
+    c = _cam_with_body(body)
+    assert len(canonical_bytes(c)) > 300
+    v = check_records([gate_ok(1_000 * MS), dgram(1_000 * MS, c), decision(1_010 * MS)], cell)
+    assert v.rejected == {"bounds": 1}
+    assert verdict([gate_ok(1_000 * MS), dgram(1_000 * MS, c), decision(1_010 * MS)]).violations == []
+
+
+def test_a_seal_that_is_not_ascii_is_a_mismatch_not_a_crash():
+    c = claim(t_ns=995 * MS)
+    assert _only_bad_cam({**c, "hmac": "\ud800" * 64}).rejected == {"hmac_mismatch": 1}
