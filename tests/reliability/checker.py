@@ -98,10 +98,11 @@ class Bounds:
     max_fields: int = 16
     max_name: int = 32
     max_string: int = 64              # max(max_id_len, 64, a full bitset's digits)
+    names: bool = True                # field names 1..max_name ASCII characters
 
 
 UNBOUNDED = Bounds(max_bytes=2 ** 62, max_depth=2 ** 30, max_entries=2 ** 62, max_fields=2 ** 62, max_name=2 ** 62,
-                   max_string=2 ** 62)
+                   max_string=2 ** 62, names=False)
 
 
 class _Writer:
@@ -145,7 +146,9 @@ class _Writer:
         if len(members) > self.bounds.max_fields:
             raise OutOfBounds("object fields")
         for k in members:
-            if not isinstance(k, str) or not 1 <= len(k) <= self.bounds.max_name or not k.isascii():
+            if not isinstance(k, str):
+                raise TypeError("a field name that is not a string")
+            if self.bounds.names and not (1 <= len(k) <= self.bounds.max_name and k.isascii()):
                 raise OutOfBounds("field name")
         self.grow("{}")
         keys = sorted(members, key=lambda k: k.encode("utf-16-be"))

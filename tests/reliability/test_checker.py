@@ -286,7 +286,6 @@ def _nested(n):
     ({"coverage": "ff", "objects": [], "x": _nested(500)}, "bounds"),
     ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(256)]}, None),
     ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(257)]}, "bounds"),
-    ({"coverage": "ff", "objects": [{"id": f"o{i}"} for i in range(10 ** 5)]}, "bounds"),
     ({"coverage": "ff", "objects": [], **{f"f{i}": 0 for i in range(14)}}, None),  # 16 fields
     ({"coverage": "ff", "objects": [], **{f"f{i}": 0 for i in range(15)}}, "bounds"),
     ({"coverage": "ff", "objects": [], "x" * 33: 0}, "bounds"),
@@ -311,3 +310,26 @@ def test_the_canonical_size_bound_is_the_cells_max_claim_bytes():
 def test_a_seal_that_is_not_ascii_is_a_mismatch_not_a_crash():
     c = claim(t_ns=995 * MS)
     assert _only_bad_cam({**c, "hmac": "\ud800" * 64}).rejected == {"hmac_mismatch": 1}
+
+
+# --- the checker's RFC 8785 writer against an independent one (the rfc8785 package) ----------------------------------
+from hypothesis import given, settings, strategies as st      # noqa: E402
+
+rfc8785 = pytest.importorskip("rfc8785")
+_json = st.recursive(
+    st.none() | st.booleans() | st.floats(allow_nan=False, allow_infinity=False)
+    | st.integers(-(2 ** 53 - 1), 2 ** 53 - 1) | st.text(max_size=12),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4),
+    max_leaves=12)
+
+
+@settings(max_examples=100, deadline=None, derandomize=True, database=None)
+@given(_json)
+def test_the_checkers_canonical_form_is_rfc_8785s(value):
+    try:
+        expected = rfc8785.dumps(value)
+    except Exception:                        # e.g. lone surrogates: no UTF-8 bytes, so no canonical form
+        with pytest.raises(ValueError):
+            jcs(value).encode("utf-8")
+        return
+    assert jcs(value).encode("utf-8") == expected

@@ -6,8 +6,11 @@ independent checker (tests/reliability/checker.py), not from kernel/validate.py:
 - `decide` after the hostile claim never raises. (The fuzzed kernel is primed up to INTERLOCK, never reset, so
   "never energy without fresh valid evidence" is judged live, by the soak: benchmarks/soak.py.)
 
-Budget: FUZZ_EXAMPLES examples (default 300 in the suite); `make fuzz` runs 10^6 (FUZZ_EXAMPLES=1000000).
-The claims run against the wire format of docs/WIRE_FORMAT.md (t_ns and seq as decimal strings, RFC 8785).
+Budget: FUZZ_EXAMPLES examples (default 300 in the suite, 1,000 in `make fuzz`). The long campaign of `make fuzz`
+(10^6 cases, the same mutation classes from a seeded generator, energy judged too, each submit's cost recorded) is
+tests/reliability/wire_campaign.py: hypothesis spends most of an example on generating and shrinking, which is
+what a CI budget wants and a 10^6 campaign cannot afford. The claims follow docs/WIRE_FORMAT.md (t_ns and seq as
+decimal strings, RFC 8785).
 """
 from __future__ import annotations
 

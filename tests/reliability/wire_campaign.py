@@ -531,7 +531,7 @@ assert set(GENERATORS) == set(CLASSES)
 
 # --- a worker -------------------------------------------------------------------------------------------------------
 def run_worker(args: tuple) -> dict:
-    worker, cases, seed, broken, fail_fast, progress = args
+    worker, cases, seed, broken, fail_fast, progress, session_cases = args
     rng = random.Random(f"{seed}/{worker}")
     stats = Stats()
     cells = targets()
@@ -542,7 +542,7 @@ def run_worker(args: tuple) -> dict:
         while stats.cases < cases and not (fail_fast and stats.failures):
             session = Session(cells[n % len(cells)], rng, stats)
             n += 1
-            for _ in range(min(SESSION_CASES, cases - stats.cases)):
+            for _ in range(min(session_cases, cases - stats.cases)):
                 session.case()
                 if (fail_fast and stats.failures) or session.exhausted:
                     break
@@ -606,14 +606,14 @@ def merge(results: list[dict], wall_s: float, args) -> dict:
 
 
 def campaign(cases: int, workers: int = 1, seed: int = 1, broken: str = "none", fail_fast: bool = False,
-             progress: int = 0) -> dict:
+             progress: int = 0, session_cases: int = SESSION_CASES) -> dict:
     """Run ``cases`` hostile cases split over ``workers`` processes (1: in this process)."""
     class A:
         pass
     a = A()
     a.workers, a.seed, a.broken = workers, seed, broken
     shares = [cases // workers + (1 if w < cases % workers else 0) for w in range(workers)]
-    jobs = [(w, shares[w], seed, broken, fail_fast, progress) for w in range(workers)]
+    jobs = [(w, shares[w], seed, broken, fail_fast, progress, session_cases) for w in range(workers)]
     t0 = time.monotonic()
     if workers == 1:
         results = [run_worker(jobs[0])]
