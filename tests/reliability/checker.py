@@ -189,13 +189,14 @@ def hmac_hex(key: bytes, data: bytes) -> str:
     return hmac_lib.new(key, data, hashlib.sha256).hexdigest()
 
 
-def seal(claim: dict, mode: str, key: bytes | None = None) -> dict:
-    """A sealed copy (used by the checker's own tests, the fuzz and the soak to build claims)."""
+def seal(claim: dict, mode: str, key: bytes | None = None, bounds: "Bounds" = None) -> dict:
+    """A sealed copy (used by the checker's own tests, the fuzz and the soak to build claims); OutOfBounds where
+    the claim is beyond ``bounds`` (default: none)."""
     out = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
     if mode == "crc32":
-        out["crc32"] = crc32_hex(canonical_bytes(out))
+        out["crc32"] = crc32_hex(canonical_bytes(out, bounds or UNBOUNDED))
     elif mode == "hmac":
-        out["hmac"] = hmac_hex(key, canonical_bytes(out))
+        out["hmac"] = hmac_hex(key, canonical_bytes(out, bounds or UNBOUNDED))
     return out
 
 

@@ -118,7 +118,7 @@ def hostile_claims(draw):
     reseal = op != "bytes" and draw(st.booleans()) and isinstance(c, dict)
     if reseal and op != "resend":
         try:
-            c = seal(c, MODES[source], KEYS[source])
+            c = seal(c, MODES[source], KEYS[source], CELL.bounds)   # beyond the bounds: left as it is
         except (ValueError, TypeError, RecursionError):
             pass
     return source, c, op == "resend"
