@@ -91,6 +91,12 @@ def _at(path, tau):
     return path[-1][1], path[-1][2]
 
 
+def loop_ground_truth(t0_ns: int, inside_ms, end_ns: int) -> list[tuple[int, int]]:
+    """The script's spans of one loop in host ns, from its common start ``t0_ns`` up to the moment its adapters
+    had all exited: a loop cut short by a kill never plays the rest of its script."""
+    return [(t0_ns + a * MS, min(t0_ns + b * MS, end_ns)) for a, b in inside_ms if t0_ns + a * MS < end_ns]
+
+
 def energy_while_inside(transitions, inside_ns) -> list[dict]:
     """Watchdog energy-on spans overlapping a ground-truth span (both in host monotonic ns)."""
     spans, on_at = [], None
@@ -281,6 +287,9 @@ def certificates(folder: Path) -> dict:
 
 def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bool = True,
         faults_per_loop: int = 2, fault_kinds: tuple = PROXY_FAULTS + OTHER_FAULTS) -> dict:
+    if (work / "cell").exists():
+        # the live cell appends to its heartbeat, watchdog and log files: an old run's would enter the figures
+        raise SystemExit(f"{work / 'cell'} holds an earlier run: give a new --work folder")
     work.mkdir(parents=True, exist_ok=True)
     if rec is not None and not recording_is_current(rec):
         raise SystemExit(f"{rec}: recorded for another version of the cell; record it again "
@@ -311,7 +320,6 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
             t0 = lc.go(["hog", "depth", "gate"], also=["sim-rtls"] if (rtls and first) else [])
             first = False
             rss.append((time.monotonic_ns(), rss_kb(serve_pid)))
-            inside_ns += [(t0 + a * MS, t0 + b * MS) for a, b in inside_ms]
             _until(t0 + 460 * MS)
             lc.press_reset()
             plan = sorted((rng.uniform(2.0, duration_ms / 1000 - 1.0), deck.draw()) for _ in range(faults_per_loop))
@@ -325,7 +333,6 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
                     time.sleep(1.5)                      # serve without that source: STOP, then INTERLOCK
                     break
             _until(min(t0 + (duration_ms + 500) * MS, t_end) if not ended else time.monotonic_ns())
-            loops.append({"t0_ns": t0, "faults": [f for _, f in plan]})
             for name in ("depth", "hog", "gate"):
                 p = lc.procs.pop(name)
                 if p.poll() is None:
@@ -335,6 +342,11 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
                 except Exception:
                     p.kill()
                     p.communicate()
+            # The loop's world ends when its last adapter has exited: a loop cut short by a kill never plays the
+            # rest of its script (the next loop starts the recording again), so its ground truth ends here too.
+            t_cut = time.monotonic_ns()
+            inside_ns += loop_ground_truth(t0, inside_ms, t_cut)
+            loops.append({"t0_ns": t0, "end_ns": t_cut, "faults": [f for _, f in plan]})
         rss.append((time.monotonic_ns(), rss_kb(serve_pid)))
         time.sleep(0.3)
         proxy.close()
@@ -400,7 +412,8 @@ def main(argv=None) -> int:
     p.add_argument("--minutes", type=float, default=float(os.environ.get("SOAK_MIN", 10)))
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=ROOT / "out")
-    p.add_argument("--work", type=Path, default=None, help="folder for the run (default OUT/soak-work)")
+    p.add_argument("--work", type=Path, default=None,
+                   help="a new folder for the run (default OUT/soak-work/<UTC time>)")
     p.add_argument("--recording", type=Path, default=None)
     p.add_argument("--no-rtls", action="store_true")
     p.add_argument("--faults", default=",".join(PROXY_FAULTS + OTHER_FAULTS),
@@ -412,7 +425,8 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"unknown fault kinds {sorted(unknown)}")
     a.out.mkdir(parents=True, exist_ok=True)
-    s = run(a.minutes, a.seed, a.work or a.out / "soak-work", a.recording, rtls=not a.no_rtls,
+    work = a.work or a.out / "soak-work" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    s = run(a.minutes, a.seed, work, a.recording, rtls=not a.no_rtls,
             faults_per_loop=a.faults_per_loop, fault_kinds=kinds)
     (a.out / "soak.json").write_text(json.dumps(s, indent=1))
     text = text_summary(s)

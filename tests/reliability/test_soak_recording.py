@@ -36,3 +36,21 @@ def test_a_folder_without_its_index_is_not_a_recording(tmp_path):
     rec = _fake_recording(tmp_path / "rec", cell)
     (rec / "recording.json").unlink()
     assert not recording_is_current(rec)
+
+
+def test_a_loop_cut_short_has_no_ground_truth_after_its_end():
+    from benchmarks.soak import MS, loop_ground_truth
+    spans_ms = [(4_000, 7_200)]                                          # the person inside S, script time
+    t0 = 1_000 * MS
+    assert loop_ground_truth(t0, spans_ms, t0 + 13_000 * MS) == [(t0 + 4_000 * MS, t0 + 7_200 * MS)]
+    assert loop_ground_truth(t0, spans_ms, t0 + 5_000 * MS) == [(t0 + 4_000 * MS, t0 + 5_000 * MS)]
+    assert loop_ground_truth(t0, spans_ms, t0 + 3_500 * MS) == []       # killed before the person came in
+
+
+def test_energy_overlapping_a_span_is_found_and_energy_outside_it_is_not():
+    from benchmarks.soak import MS, energy_while_inside
+    on_off = [{"energy": True, "t_ns": 100 * MS}, {"energy": False, "t_ns": 200 * MS},
+              {"energy": True, "t_ns": 500 * MS}]                       # on at the end, never off
+    assert energy_while_inside(on_off, [(250 * MS, 400 * MS)]) == []
+    bad = energy_while_inside(on_off, [(150 * MS, 300 * MS), (600 * MS, 700 * MS)])
+    assert [b["overlap_ms"] for b in bad] == [50.0, 100.0]
