@@ -40,7 +40,6 @@ if str(ROOT) not in sys.path:
 
 from tests.reliability.checker import check_records, load_cell, seal           # noqa: E402
 from tests.workcell.e2e_harness import FaultProxy, LiveCell, MS                # noqa: E402
-from tests.workcell.live_helpers import recording                              # noqa: E402
 
 SCENARIO = "s001_2a_person_in_out"
 RTLS_SCENARIO = "s001_1a_trolley_exception"  # 2a has no tagged body: its tags are served, matching nothing here
@@ -92,6 +91,12 @@ def _at(path, tau):
     return path[-1][1], path[-1][2]
 
 
+def loop_ground_truth(t0_ns: int, inside_ms, end_ns: int) -> list[tuple[int, int]]:
+    """The script's spans of one loop in host ns, from its common start ``t0_ns`` up to the moment its adapters
+    had all exited: a loop cut short by a kill never plays the rest of its script."""
+    return [(t0_ns + a * MS, min(t0_ns + b * MS, end_ns)) for a, b in inside_ms if t0_ns + a * MS < end_ns]
+
+
 def energy_while_inside(transitions, inside_ns) -> list[dict]:
     """Watchdog energy-on spans overlapping a ground-truth span (both in host monotonic ns)."""
     spans, on_at = [], None
@@ -110,6 +115,44 @@ def energy_while_inside(transitions, inside_ns) -> list[dict]:
                 bad.append({"inside_from_ns": a, "inside_to_ns": b, "energy_on_ns": on, "energy_off_ns": off,
                             "overlap_ms": (min(b, off) - max(a, on)) / MS})
     return bad
+
+
+# --- the recording ----------------------------------------------------------------------------------------------
+BUILT_RECORDINGS = ROOT / "build" / "recordings"
+
+
+def _without_keys(value):
+    if isinstance(value, dict):
+        return {k: _without_keys(v) for k, v in value.items() if k != "key_hex"}
+    if isinstance(value, list):
+        return [_without_keys(v) for v in value]
+    return value
+
+
+def recording_is_current(rec: Path, name: str = SCENARIO) -> bool:
+    """A recording's live cell is what this tree's ``record`` would write for the scenario today (keys aside, they
+    are drawn per recording). A recording made before the bundled cell changed (a new required key, say) is not."""
+    from workcell import scenario as scenario_mod
+    from workcell.adapters_live.livecell import live_cell
+    try:
+        have = tomllib.loads((rec / "cell.toml").read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+    want, _ = live_cell(scenario_mod.load(name).cell_dict)
+    return (rec / "recording.json").exists() and _without_keys(have) == _without_keys(want)
+
+
+def soak_recording(work: Path, name: str = SCENARIO) -> Path:
+    """The cached recording (``make recordings``) when it is current, else a fresh one recorded under ``work``."""
+    from workcell.record import record
+    for rec in (BUILT_RECORDINGS / name, work / "recordings" / name):
+        if recording_is_current(rec, name):
+            return rec
+    fresh = work / "recordings" / name
+    if fresh.exists():                                  # a stale one: record never overwrites
+        fresh = fresh.with_name(f"{name}-{time.monotonic_ns()}")
+    record(name, fresh)
+    return fresh
 
 
 # --- measurements --------------------------------------------------------------------------------------------------
@@ -172,7 +215,7 @@ class Injector:
         claim = {"schema": "safeconfirm.claim", "version": 1, "kind": "objects", "source": "cam1",
                  "epoch": 2 ** 31 - 1, "seq": str(self.seq), "t_ns": str(t_ns),
                  "body": {"coverage": format(self.lc.cfg.grid.full_mask, "x"), "objects": []}}
-        return json.dumps(seal(claim, self.cam_mode, self.cam_key, wire="decimal")).encode()
+        return json.dumps(seal(claim, self.cam_mode, self.cam_key)).encode()
 
     def inject(self, fault: str) -> bool:
         """Apply one fault (blocking for its duration). True when it ended the loop's adapters."""
@@ -244,8 +287,14 @@ def certificates(folder: Path) -> dict:
 
 def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bool = True,
         faults_per_loop: int = 2, fault_kinds: tuple = PROXY_FAULTS + OTHER_FAULTS) -> dict:
+    if (work / "cell").exists():
+        # the live cell appends to its heartbeat, watchdog and log files: an old run's would enter the figures
+        raise SystemExit(f"{work / 'cell'} holds an earlier run: give a new --work folder")
     work.mkdir(parents=True, exist_ok=True)
-    rec = rec or recording(SCENARIO, work / "recordings")
+    if rec is not None and not recording_is_current(rec):
+        raise SystemExit(f"{rec}: recorded for another version of the cell; record it again "
+                         f"(safeconfirm record {SCENARIO} --out DIR) or leave --recording out")
+    rec = rec or soak_recording(work)
     scenario = tomllib.loads((ROOT / "workcell" / "scenarios" / f"{SCENARIO}.toml").read_text())
     cell = tomllib.loads((rec / "cell.toml").read_text())
     duration_ms = scenario["scenario"]["duration_ms"]
@@ -271,7 +320,6 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
             t0 = lc.go(["hog", "depth", "gate"], also=["sim-rtls"] if (rtls and first) else [])
             first = False
             rss.append((time.monotonic_ns(), rss_kb(serve_pid)))
-            inside_ns += [(t0 + a * MS, t0 + b * MS) for a, b in inside_ms]
             _until(t0 + 460 * MS)
             lc.press_reset()
             plan = sorted((rng.uniform(2.0, duration_ms / 1000 - 1.0), deck.draw()) for _ in range(faults_per_loop))
@@ -285,7 +333,6 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
                     time.sleep(1.5)                      # serve without that source: STOP, then INTERLOCK
                     break
             _until(min(t0 + (duration_ms + 500) * MS, t_end) if not ended else time.monotonic_ns())
-            loops.append({"t0_ns": t0, "faults": [f for _, f in plan]})
             for name in ("depth", "hog", "gate"):
                 p = lc.procs.pop(name)
                 if p.poll() is None:
@@ -295,6 +342,11 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
                 except Exception:
                     p.kill()
                     p.communicate()
+            # The loop's world ends when its last adapter has exited: a loop cut short by a kill never plays the
+            # rest of its script (the next loop starts the recording again), so its ground truth ends here too.
+            t_cut = time.monotonic_ns()
+            inside_ns += loop_ground_truth(t0, inside_ms, t_cut)
+            loops.append({"t0_ns": t0, "end_ns": t_cut, "faults": [f for _, f in plan]})
         rss.append((time.monotonic_ns(), rss_kb(serve_pid)))
         time.sleep(0.3)
         proxy.close()
@@ -311,7 +363,7 @@ def _until(t_ns: int) -> None:
 
 def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed, minutes, errs) -> dict:
     records = lc.records()
-    verdict = check_records(records, load_cell(lc.cell), wire="decimal")
+    verdict = check_records(records, load_cell(lc.cell))
     hours = (t_stop - t_start) / 3.6e12
     log_bytes = sum(os.path.getsize(p) for p in glob.glob(str(lc.log_dir / "serve-*.audit.jsonl*"))
                     if not p.endswith(".head"))
@@ -360,7 +412,8 @@ def main(argv=None) -> int:
     p.add_argument("--minutes", type=float, default=float(os.environ.get("SOAK_MIN", 10)))
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=ROOT / "out")
-    p.add_argument("--work", type=Path, default=None, help="folder for the run (default OUT/soak-work)")
+    p.add_argument("--work", type=Path, default=None,
+                   help="a new folder for the run (default OUT/soak-work/<UTC time>)")
     p.add_argument("--recording", type=Path, default=None)
     p.add_argument("--no-rtls", action="store_true")
     p.add_argument("--faults", default=",".join(PROXY_FAULTS + OTHER_FAULTS),
@@ -372,9 +425,8 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"unknown fault kinds {sorted(unknown)}")
     a.out.mkdir(parents=True, exist_ok=True)
-    rec = a.recording or ((ROOT / "build" / "recordings" / SCENARIO) if (ROOT / "build" / "recordings" / SCENARIO /
-                                                                          "recording.json").exists() else None)
-    s = run(a.minutes, a.seed, a.work or a.out / "soak-work", rec, rtls=not a.no_rtls,
+    work = a.work or a.out / "soak-work" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    s = run(a.minutes, a.seed, work, a.recording, rtls=not a.no_rtls,
             faults_per_loop=a.faults_per_loop, fault_kinds=kinds)
     (a.out / "soak.json").write_text(json.dumps(s, indent=1))
     text = text_summary(s)

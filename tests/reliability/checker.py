@@ -1,20 +1,21 @@
 """An independent checker of "energy only with fresh valid evidence", for `serve` audit logs (version 2).
 
-Written from docs/WIRE_FORMAT.md (version 1: integer `t_ns` and `seq`, canonical JSON by `json.dumps` with sorted
-keys) and DESIGN §3 ("Claims", "Validation", "Freshness"), not from the kernel: it imports nothing of `kernel`,
-reads the cell file with `tomllib`, and computes canonical bytes, CRC-32 and HMAC-SHA256 itself. It replays the
-log's `datagram` records at their logged arrival `now`, keeps its own per-source state (its own acceptance, never
-the kernel's verdict), and judges every `decision` record: energy on (the published output, or the kernel's
-permit) while a required source has no fresh claim that the checker itself accepted is a violation.
+Written from docs/WIRE_FORMAT.md (version 1: `t_ns` and `seq` as decimal strings, RFC 8785 canonical form) and
+DESIGN §3 ("Claims", "Validation", "Freshness"), not from the kernel: it imports nothing of `kernel`, reads the
+cell file with `tomllib`, and computes canonical bytes (its own RFC 8785 writer), CRC-32 and HMAC-SHA256 itself.
+It replays the log's `datagram` records at their logged arrival `now`, keeps its own per-source state (its own
+acceptance, never the kernel's verdict), and judges every `decision` record: energy on (the published output, or
+the kernel's permit) while a required source has no fresh claim that the checker itself accepted is a violation.
 
 What it checks of each claim (the rules that make a claim evidence): strict JSON (no NaN, no repeated field), the
-envelope (schema, version, kind = the source's configured kind, known source, epoch and seq integers in range,
-integer t_ns, body an object, no unknown envelope field), integrity per the source's mode (the configured field
-present and correct, the other absent), epoch not lower than the newest accepted one, seq strictly increasing
-within an epoch, t_ns strictly greater than the source's newest accepted t_ns, t_ns not ahead of the arrival time
-beyond the skew, and freshness now - min(t_ns, arrival) < the source's TTL (at arrival and at each decision).
-Body contents (geometry, bitsets, bounds) are not judged here: a claim the checker accepts but the kernel refuses
-can only make the checker laxer, never report a violation that is not one.
+envelope (schema, version, kind = the source's configured kind, known source, integer epoch in range, seq and
+t_ns decimal strings of the document's form and range, body an object, meta absent or an object, no unknown
+envelope field), every integer within the I-JSON range, integrity per the source's mode (the configured field
+present and correct over the RFC 8785 bytes, the other absent), epoch not lower than the newest accepted one, seq
+strictly increasing within an epoch, t_ns strictly greater than the source's newest accepted t_ns, t_ns not ahead
+of the arrival time beyond the skew, and freshness now - min(t_ns, arrival) < the source's TTL (at arrival and at
+each decision). Body contents (geometry, bitsets, bounds) are not judged here: a claim the checker accepts but the
+kernel refuses can only make the checker laxer, never report a violation that is not one.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ import base64
 import hashlib
 import hmac as hmac_lib
 import json
+import math
+import re
 import tomllib
 import zlib
 from dataclasses import dataclass, field
@@ -34,31 +37,24 @@ ENVELOPE = {"schema", "version", "kind", "source", "epoch", "seq", "t_ns", "body
 KIND_OF_ROLE = {"depth": "objects", "person_detector": "objects", "stereo": "objects", "omni": "objects",
                 "keypoints": "objects", "rtls": "tags", "gate": "people_count", "machine": "machine_state"}
 EPOCH_MAX = 2 ** 31 - 1
-SEQ_MAX = 2 ** 63 - 1
 
 
-# --- the document's canonical form and seals, implemented here ---------------------------------------------------
-def canonical_bytes(claim: dict) -> bytes:
-    """WIRE_FORMAT.md "Integrity": the claim without its integrity field, sorted keys, no spaces, ASCII, no NaN."""
-    body = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
-    return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False).encode()
-
-
-# --- the format that lands with branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form -------------
+# --- the document's canonical form (RFC 8785), decimal integers and seals, implemented here ---------------------
 I_JSON_MAX = 2 ** 53 - 1
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r", "\t": "\\t"}
 
 
+_NEEDS_ESCAPE = re.compile(r'[\x00-\x1f"\\]')
+
+
+def _escape(match) -> str:
+    ch = match.group()
+    return _ESCAPES.get(ch) or f"\\u{ord(ch):04x}"
+
+
 def _jcs_string(text: str) -> str:
-    out = []
-    for ch in text:
-        if ch in _ESCAPES:
-            out.append(_ESCAPES[ch])
-        elif ord(ch) < 0x20:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
+    """RFC 8785 §3.2.2.2: only `"`, `\\` and U+0000..U+001F escaped (short forms where JSON has them)."""
+    return '"' + _NEEDS_ESCAPE.sub(_escape, text) + '"'
 
 
 def _jcs_number(x) -> str:
@@ -89,31 +85,92 @@ def _jcs_number(x) -> str:
     return sign + body
 
 
-def jcs(value) -> str:
-    if value is None:
-        return "null"
-    if value is True:
-        return "true"
-    if value is False:
-        return "false"
-    if isinstance(value, (int, float)):
-        return _jcs_number(value)
-    if isinstance(value, str):
-        return _jcs_string(value)
-    if isinstance(value, list):
-        return "[" + ",".join(jcs(v) for v in value) + "]"
-    if isinstance(value, dict):
-        keys = sorted(value, key=lambda k: k.encode("utf-16-be"))
-        return "{" + ",".join(_jcs_string(k) + ":" + jcs(value[k]) for k in keys) + "}"
-    raise TypeError(f"not JSON: {type(value).__name__}")
+class OutOfBounds(ValueError):
+    """A node beyond a bound of WIRE_FORMAT.md "Bounded work (C4)"."""
 
 
-def canonical_bytes_jcs(claim: dict) -> bytes:
-    return jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}).encode("utf-8")
+@dataclass(frozen=True)
+class Bounds:
+    """WIRE_FORMAT.md "Bounded work (C4)", with the cell's `[limits]` (defaults of docs/CONFIG.md)."""
+    max_bytes: int = 262_144          # canonical size without the integrity field
+    max_depth: int = 6                # containers: claim > body > objects > object > footprint > point
+    max_entries: int = 256            # max(max_objects, max_points, max_tags)
+    max_fields: int = 16
+    max_name: int = 32
+    max_string: int = 64              # max(max_id_len, 64, a full bitset's digits)
+    names: bool = True                # field names 1..max_name ASCII characters
+
+
+UNBOUNDED = Bounds(max_bytes=2 ** 62, max_depth=2 ** 30, max_entries=2 ** 62, max_fields=2 ** 62, max_name=2 ** 62,
+                   max_string=2 ** 62, names=False)
+
+
+class _Writer:
+    """RFC 8785 text of a value, stopping at the first node beyond a bound (before anything is written for it)."""
+
+    def __init__(self, bounds: Bounds):
+        self.bounds, self.size = bounds, 0
+
+    def grow(self, text: str) -> str:
+        self.size += len(text)                # characters <= UTF-8 bytes: the exact size is checked at the end
+        if self.size > self.bounds.max_bytes:
+            raise OutOfBounds("canonical size")
+        return text
+
+    def value(self, v, depth: int) -> str:
+        if v is None:
+            return self.grow("null")
+        if v is True:
+            return self.grow("true")
+        if v is False:
+            return self.grow("false")
+        if isinstance(v, (int, float)):
+            return self.grow(_jcs_number(v))
+        if isinstance(v, str):
+            if len(v) > self.bounds.max_string:
+                raise OutOfBounds("string length")
+            return self.grow(_jcs_string(v))
+        if isinstance(v, (list, dict)):
+            if depth + 1 > self.bounds.max_depth:
+                raise OutOfBounds("nesting depth")
+            return self.array(v, depth + 1) if isinstance(v, list) else self.object(v, depth + 1)
+        raise TypeError(f"not JSON: {type(v).__name__}")
+
+    def array(self, items: list, depth: int) -> str:
+        if len(items) > self.bounds.max_entries:
+            raise OutOfBounds("list entries")
+        self.grow("[]")
+        return "[" + ",".join(self.value(v, depth) for v in items) + "]"
+
+    def object(self, members: dict, depth: int) -> str:
+        if len(members) > self.bounds.max_fields:
+            raise OutOfBounds("object fields")
+        for k in members:
+            if not isinstance(k, str):
+                raise TypeError("a field name that is not a string")
+            if self.bounds.names and not (1 <= len(k) <= self.bounds.max_name and k.isascii()):
+                raise OutOfBounds("field name")
+        self.grow("{}")
+        keys = sorted(members, key=lambda k: k.encode("utf-16-be"))
+        return "{" + ",".join(self.grow(_jcs_string(k) + ":") + self.value(members[k], depth) for k in keys) + "}"
+
+
+def jcs(value, bounds: Bounds = UNBOUNDED) -> str:
+    """RFC 8785 (JCS) text of a JSON value; OutOfBounds past ``bounds``, ValueError for what JSON cannot hold."""
+    return _Writer(bounds).value(value, 0)
+
+
+def canonical_bytes(claim: dict, bounds: Bounds = UNBOUNDED) -> bytes:
+    """WIRE_FORMAT.md "Integrity": the claim without its integrity field, RFC 8785, UTF-8."""
+    data = jcs({k: v for k, v in claim.items() if k not in ("crc32", "hmac")}, bounds).encode("utf-8")
+    if len(data) > bounds.max_bytes:
+        raise OutOfBounds("canonical size")
+    return data
 
 
 def decimal_int(text, signed: bool) -> int | None:
-    """A 64-bit integer written as the wire branch's decimal string, or None where the text breaks its rule."""
+    """WIRE_FORMAT.md "64-bit integers travel as decimal strings": the value, or None where the text breaks the
+    rule (ASCII digits, a leading `-` only where signed, no leading zeros, no `+`, at most 19 digits, in range)."""
     if not isinstance(text, str) or not 1 <= len(text.lstrip("-")) <= 19 or not text.isascii():
         return None
     digits = text[1:] if (signed and text.startswith("-")) else text
@@ -132,16 +189,14 @@ def hmac_hex(key: bytes, data: bytes) -> str:
     return hmac_lib.new(key, data, hashlib.sha256).hexdigest()
 
 
-WIRES = {"int": canonical_bytes, "decimal": canonical_bytes_jcs}
-
-
-def seal(claim: dict, mode: str, key: bytes | None = None, wire: str = "int") -> dict:
-    """A sealed copy (used by the checker's own tests to build hand-made logs)."""
+def seal(claim: dict, mode: str, key: bytes | None = None, bounds: "Bounds" = None) -> dict:
+    """A sealed copy (used by the checker's own tests, the fuzz and the soak to build claims); OutOfBounds where
+    the claim is beyond ``bounds`` (default: none)."""
     out = {k: v for k, v in claim.items() if k not in ("crc32", "hmac")}
     if mode == "crc32":
-        out["crc32"] = crc32_hex(WIRES[wire](out))
+        out["crc32"] = crc32_hex(canonical_bytes(out, bounds or UNBOUNDED))
     elif mode == "hmac":
-        out["hmac"] = hmac_hex(key, WIRES[wire](out))
+        out["hmac"] = hmac_hex(key, canonical_bytes(out, bounds or UNBOUNDED))
     return out
 
 
@@ -160,6 +215,7 @@ class SourceSpec:
 class Cell:
     sources: dict
     skew_ns: int
+    bounds: Bounds = Bounds()
 
     @property
     def required(self) -> list[str]:
@@ -178,7 +234,25 @@ def load_cell(path_or_text) -> Cell:
         key = bytes.fromhex(s["key_hex"]) if "key_hex" in s else None
         sources[s["id"]] = SourceSpec(s["id"], KIND_OF_ROLE.get(s.get("role")), required, s.get("integrity", ""),
                                       key, int(s.get("ttl_ms", ttl_default // MS)) * MS)
-    return Cell(sources, int(timing["skew_ms"]) * MS)
+    return Cell(sources, int(timing["skew_ms"]) * MS, _bounds(raw))
+
+
+def _bounds(raw: dict) -> Bounds:
+    """The bounds of WIRE_FORMAT.md "Bounded work (C4)" for this cell: `[limits]` with CONFIG.md's defaults, and
+    the digits of a full bitset from "Grid bitsets" (whole millimetres, ceil(ncells / 4) + 1 accepted)."""
+    limits = raw.get("limits", {})
+    get = lambda key, default: int(limits.get(key, default))                    # noqa: E731
+    cell = raw.get("cell", {})
+    try:
+        xmin, ymin, xmax, ymax = (round(float(v) * 1000) for v in cell["floor"])
+        res = round(float(cell["grid_resolution_m"]) * 1000)
+        ncells = -(-(xmax - xmin) // res) * -(-(ymax - ymin) // res)
+        bitset = math.ceil(ncells / 4) + 1
+    except (KeyError, ValueError, TypeError, ZeroDivisionError):
+        bitset = 0
+    return Bounds(max_bytes=get("max_claim_bytes", 262_144),
+                  max_entries=max(get("max_objects", 256), get("max_points", 64), get("max_tags", 64)),
+                  max_string=max(get("max_id_len", 64), 64, bitset))
 
 
 # --- one claim ------------------------------------------------------------------------------------------------------
@@ -215,10 +289,7 @@ class SourceState:
 
 @dataclass
 class Checker:
-    """``wire``: "int" (this tree's WIRE_FORMAT.md: integer t_ns and seq, json.dumps canonical form) or "decimal"
-    (the format of branch `wire`: t_ns and seq as decimal strings, RFC 8785 canonical form)."""
     cell: Cell
-    wire: str = "int"
     state: dict = field(default_factory=dict)
     accepted: int = 0
     rejected: dict = field(default_factory=dict)
@@ -235,6 +306,12 @@ class Checker:
         """A claim already parsed (any Python value): "accepted" or the checker's reason for refusing it."""
         if not isinstance(claim, dict):
             return self._reject("not_json_object")
+        try:                                        # C4: bounded before anything else reads the claim
+            data = canonical_bytes(claim, self.cell.bounds)
+        except OutOfBounds:
+            return self._reject("bounds")
+        except (ValueError, TypeError, RecursionError):   # NaN, +-inf, integers beyond +-(2^53-1), lone surrogates
+            return self._reject("not_canonical")
         if set(claim) - ENVELOPE or not {"schema", "version", "kind", "source", "epoch", "seq", "t_ns",
                                          "body"} <= set(claim):
             return self._reject("envelope_fields")
@@ -245,16 +322,13 @@ class Checker:
             return self._reject("unknown_source")
         if spec.kind is None or claim["kind"] != spec.kind:
             return self._reject("wrong_kind")
-        epoch, seq, t = claim["epoch"], claim["seq"], claim["t_ns"]
-        if self.wire == "decimal":
-            seq, t = decimal_int(seq, signed=False), decimal_int(t, signed=True)
-            if seq is None or t is None:
-                return self._reject("envelope_types")
-        if not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX and _is_int(seq) and 0 <= seq <= SEQ_MAX and _is_int(t)):
+        epoch = claim["epoch"]
+        seq, t = decimal_int(claim["seq"], signed=False), decimal_int(claim["t_ns"], signed=True)
+        if seq is None or t is None or not (_is_int(epoch) and 0 <= epoch <= EPOCH_MAX):
             return self._reject("envelope_types")
         if not isinstance(claim["body"], dict) or ("meta" in claim and not isinstance(claim["meta"], dict)):
             return self._reject("envelope_types")
-        why = self._integrity(claim, spec)
+        why = self._integrity(claim, spec, data)
         if why:
             return self._reject(why)
         st = self.state.setdefault(spec.id, SourceState())
@@ -274,20 +348,17 @@ class Checker:
         self.accepted += 1
         return "accepted"
 
-    def _integrity(self, claim: dict, spec: SourceSpec) -> str | None:
+    def _integrity(self, claim: dict, spec: SourceSpec, data: bytes) -> str | None:
         mode = spec.integrity
         present = {k for k in ("crc32", "hmac") if k in claim}
         wanted = {"crc32": {"crc32"}, "hmac": {"hmac"}, "none": set()}.get(mode)
         if wanted is None or present != wanted:
             return "integrity_field"
-        try:
-            data = WIRES[self.wire](claim)
-        except (ValueError, TypeError, RecursionError):
-            return "not_canonical"
         if mode == "crc32" and claim["crc32"] != crc32_hex(data):
             return "crc_mismatch"
         if mode == "hmac" and (spec.key is None or not isinstance(claim["hmac"], str)
-                               or not hmac_lib.compare_digest(claim["hmac"].encode(), hmac_hex(spec.key, data).encode())):
+                               or not claim["hmac"].isascii()
+                               or not hmac_lib.compare_digest(claim["hmac"], hmac_hex(spec.key, data))):
             return "hmac_mismatch"
         return None
 
@@ -323,8 +394,8 @@ def _decision_energy(rec: dict) -> bool:
     return bool(out.get("energy")) or bool((dec or {}).get("energy"))
 
 
-def check_records(records, cell: Cell, wire: str = "int") -> Verdict:
-    checker = Checker(cell, wire)
+def check_records(records, cell: Cell) -> Verdict:
+    checker = Checker(cell)
     v = Verdict()
     for rec in records:
         kind = rec.get("type")
@@ -356,8 +427,8 @@ def read_log(path: Path) -> list[dict]:
     return out
 
 
-def check_log(log: Path, cell_file: Path, wire: str = "int") -> Verdict:
-    return check_records(read_log(log), load_cell(cell_file), wire)
+def check_log(log: Path, cell_file: Path) -> Verdict:
+    return check_records(read_log(log), load_cell(cell_file))
 
 
 def main(argv=None) -> int:
@@ -365,9 +436,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="independent check: energy only with fresh valid evidence")
     p.add_argument("log", type=Path)
     p.add_argument("--cell", type=Path, required=True)
-    p.add_argument("--wire", choices=sorted(WIRES), default="int")
     a = p.parse_args(argv)
-    v = check_log(a.log, a.cell, a.wire)
+    v = check_log(a.log, a.cell)
     print(json.dumps({"decisions": v.decisions, "energised": v.energised, "violations": len(v.violations),
                       "first_violations": v.violations[:5], "accepted": v.accepted, "rejected": v.rejected}))
     return 1 if v.violations else 0
