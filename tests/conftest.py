@@ -26,7 +26,6 @@ KNOWN_MERGE_BREAKAGE = {
     "tests/kernel/test_measure_judge.py::test_the_agvs_own_blob_within_the_band_is_still_the_agv",
     "tests/perception_adapters/geometry/test_outside_the_trusted_base.py::test_models_holds_exactly_what_the_kernel_imports",
     "tests/proofs/test_faults.py::test_every_requirement_has_a_fault_and_every_site_is_there",
-    "tests/reliability/test_soak_short.py::test_two_minute_soak_no_energy_without_fresh_valid_evidence_and_none_near_a_person",
 }
 
 
