@@ -13,11 +13,12 @@ CELLS = Path(__file__).resolve().parents[2] / "workcell" / "cells"
 KEY = "00112233445566778899aabbccddeeff"
 
 
-# DESIGN §7 runs with [restart] mode = "automatic"; its manual variant is asked for explicitly (S3).
+# DESIGN §7 runs with [restart] mode = "automatic"; its manual variant is asked for explicitly (S3). The cell has no
+# mask, no self band and no exceptions, so check-config accepts automatic restart without a reason (nothing is
+# withdrawn); a test that adds a hiding place must also add the reason it needs.
 AUTOMATIC_RESTART = """
 [restart]
 mode = "automatic"
-automatic_reason = "DESIGN section 7 example cell: the protected area is fully watched"
 """
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from kernel import Arbiter, CellConfig, Reason, Severity
+from kernel import Arbiter, CellConfig, Reason, Severity, wire
 from kernel.abstract import abstract
 from tests.kernel.seed_cells import (AUTOMATIC_RESTART, ExceptionSpec, MS, Cell, alg2_cell, blockade_text, box, disc,
                                      started, trolley, zones_text)
@@ -85,7 +85,8 @@ def test_abstract_output_is_unchanged_when_the_blockade_thresholds_change():
 
 # --- H4: a person is never the machine itself -------------------------------------------------------------------------
 def agv_cell(detector: bool = False) -> CellConfig:
-    """The bundled AGV cell (self band 0.45 m), automatic restart for these tests, optionally a person detector."""
+    """The bundled AGV cell (self band 0.10 m, H4), automatic restart for these tests, optionally a person
+    detector."""
     text = (CELLS / "seed000_agv.toml").read_text()
     text = re.sub(r"(?ms)^\[restart\]\n.*?(?=^\[|\Z)", "", text) + AUTOMATIC_RESTART
     if detector:
@@ -95,16 +96,16 @@ def agv_cell(detector: bool = False) -> CellConfig:
 
 
 # The AGV stands at (4.0, 2.0) heading +x: its 0.8 x 0.5 m body spans x 3.6..4.4, y 1.75..2.25.
-BESIDE = (3.85, 2.30, 4.15, 2.65)     # a 0.30 x 0.35 m person 0.05 m beside its side: within the 0.45 m band
-IN_FRONT = (4.42, 1.85, 4.77, 2.15)   # 0.35 x 0.30 m, 2 cm in front of its bumper
+BESIDE = (3.85, 2.30, 4.15, 2.65)     # a 0.30 x 0.35 m person 0.05 m beside its side (reaches 0.40 m beyond it)
+IN_FRONT = (4.42, 1.85, 4.77, 2.15)   # 0.35 x 0.30 m, 2 cm in front of its bumper (reaches 0.37 m beyond it)
+AGV_SEEN = (3.57, 1.72, 4.43, 2.28)   # the AGV's own top surface as the ceiling camera sees it, 3 cm of noise
 
 
 @pytest.mark.parametrize("where,cls,flag", [(BESIDE, "human", False), (IN_FRONT, "unknown", True),
                                             (IN_FRONT, "human", True)])
 def test_a_person_beside_or_in_front_of_the_agv_is_a_merge_not_the_agv(where, cls, flag):
-    """H4 (issue cases 1-2): a detection labelled human, or carrying the human-evidence flag, lies wholly within
-    the AGV's self band (gap 0.05 / 0.02 m, farthest point 0.40 / 0.37 m < 0.45 m) yet is never the AGV: at worst
-    a merge, object-area overlap, STOP."""
+    """H4 (issue cases 1-2): a detection labelled human, or carrying the human-evidence flag, 0.05 / 0.02 m from
+    the AGV is never the AGV: at worst a merge, object-area overlap, STOP."""
     cell = started(agv_cell(), agv=(4.0, 2.0, 0.0, 0.0))
     cell.objects["ceiling"] = [box("person", *where, cls, **({"human_evidence": True} if flag else {}))]
     d = cell.step()
@@ -124,10 +125,33 @@ def test_an_unlabelled_blob_overlapping_a_fresh_person_detection_is_a_merge_not_
 
 
 def test_the_agvs_own_blob_within_the_band_is_still_the_agv():
-    """Negative control of H4: the same blob without any human evidence is the AGV itself (SAFE)."""
+    """Negative control of H4: the AGV's own blob (its top surface, 3 cm of noise, within the 0.10 m band) without
+    any human evidence is the AGV itself (SAFE); so is the same blob when the depth adapter adds hidden depth away
+    from the camera (footprint 0.3 m longer) and reports the visible surface beside it: the band is measured on
+    what the camera saw."""
+    cell = started(agv_cell(), agv=(4.0, 2.0, 0.0, 0.0))
+    cell.objects["ceiling"] = [box("blob", *AGV_SEEN)]
+    assert cell.step().state == Severity.SAFE
+    x0, y0, x1, y1 = AGV_SEEN
+    hidden = [[x0, y0], [x1 + 0.3, y0], [x1 + 0.3, y1], [x0, y1]]
+    visible = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+    cell.objects["ceiling"] = [wire.object_entry("blob", hidden, visible=visible)]
+    assert cell.step().state == Severity.SAFE
+
+
+def test_a_blob_without_evidence_beyond_the_band_is_a_merge():
+    """T3 with the 0.10 m band (H4): the unlabelled 0.30 x 0.35 m blob 0.05 m beside the AGV, reaching 0.40 m
+    beyond its body, is no longer the AGV itself (it was, inside the former 0.45 m band): a merge, STOP. A blob
+    whose visible surface reaches 0.12 m beyond is a merge too; one reaching 0.08 m is the AGV."""
     cell = started(agv_cell(), agv=(4.0, 2.0, 0.0, 0.0))
     cell.objects["ceiling"] = [box("blob", *BESIDE)]
-    assert cell.step().state == Severity.SAFE
+    d = cell.step()
+    assert d.state == Severity.STOP and not d.energy, d.reasons
+    assert any(r.reason == Reason.MERGED_DETECTION and r.subject == "ceiling/blob" for r in d.reasons), d.reasons
+    for beyond, state in ((0.12, Severity.STOP), (0.08, Severity.SAFE)):
+        cell = started(agv_cell(), agv=(4.0, 2.0, 0.0, 0.0))
+        cell.objects["ceiling"] = [box("blob", 3.6, 1.75, 4.4 + beyond, 2.25)]
+        assert cell.step().state == state, (beyond, cell.decisions[-1].reasons)
 
 
 # --- overspeed with the standstill tolerance -------------------------------------------------------------------------
@@ -156,9 +180,12 @@ def test_after_a_non_integer_now_a_reset_at_the_largest_now_seen_is_refused():
     verdict = cell.arb.submit(cell.claim("cam1"), None)
     assert verdict.reason == Reason.CLOCK_NOT_INTEGER
     assert cell.arb.set_reset_input(True, cell.now) is True            # at the largest now seen: not past it
-    cell.send_all()
+    # The claims sampled at this now are still fresh (age 0): the refusal can only be the clock's. (Sampling times
+    # strictly increase per source, C3: a second claim sampled at the same now would be TIME_BACKWARDS.)
     d = cell.arb.decide(cell.now)
     assert d.state == Severity.INTERLOCK and "RESET_REFUSED" in d.reason_names(), d.reasons
+    refused = next(r for r in d.reasons if r.reason == Reason.RESET_REFUSED)
+    assert "clock fault" in refused.detail, refused
     assert cell.arb.set_reset_input(True, cell.now + MS) is False      # still pressed: no new edge
     cell.arb.set_reset_input(False, cell.now + MS)
     assert cell.arb.set_reset_input(True, cell.now + 2 * MS) is True
@@ -211,7 +238,9 @@ def test_a_person_who_steps_into_the_masked_envelope_restarts_the_robot_only_in_
     last = cell.run(cell.cfg.timing.hold_ns // MS + 200)[-1]
     if mode == "manual":
         assert last.state == Severity.STOP and "AWAITING_RESET" in last.reason_names(), last.reasons
-        assert last.withdrawn == ()
+        # nothing about the restart is withdrawn (the crc32 camera's masquerade line is the only one listed)
+        assert not any("restart" in g or "S3" in g for g in last.withdrawn), last.withdrawn
+        assert last.withdrawn == tuple(cell.cfg.withdrawn_guarantees()) and len(last.withdrawn) == 1
     else:
         assert last.state == Severity.SAFE, last.reasons
         assert any("restart" in g and "S3" in g for g in last.withdrawn), last.withdrawn
