@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 from kernel.claims import Claim, DetectedObject, MachineReport, ObjectSnapshot, PeopleCount, TagSnapshot
 from kernel.config import CellConfig
 from kernel.facts import NO_ZONE, AbstractInput, ExceptionLimit, Limits, ObjectFacts, SourceFacts, SourceLimit
-from models.blockade import Blockade, machine_blockade, person_blockade
+from models.blockade import Blockade, person_blockade
 from models.geometry import EPS, Shape, contains, distance, point_distance
+from models.motion import body_rectangle, floor_shadow, motion_blockade, pose_region
 from models.geometry import overlaps as exact_overlaps
 from models.tagmatch import camera_error_m, match_radius, match_tags
 
@@ -60,8 +61,10 @@ def limits_of(cfg: CellConfig) -> Limits:
     exceptions = tuple(ExceptionLimit(r.tag, frozenset(i for i, n in enumerate(names) if n in r.zones),
                                       r.envelope_radius_m, r.max_duration_ns) for r in cfg.exceptions)
     standstill = cfg.machine.standstill_tolerance_mps if cfg.machine is not None else 0.0
+    machine_height = cfg.machine.height_m if cfg.machine is not None else 0.0
     return Limits(tuple(SourceLimit(s.id, s.ttl_ns, s.loss_timeout_ns) for s in cfg.sources),
-                  cfg.self_tolerance_m, cfg.person_speed_mps * cfg.person_response_s, exceptions, standstill)
+                  cfg.self_tolerance_m, cfg.person_speed_mps * cfg.person_response_s, exceptions, standstill,
+                  machine_height, cfg.min_person_height_m)
 
 
 def cells_inside_circle(grid, cx: float, cy: float, r: float) -> int:
@@ -127,34 +130,73 @@ class CellGeometry:
 # --- the machine's layers ----------------------------------------------------------------------------------------
 class MachineLayers:
     """The machine side of the matrix: shapes (innermost first), their cell masks dilated per object layer, the
-    machine's own body (self-detection is measured against it, T3), and the watched cells."""
+    machine's own area (self-detection is measured against it, T3, H4), its floor shadow, and the watched cells."""
 
     def __init__(self, geo: CellGeometry, ctx: Context):
-        cfg, grid = geo.cfg, geo.cfg.grid
+        cfg = geo.cfg
         self.geo = geo
+        self.report, self.report_t_ns, self.speed_bound = None, 0, 0.0
+        self._own_at: dict[int, Shape] = {}
         if cfg.profile == "zones":
             self.shapes = tuple(z.shape for z in cfg.zones)
             self._masks = tuple((m,) for m in geo.zone_masks)
             self.own_body = geo.own_body
             self._watched = geo.watched | geo.extra_watched
             return
-        report = machine_report(cfg, ctx)
-        if report is None:   # never heard: the machine source is lost, which demands INTERLOCK (C2)
+        claim = ctx.claims.get(cfg.machine.source)
+        if claim is None:   # never heard: the machine source is lost, which demands INTERLOCK (C2)
             self.shapes, self._masks, self.own_body, self._watched = (), (), None, geo.extra_watched
             return
-        spec = cfg.machine
-        body = oriented_rectangle(report.x, report.y, report.heading_rad, spec.length_m, spec.width_m)
+        spec, report = cfg.machine, claim.body
         # T2: max(reported, permitted). The speed SAFE permits is used whatever the current state: a larger
         # stretch only over-approximates, and layers that shrank when WARN lowered the speed would let the
         # decision chatter between WARN and SAFE every cycle.
-        speed = max(report.speed_mps, ctx.permitted_speed_mps, cfg.safe_speed * cfg.machine.max_speed_mps)
-        layers = machine_blockade(body, report.heading_rad, speed, spec.reaction_time_s, spec.deceleration_mps2,
-                                  spec.stop_margin_m, spec.warning_margin_m, spec.warning_time_s)
+        speed = max(report.speed_mps, ctx.permitted_speed_mps, cfg.safe_speed * spec.max_speed_mps)
+        self.report, self.report_t_ns, self.speed_bound = report, claim.t_ns, speed
+        # T2 (issue 11 item 10): the layers stretched along the velocity vector, not the heading (a holonomic
+        # machine driving sideways brakes sideways), and swept for the rotation the machine can make meanwhile.
+        layers = motion_blockade(report.x, report.y, report.heading_rad, report.velocity[0], report.velocity[1],
+                                 report.yaw_rate_rps, spec.length_m, spec.width_m, spec.reaction_time_s,
+                                 spec.deceleration_mps2, spec.stop_margin_m, spec.warning_margin_m,
+                                 spec.warning_time_s, permitted_speed_mps=speed,
+                                 permitted_yaw_rate_rps=spec.max_yaw_rate_rps, holonomic=spec.holonomic,
+                                 standstill_mps=spec.standstill_tolerance_mps)
         self.shapes = (layers.object, layers.stop, layers.warning)
         self._masks = None   # computed on first use: only cells (shadows, unobserved regions) need them
-        self.own_body = body
+        self.own_body = layers.object
         self._warning = layers.warning
         self._watched = None
+
+    def own_area(self, sample_t_ns: int) -> Shape | None:
+        """T3, H4 (DESIGN §3 "pose lag"): the machine's own area at a snapshot's own sampling time: every place its
+        body can occupy then, from its report moved by at most the speed bound (max(reported, permitted)) and the
+        machine's yaw rate over the time between the two samples (both on the one host clock). The masked
+        envelope in the zones profile; None without a machine report (nothing is "the machine itself")."""
+        if self.report is None:
+            return self.own_body
+        if sample_t_ns not in self._own_at:
+            r, spec = self.report, self.geo.cfg.machine
+            self._own_at[sample_t_ns] = pose_region(
+                r.x, r.y, r.heading_rad, r.velocity[0], r.velocity[1], r.yaw_rate_rps, self.report_t_ns,
+                sample_t_ns, spec.length_m, spec.width_m, speed_bound_mps=self.speed_bound,
+                yaw_rate_bound_rps=spec.max_yaw_rate_rps)
+        return self._own_at[sample_t_ns]
+
+    def certain_body(self, sample_t_ns: int) -> Shape | None:
+        """H4: a part of the floor the machine's body certainly covers at ``sample_t_ns``: its reported body shrunk
+        on every side by the farthest any of its points can move meanwhile (speed bound x dt plus half its diagonal
+        x the turn; a rigid motion moving no point of the body further than that keeps the shrunk body inside
+        the moved one). None when nothing is certain."""
+        if self.report is None:
+            return None
+        r, spec = self.report, self.geo.cfg.machine
+        dt_s = abs(sample_t_ns - self.report_t_ns) / 1e9
+        yaw = max(abs(r.yaw_rate_rps), spec.max_yaw_rate_rps)
+        moved = self.speed_bound * dt_s + math.hypot(spec.length_m, spec.width_m) / 2 * min(yaw * dt_s, math.pi)
+        length, width = spec.length_m - 2 * moved, spec.width_m - 2 * moved
+        if length <= 0 or width <= 0:
+            return None
+        return body_rectangle(r.x, r.y, r.heading_rad, length, width)
 
     def watched_mask(self, observed: int) -> int:
         """V1: the watched cells (the machine's warning layer, fixed watched areas) no fresh source observes.
@@ -192,13 +234,6 @@ class MachineLayers:
 def machine_report(cfg: CellConfig, ctx: Context) -> MachineReport | None:
     claim = ctx.claims.get(cfg.machine.source) if cfg.machine else None
     return claim.body if claim is not None else None
-
-
-def oriented_rectangle(x: float, y: float, heading: float, length: float, width: float) -> Shape:
-    ux, uy = math.cos(heading), math.sin(heading)
-    hl, hw = length / 2, width / 2
-    return Shape.hull([(x + sx * hl * ux - sy * hw * uy, y + sx * hl * uy + sy * hw * ux)
-                       for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
 
 
 # --- sources: ages and reports (C2, F2) ------------------------------------------------------------------------
@@ -248,25 +283,27 @@ def farthest_from(outer: Shape, inner: Shape) -> float:
     return max(reach, 0.0)
 
 
-def own_measurement(body: Shape, layers: MachineLayers, visible: Shape | None = None) -> tuple[float | None, float]:
-    """T3, H4 (seed 000 §2.4): the detection's distance from the machine's own body and how far it reaches beyond
-    it. The step compares both with the self band; a cell without an own body measures None.
+def own_measurement(body: Shape, own: Shape | None, visible: Shape | None = None) -> tuple[float | None, float]:
+    """T3, H4 (seed 000 §2.4): the detection's distance from the machine's own area at the detection's sampling
+    time (``MachineLayers.own_area``: pose lag is handled by moving the pose, not by widening the band) and how far
+    it reaches beyond it. The step compares both with the self band; a cell without an own area measures None.
 
     The reach beyond is measured on the part the sensor saw directly (``visible``) when the adapter reports it:
     the conservative footprint adds hidden depth away from the camera, which for the machine's own detection
     lies behind the machine's own surface. A merge with anything beside the machine shows in the visible part."""
-    if layers.own_body is None:
+    if own is None:
         return None, 0.0
     seen = visible if visible is not None else body
-    return distance(layers.own_body, body), farthest_from(layers.own_body, seen)
+    return distance(own, body), farthest_from(own, seen)
 
 
 def collect_detections(cfg: CellConfig, ctx: Context, layers: MachineLayers):
     seen: list[Seen] = []
     for role in ("depth", "person_detector"):
         for claim in claims_of(cfg, ctx, role):
+            own = layers.own_area(claim.t_ns)
             for obj in claim.body.objects:
-                gap, excess = own_measurement(obj.body, layers, obj.visible)
+                gap, excess = own_measurement(obj.body, own, obj.visible)
                 human = obj.cls == "human" or obj.human_evidence or role == "person_detector"
                 seen.append(Seen(f"{claim.source}/{obj.ident}", claim.source, obj, claim.t_eff, human=human,
                                  own_gap=gap, own_excess=excess, cells=obj.cells))
@@ -386,11 +423,10 @@ def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
     for s in seen:
         if s.tag:
             attribute_shadow(s, cfg)
-    observed = observed_cells(cfg, ctx)
-    regions = unknown_regions(cfg, ctx, seen, layers, observed)
+    regions = unknown_regions(cfg, ctx, seen, layers)
     objects = [object_facts(s, seen, regions, cfg, ctx, geo, layers) for s in seen]
-    objects += [ObjectFacts(ident, "", region_pairs(mask, layers), unobserved=True)
-                for ident, mask in regions]
+    objects += [ObjectFacts(ident, "", region_pairs(mask, layers), unobserved=True,
+                            machine_shadow=ident == MACHINE_SHADOW) for ident, mask in regions]
     facts = AbstractInput(tuple(objects), source_facts(cfg, ctx), ctx.clock_fault, cfg.people_excluded)
     outside = {tag: (tag_outside(reading, layers), source) for tag, (reading, _, source) in tags.items()
                if cfg.exception_for(tag)}
@@ -398,14 +434,54 @@ def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
                        bool(regions))
 
 
-def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: MachineLayers, observed: int):
+MACHINE_SHADOW = "machine-shadow"
+
+
+def machine_shadow_cells(cfg: CellConfig, ctx: Context, layers: MachineLayers) -> tuple[dict[str, int], int]:
+    """H4, V1 (DESIGN §3): per depth source with a mounting height, the cells the mobile machine may hide from it
+    (every cell meeting the floor shadow, ``models.motion.floor_shadow``, of the machine's own area at that claim's
+    sampling time); and, of all those, the cells the shadow accounts for: wholly inside the shadow of the part of
+    the floor the body certainly covers, or reported observed by the source (its view ended on the machine). A
+    measurement only: whether the shadow is the machine's (a machine lower than the smallest person) is the
+    step's judgement (``kernel.step.shadow_is_machine``)."""
+    hidden: dict[str, int] = {}
+    accounted = 0
+    if layers.report is None:
+        return hidden, accounted
+    spec, grid = cfg.machine, cfg.grid
+    for claim in claims_of(cfg, ctx, "depth"):
+        src = cfg.source(claim.source)
+        if src.height_m is None:
+            continue   # check-config requires a height wherever the shadow can hide a person
+        ox, oy = src.origin
+        touched = grid.mask_of(floor_shadow(layers.own_area(claim.t_ns), ox, oy, src.height_m, spec.height_m))
+        certain = layers.certain_body(claim.t_ns)
+        inside = (cells_inside(grid, floor_shadow(certain, ox, oy, src.height_m, spec.height_m))
+                  if certain is not None else 0)
+        hidden[claim.source] = touched
+        accounted |= inside | (touched & claim.body.coverage)
+    return hidden, accounted
+
+
+def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: MachineLayers, observed: int = 0):
     """V1: watched cells no source observes, and a tagged vehicle's shadow beyond its allowance that no other
     source observes, each count as occupied by an unknown object. (Coverage of every age counts here: every depth
-    source is required, so one without a fresh claim demands STOP in the step whatever its coverage shows.)"""
+    source is required, so one without a fresh claim demands STOP in the step whatever its coverage shows.)
+
+    H4: where a depth source's view of the floor may end on the mobile machine, it did not see the floor there,
+    whatever its coverage says: those cells are observed only by another source. The unobserved cells the
+    machine's floor shadow accounts for form their own region (``MACHINE_SHADOW``), which the step attributes to
+    the machine or leaves unknown; the rest are plain unobserved cells."""
     regions = []
+    hidden, accounted = machine_shadow_cells(cfg, ctx, layers)
+    observed = 0
+    for claim in claims_of(cfg, ctx, "depth"):
+        observed |= claim.body.coverage & ~hidden.get(claim.source, 0)
     unobserved = layers.watched_mask(observed)
-    if unobserved:
-        regions.append(("unobserved", unobserved))
+    if unobserved & ~accounted:
+        regions.append(("unobserved", unobserved & ~accounted))
+    if unobserved & accounted:
+        regions.append((MACHINE_SHADOW, unobserved & accounted))
     for s in seen:
         if s.shadow:
             elsewhere = 0

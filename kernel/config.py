@@ -106,6 +106,7 @@ class Source:
     ttl_ns: int = 0            # this source's TTL (C2); the parser always sets it (the cell's [timing] by default)
     loss_timeout_ns: int = 0   # this source's loss timeout (C2); the parser always sets it
     masquerade_withdrawn_reason: str = ""   # C3/C4: why a crc32 / none source may go without masquerade detection
+    height_m: float | None = None   # a depth source's mounting height above the floor: the machine's shadow (H4)
 
     @property
     def key_fingerprint(self) -> str | None:
@@ -533,7 +534,8 @@ class _Parser:
                          raw=json.loads(json.dumps(dict(self.data), default=str)), restart_mode=restart[0],
                          automatic_reason=restart[1], min_person_diameter_m=person_diameter,
                          min_person_height_m=person_height)
-        for check in (self.check_danger_zone, self.check_shadow_allowances, self.check_restart_mode):
+        for check in (self.check_danger_zone, self.check_shadow_allowances, self.check_restart_mode,
+                      self.check_machine_shadow):
             self.attempt(check, cfg)
         return None if self.errors else cfg
 
@@ -674,7 +676,7 @@ class _Parser:
     def source(self, raw, path, timing: Timing, seen: set) -> Source:
         s = self.table(raw, path, {"id", "role", "required", "integrity", "key_hex", "origin", "position_error_m",
                                    "position_error_per_m", "ttl_ms", "loss_timeout_ms",
-                                   "masquerade_withdrawn_reason"})
+                                   "masquerade_withdrawn_reason", "height_m"})
         sid = self.get(s, "id", path, str, check=lambda v: 0 < len(v) <= 64, rule="1..64 characters")
         if sid in seen:
             raise ConfigError(f"{path}.id", f"duplicate source id {sid!r}")
@@ -692,7 +694,13 @@ class _Parser:
                        most=timing.max_source_loss_timeout_ns // MS)
         if loss <= ttl:
             raise ConfigError(f"{path}.loss_timeout_ms", "must be > this source's ttl_ms (C2)")
-        return Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per, ttl, loss, withdrawn)
+        height = None
+        if "height_m" in s:
+            if role != "depth":
+                raise ConfigError(f"{path}.height_m", "only a depth source has a mounting height (H4)")
+            height = self.number(s, "height_m", path, 0, 50.0, lo_open=True)
+        return Source(sid, role, ROLES[role], required, integrity, key, origin, err, err_per, ttl, loss, withdrawn,
+                      height)
 
     def integrity(self, s, path, role) -> tuple[str, bytes | None, str]:
         """C3, C4: the configured integrity; hmac for sources that can relax a decision; crc32 / none only with an
@@ -888,6 +896,24 @@ class _Parser:
                                   f"{e.shadow_allowance_m} m can hold a person (a {cfg.min_person_diameter_m} m disc) "
                                   "unseen while muted: give shadow_reason (the risk assessment), or less than "
                                   "people.min_person_diameter_m (H2, S3)")
+
+    @staticmethod
+    def check_machine_shadow(cfg: CellConfig) -> None:
+        """H4, V1: the floor a mobile machine hides from a depth source is bounded only from a mounting height above
+        the machine's own. A machine at least as tall as the smallest person needs every depth source's height:
+        its shadow stays unknown, and the kernel can only find it from the source's pose (DESIGN §3)."""
+        if cfg.machine is None:
+            return
+        for i, src in enumerate(cfg.sources):
+            if src.role != "depth":
+                continue
+            if src.height_m is not None and src.height_m <= cfg.machine.height_m:
+                raise ConfigError(f"sources[{i}].height_m", f"{src.height_m} m must be above the machine's "
+                                  f"{cfg.machine.height_m} m: its floor shadow would be unbounded (H4)")
+            if src.height_m is None and cfg.machine.height_m >= cfg.min_person_height_m:
+                raise ConfigError(f"sources[{i}].height_m", f"required: the machine ({cfg.machine.height_m} m) is not "
+                                  f"lower than the smallest person ({cfg.min_person_height_m} m), so the floor it "
+                                  "hides from this source stays unknown and the kernel must know where it is (H4)")
 
     @staticmethod
     def check_restart_mode(cfg: CellConfig) -> None:

@@ -40,6 +40,10 @@ class ObjectFacts:
     human: bool = False             # H1: the claim itself gives human evidence (class human, the flag, a detector)
     human_from: frozenset[str] = frozenset()   # H1, H4: person detectors with a detection overlapping this one
     unobserved: bool = False        # V1: unknown object standing for unobserved watched cells
+    # H4, V1: these unobserved cells are the floor the mobile machine itself hides from the depth sources (its
+    # floor shadow, measured from each source's pose and height): the step attributes them to the machine only
+    # while the machine is lower than the smallest person (DESIGN §3 "Blockade spaces"), else they stay unknown.
+    machine_shadow: bool = False
     # T3, H4: distance from the machine's own body, and how far the detection reaches beyond it (its farthest
     # point's distance). None: the cell has no own body (nothing can be "the machine itself").
     own_gap_m: float | None = None
@@ -97,6 +101,10 @@ class Limits:
     reach_m: float = 0.0                      # H1: the human stop-layer distance K x T ("alongside")
     exceptions: tuple[ExceptionLimit, ...] = ()
     standstill_tolerance_mps: float = 0.0     # overspeed: a stopped machine's reported speed may be this much
+    # H4: the machine's floor shadow is the machine's only while machine_height_m < min_person_height_m (the
+    # defaults, 0 and 0, keep it unknown: an incomplete configuration reads as danger)
+    machine_height_m: float = 0.0
+    min_person_height_m: float = 0.0
 
     def source(self, ident: str) -> SourceLimit | None:
         return next((s for s in self.sources if s.ident == ident), None)

@@ -111,6 +111,13 @@ def own_judgement(obj: ObjectFacts, human: bool, limits: Limits) -> str:
     return "merged"
 
 
+def shadow_is_machine(limits: Limits) -> bool:
+    """H4, V1 (DESIGN §3): the floor a mobile machine hides from a camera is the machine's own only while the
+    machine is lower than the smallest person the cell assumes: no person can then hide wholly in it (a taller
+    person's head is above the machine's top, on a ray the machine cannot block). Otherwise it stays unknown."""
+    return limits.machine_height_m < limits.min_person_height_m
+
+
 def effective_overlaps(obj: ObjectFacts, merged: bool) -> frozenset[tuple[int, int]]:
     """T3: a merged detection counts as object-area x object-area overlap, whatever else it meets."""
     return obj.overlaps | {(0, 0)} if merged else obj.overlaps
@@ -152,6 +159,8 @@ def judge_objects(facts: AbstractInput, timing: TimingInput, limits: Limits, hea
     for obj in facts.objects:
         if not obj.unobserved and obj.source not in health.fresh:
             continue
+        if obj.machine_shadow and shadow_is_machine(limits):
+            continue   # H4: the machine's own floor shadow, attributed to the machine (a low machine only)
         human = human_evidence(obj, health)
         own = own_judgement(obj, human, limits)
         if own == "self":

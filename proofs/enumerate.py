@@ -13,7 +13,8 @@ at and beyond the maximum), so the judgements the step makes are compared at the
   evidence from a fresh detector (H1), a fresh tag (H2), fresh detector coverage (H3), fresh counts (F2), the
   overspeed bound with the standstill tolerance.
 * ``own``: self versus merge (T3, H4): the distance from and the reach beyond the machine's own body at the self
-  band, with and without human evidence.
+  band, with and without human evidence; and the machine's floor shadow with the machine below, at and above the
+  smallest person's height (H4, V1).
 * ``candidate``: the configured exception (H2): envelope, zone, maximum duration, expiry, tag freshness; and an
   unmeasured distance (H1).
 * ``joint``: two objects enumerated jointly, because exceptions and counts are where objects interact: one
@@ -28,6 +29,7 @@ Every point compares state, demand, exempt set, the next memory and the reason c
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import multiprocessing
 import os
@@ -190,6 +192,17 @@ def own_points(profile: str):
                                       needed_cells=1, covered_by=(("hog", 1),), counts_as_person=cls_counts)
                     for gate in ((None, 0), (0, 0), (1, 0)):
                         yield SAFE_MACHINE, AbstractInput((obj,), gate_sources(gate), False, False), PLAIN_TIMING
+    # H4, V1: the machine's floor shadow (unobserved cells) is the machine's only while the machine is lower than
+    # the smallest person: machine heights below, at and above it, with and without the shadow mark.
+    for ov in class_representatives(sm):
+        for shadow in (False, True):
+            for machine_height in (0.5, 1.0, 1.2):
+                region = ObjectFacts("machine-shadow", "", ov, unobserved=True, machine_shadow=shadow)
+                limits = dataclasses.replace(limits_for(sm), machine_height_m=machine_height,
+                                             min_person_height_m=1.0)
+                for gate in ((None, 0), (1, 0)):
+                    yield (SAFE_MACHINE, AbstractInput((region,), gate_sources(gate), False, False), PLAIN_TIMING,
+                           limits)
 
 
 def candidate_points(profile: str):

@@ -282,6 +282,16 @@ def p_v1(c):
     return o0.unobserved, z3.And(z3.Not(c.k.exempt[0]), c.k.demand >= c.s.obj_sev[0])
 
 
+def p_h4_shadow(c):
+    """H4, V1: the floor shadow of a mobile machine that is not lower than the smallest person stays unknown: never
+    exempt, and the demand is at least the matrix severity of every layer pair its cells meet."""
+    o0, pt = c.pt.objects[0], c.pt
+    tall = z3.And(o0.unobserved, o0.shadow, z3.Not(pt.machine_height < pt.person_height))
+    met = [z3.Implies(o0.ov[(m, k)], c.k.demand >= c.sm.at(m, k))
+           for m in range(c.n_machine) for k in range(c.sm.n_object)]
+    return tall, z3.And(z3.Not(c.k.exempt[0]), *met)
+
+
 def p_f1(c):
     pt, k, r = c.pt, c.k, c.s.rules
     gap = z3.And(pt.has_last, pt.now - pt.last > pt.max_cycle)
@@ -415,6 +425,12 @@ STEP_PROPS = [
          "unobserved watched cells are an unknown object: never exempt, demand at least their matrix severity",
          "step", p_v1, (Break("unobserved exempt", faults=fault("exempt_unobserved")),
                         Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE))), objects=1),
+    Prop("H4.tall_machine_shadow_is_unknown", ("H4", "V1"),
+         "the floor a mobile machine hides stays an unknown object unless the machine is lower than the smallest "
+         "person: never exempt, demand at least the matrix severity of the layers it meets",
+         "step", p_h4_shadow, (Break("shadow always the machine's", faults=fault("shadow_always_machine")),
+                               Break("matrix[outermost][outermost] = SAFE", set_cell(-1, -1, Severity.SAFE))),
+         objects=1),
     Prop("F1.danger_from_any_source", ("F1",),
          "the demand is at least every rule's and every non-exempt object's severity, whatever the source",
          "step", p_f1, (Break("overspeed demands WARN", set_rule("overspeed", Severity.WARN)),

@@ -103,6 +103,7 @@ class Obj:
     cov: tuple = ()        # ... and cov[s][c]: person detector s covers cell c
     dist: tuple = ()       # H1: dist[j] = (measured, distance to object j)
     counts: Any = False    # F2: labelled human or unclassified
+    shadow: Any = False    # H4, V1: these unobserved cells are the mobile machine's own floor shadow
 
 
 @dataclass
@@ -116,6 +117,8 @@ class Point:
     tol: Any = 0.0             # T3, H4: the self band
     reach: Any = 0.0           # H1: the human stop-layer distance
     standstill: Any = 0.0      # the overspeed rule's standstill tolerance
+    machine_height: Any = 0.0  # H4: the mobile machine's configured height ...
+    person_height: Any = 0.0   # ... and the smallest person's: its shadow is the machine's only while lower
     allowed: Any = 0.0         # the permitted speed (or the previous one while the ramp runs)
     manual: Any = True         # S3: restart mode manual
     now: Any = 0
@@ -258,7 +261,10 @@ def judge_object(ops, pt: Point, o: Obj, fr, faults=frozenset()) -> Judged:
     human_blocks_self = False if "self_despite_human" in faults else human
     is_self = ops.And(near_own, o.excess <= pt.tol, ops.Not(human_blocks_self))
     merged = ops.And(near_own, ops.Not(is_self))
-    present = ops.And(evidence, ops.Not(is_self))
+    # H4 (DESIGN §3): the floor the machine hides is the machine's only while it is lower than the smallest person
+    machine_shadow = (o.shadow if "shadow_always_machine" in faults
+                      else ops.And(o.shadow, pt.machine_height < pt.person_height))
+    present = ops.And(evidence, ops.Not(is_self), ops.Not(machine_shadow))
     met = layers_met(ops, o, pt.n_machine, merged, faults)
     duration_ok = ops.And(ops.Not(o.expired), ops.Or(ops.Not(o.has_started), pt.now - o.started < o.max_dur))
     if "duration_ignored" in faults:

@@ -41,10 +41,11 @@ def sym_point(n_objects: int, n_machine: int, n_object: int, tag: str = "", n_so
             max_dur=I(f"o{i}.max_dur"), expired=B(f"o{i}.expired"),
             needed=tuple(B(f"o{i}.need{c}") for c in range(n_cells)),
             cov=tuple(tuple(B(f"o{i}.cov{s}{c}") for c in range(n_cells)) for s in range(n_sources)),
-            dist=dist, counts=B(f"o{i}.counts")))
+            dist=dist, counts=B(f"o{i}.counts"), shadow=B(f"o{i}.shadow")))
     pt = Point(n_machine, n_object, objects, sources,
                clock_fault=B("clock_fault"), decl=B("decl"), tol=R("tol"), reach=R("reach"),
-               standstill=R("standstill"), allowed=R("allowed"), manual=B("manual"),
+               standstill=R("standstill"), machine_height=R("machine_height"), person_height=R("person_height"),
+               allowed=R("allowed"), manual=B("manual"),
                now=I("now"), reset_edge=B("reset_edge"), clock_ok=B("clock_ok"), hold=I("hold"),
                max_cycle=I("max_cycle"), state=I("state"), has_rs=B("has_rs"), rs=I("rs"), has_last=B("has_last"),
                last=I("last"), ever_reset=B("ever_reset"), reset_in_run=B("reset_in_run"))
@@ -67,6 +68,8 @@ def domain(pt: Point) -> list:
               o.envelope >= 0, o.env_limit > 0, o.max_dur >= 1]
         c += [d >= 0 for _, d in o.dist]
         c.append(z3.Implies(o.unobserved, z3.Not(o.counts)))   # abstract(): an unobserved region is no detection
+        c.append(z3.Implies(o.shadow, o.unobserved))           # abstract(): the machine's shadow is unobserved cells
+        c.append(z3.Implies(o.unobserved, z3.Not(o.has_own)))  # abstract(): cells are never measured as "self"
     return c
 
 
@@ -111,10 +114,12 @@ def point_of(machine, facts, timing, limits, n_machine: int, n_object: int, manu
             env_limit=rule.envelope_radius_m if rule else 0.0, has_started=started is not None,
             started=started or 0, max_dur=rule.max_duration_ns if rule else 1,
             expired=o.tag in timing.expired_tags, needed=tuple((o.needed_cells >> b) & 1 == 1 for b in cells),
-            cov=cov, dist=dist, counts=o.counts_as_person))
+            cov=cov, dist=dist, counts=o.counts_as_person, shadow=o.machine_shadow))
     return Point(n_machine, n_object, objects, sources,
                  clock_fault=facts.clock_fault, decl=facts.people_excluded_declared, tol=limits.self_tolerance_m,
-                 reach=limits.reach_m, standstill=limits.standstill_tolerance_mps, allowed=timing.allowed_speed_mps,
+                 reach=limits.reach_m, standstill=limits.standstill_tolerance_mps,
+                 machine_height=limits.machine_height_m, person_height=limits.min_person_height_m,
+                 allowed=timing.allowed_speed_mps,
                  manual=manual, now=timing.now, reset_edge=timing.reset_edge, clock_ok=timing.reset_clock_ok,
                  hold=timing.hold_ns, max_cycle=timing.max_cycle_ns, state=machine.state,
                  has_rs=machine.run_start is not None, rs=machine.run_start or 0,

@@ -42,6 +42,11 @@ def hmac_source(ident: str, role: str, key_hex: str) -> str:
 #   warning = stop + 0.3, swept v*2 s ahead -> reaches 2.8+0.3+2.0 = 5.1 ahead, 1.1 behind
 # People and unclassified objects: K x T = 1.6 m/s x 0.5 s = 0.8 (stop), + 1.0 warning margin.
 # Class "vehicle" adds 2.0 m to its stop layer (a label may only enlarge margins).
+# The layers are swept for the rotation the AGV can make while it stops (models.motion): with the default yaw rate
+# bound (1 rad/s over a 3 s stop horizon) they fan out. The Table 1 placements use STRAIGHT, an AGV that barely
+# turns (over the 3 s its layers sweep +-0.003 rad, a few millimetres at their far end), so that seed 000's straight
+# layers and every placement hold; the yaw sweep itself is tested in test_motion_kernel.py.
+STRAIGHT = 0.001
 AGV_LENGTH, AGV_WIDTH = 1.0, 0.6
 AGV_REACH_AHEAD = (0.5, 2.8, 5.1)
 AGV_REACH_BEHIND = (0.5, 0.8, 1.1)
@@ -64,11 +69,12 @@ def restart_text(restart: str) -> str:
 
 
 def blockade_text(class_margins: str = "vehicle = 2.0", people_response_ms: int = 500, safe: float = 1.0,
-                  warn: float = 0.5, restart: str = "automatic") -> str:
-    return _blockade_text(class_margins, people_response_ms, safe, warn) + restart_text(restart)
+                  warn: float = 0.5, restart: str = "automatic", max_yaw_rate_rps: float = 1.0) -> str:
+    return _blockade_text(class_margins, people_response_ms, safe, warn, max_yaw_rate_rps) + restart_text(restart)
 
 
-def _blockade_text(class_margins: str, people_response_ms: int, safe: float, warn: float) -> str:
+def _blockade_text(class_margins: str, people_response_ms: int, safe: float, warn: float,
+                   max_yaw_rate_rps: float) -> str:
     return f"""
 schema_version = 1
 name = "seed000-agv"
@@ -114,6 +120,7 @@ deceleration_mps2 = 0.5
 stop_margin_m = 0.3
 warning_margin_m = 0.3
 warning_time_ms = 2000
+max_yaw_rate_rps = {max_yaw_rate_rps}
 
 [[sources]]
 id = "cam1"

@@ -13,7 +13,7 @@ from kernel import wire
 from kernel.abstract import overlaps
 from models.geometry import EPS, Shape
 from models.geometry import overlaps as exact_overlaps
-from tests.kernel.seed_cells import (GATE_KEY_HEX, TROLLEY_TAG, ExceptionSpec, blockade_cell, blockade_text, disc,
+from tests.kernel.seed_cells import (GATE_KEY_HEX, STRAIGHT, TROLLEY_TAG, ExceptionSpec, blockade_cell, blockade_text, disc,
                                      layer_pairs_of, started, trolley, zones_cell)
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
@@ -30,7 +30,7 @@ CORNER_PAIRS = {("object", "stop"), ("object", "warning"), ("stop", "stop"), ("s
 def test_the_floors_first_cell_is_unobserved_exactly_when_no_source_observes_it(corner_observed):
     """V1: with the camera observing the whole floor nothing is unobserved (SAFE); without the corner cell, that
     cell, and only that cell, is an unknown object: it meets the layer pairs worked out above (STOP)."""
-    cfg = blockade_cell()
+    cfg = blockade_cell(max_yaw_rate_rps=STRAIGHT)
     cell = started(cfg, agv=CORNER_AGV)
     assert cfg.grid.cell_index(-9.9, -9.9) == 0
     cell.coverage["cam1"] = cfg.grid.full_mask if corner_observed else cfg.grid.full_mask & ~1
@@ -107,7 +107,7 @@ def test_every_cell_of_the_outermost_zone_is_watched(zones, cell_at):
 # --- V1 in the blockade profile: the warning layer and the fixed [[watched]] areas -------------------------------
 
 def blockade_with_watched(*areas: str) -> CellConfig:
-    return CellConfig.from_toml(blockade_text() + "".join(f"\n[[watched]]\n{a}\n" for a in areas))
+    return CellConfig.from_toml(blockade_text(max_yaw_rate_rps=STRAIGHT) + "".join(f"\n[[watched]]\n{a}\n" for a in areas))
 
 
 @pytest.mark.parametrize("areas", [
@@ -120,12 +120,12 @@ def test_a_fixed_watched_area_is_watched_beyond_the_machines_warning_layer(areas
     y 0 .. 0.25 lies outside both, 1.7 and 1.4 m from them, within an unknown object's warning margin (1.8 m).
     Unobserved, it is an unknown object only because a watched area covers it: STOP (stop x warning)."""
     cfg = blockade_with_watched(*areas)
-    cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.0))
+    cell = started(cfg, agv=(0.0, 0.0, 0.0, 0.1))      # creeping forward: its layers are stretched ahead only
     cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(-2.6, 0.1))
     d = cell.step()
     assert d.state == Severity.STOP and d.reason_names() == {"UNOBSERVED"}, d.reasons
     assert layer_pairs_of(d, "UNOBSERVED") == {("stop", "warning"), ("warning", "warning")}
-    plain = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    plain = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.1))
     plain.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(-2.6, 0.1))
     assert plain.step().state == Severity.SAFE                       # without the area nobody watches that cell
 
@@ -134,8 +134,8 @@ def test_the_floors_first_cell_outside_every_watched_area_is_not_watched():
     """V1: bit 0 is watched only if the warning layer or an area covers it. The AGV at (-8, -9): the corner cell is
     1.33 m from its body, outside its warning layer (0.6 m aside and behind) though within an unknown object's
     warning margin of it: unobserved, it changes nothing (SAFE)."""
-    cfg = blockade_cell()
-    cell = started(cfg, agv=(-8.0, -9.0, 0.0, 0.0))
+    cfg = blockade_cell(max_yaw_rate_rps=STRAIGHT)
+    cell = started(cfg, agv=(-8.0, -9.0, 0.0, 0.1))    # creeping forward (+x): nothing stretched behind it
     cell.coverage["cam1"] = cfg.grid.full_mask & ~1
     d = cell.step()
     assert d.state == Severity.SAFE and d.reason_names() == {"CLEAR"}, d.reasons

@@ -13,7 +13,7 @@ import pytest
 from kernel import Arbiter, CellConfig, Reason, Severity
 from kernel import wire
 from tests.kernel.cells import MS, design7, design7_text, sealed_cam1_claim
-from tests.kernel.seed_cells import GATE_KEY_HEX, blockade_cell, blockade_text, disc, started, zones_cell
+from tests.kernel.seed_cells import GATE_KEY_HEX, STRAIGHT, blockade_cell, blockade_text, disc, started, zones_cell
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 
@@ -138,7 +138,7 @@ def test_decisions_are_numbered_from_one_and_an_internal_error_takes_its_number(
 def test_the_ramp_after_a_slow_down_ends_exactly_at_the_ramp_time():
     """DESIGN §3: after a lowering of the permitted speed the machine has the ramp time (500 ms here) to slow
     down. The old speed is still allowed 1 ns before the ramp time has passed and is OVERSPEED (STOP) at it."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.8))
     cell.objects["cam1"] = [disc("dummy", -2.85, 0.0, 0.1)]     # behind: warning x warning whatever the speed
     slowed = cell.step()
     assert slowed.state == Severity.WARN, slowed.reasons          # permitted 0.5 m/s from this decision on

@@ -186,7 +186,7 @@ REFUSALS = [
          "must list at least one [[sources]] entry"),
     case("source-not-a-table", zones((("sources", 0), "cam1")), "sources[0]", "must be a table"),
     case("source-unknown-key", zones((("sources", 0, "trusted"), True)), "sources[0].trusted",
-         "unknown key (allowed: id, integrity, key_hex, loss_timeout_ms, masquerade_withdrawn_reason, origin, "
+         "unknown key (allowed: height_m, id, integrity, key_hex, loss_timeout_ms, masquerade_withdrawn_reason, origin, "
          "position_error_m, position_error_per_m, required, role, ttl_ms)"),
     case("source-id-missing", zones((("sources", 0, "id"), DROP)), "sources[0].id", "is required"),
     case("source-id-empty", zones((("sources", 0, "id"), "")), "sources[0].id", "1..64 characters"),

@@ -16,7 +16,8 @@ import pytest
 import kernel.arbiter
 from kernel import Arbiter, CellConfig, Reason, Severity, Verdict
 from kernel import wire
-from kernel.abstract import cells_inside_circle, oriented_rectangle
+from kernel.abstract import cells_inside_circle
+from models.motion import body_rectangle   # the machine body the kernel builds its layers on (T2)
 from kernel.tables import RULES, TRANSITIONS, Matrix, Tables, Transition, default_matrix, validate_tables
 from models.geometry import Shape, distance, point_distance
 from models.grid import format_mask
@@ -149,7 +150,7 @@ def test_the_machine_body_is_its_length_along_the_heading_and_its_width_across(h
     """Oracle: a point is in the body iff its projections on the heading and on the normal are within half the
     length and half the width (seed 000 §2.3's object layer). Sampled inside, on a ring just outside, and corners."""
     x0, y0, length, width = 1.5, -2.0, 1.0, 0.6
-    body = oriented_rectangle(x0, y0, heading, length, width)
+    body = body_rectangle(x0, y0, heading, length, width)
     ux, uy = math.cos(heading), math.sin(heading)
     for i in range(-12, 13):
         for j in range(-12, 13):

@@ -11,7 +11,7 @@ towards -x (heading pi) to a dummy standing at x = -4.
 import math
 
 from kernel import Severity
-from tests.kernel.seed_cells import MS, blockade_cell, box, disc, layer_pairs_of, started
+from tests.kernel.seed_cells import MS, STRAIGHT, blockade_cell, box, disc, layer_pairs_of, started
 
 DUMMY_X = -4.0
 
@@ -76,7 +76,7 @@ def test_agv_and_dummy_detected_as_one_object_stops_the_agv():
 
 def test_merge_stops_even_where_the_parts_alone_would_not():
     """The two separate blobs 5.0 m apart give SAFE; the same scene seen as one blob gives STOP (T3)."""
-    cfg = blockade_cell(safe=0.5, warn=0.25)
+    cfg = blockade_cell(safe=0.5, warn=0.25, max_yaw_rate_rps=STRAIGHT)   # seed 000's straight layers
     apart = started(cfg, agv=(1.0, 0.0, math.pi, 0.5))
     apart.objects["cam1"] = [agv_blob(1.0), disc("blob-dummy", DUMMY_X, 0.0, 0.25)]
     assert apart.step().state == Severity.SAFE

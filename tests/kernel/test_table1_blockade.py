@@ -23,9 +23,13 @@ import pytest
 
 from kernel import CellConfig, Severity
 from tests.kernel.seed_cells import (AGV_REACH_AHEAD, AGV_REACH_BEHIND, PERSON_STOP_M, PERSON_WARNING_M,
-                                     VEHICLE_EXTRA_M, blockade_cell, blockade_text, disc, layer_pairs_of, started)
+                                     VEHICLE_EXTRA_M, STRAIGHT, blockade_cell, blockade_text, disc, layer_pairs_of, started)
 
 LAYERS = ("object", "stop", "warning")
+# The AGV creeps forward at 0.1 m/s (above the 0.02 m/s standstill tolerance): its direction of travel is known,
+# so its layers are stretched ahead only, as in seed 000 (the reach uses max(reported, permitted) = 1.0 m/s). A
+# machine standing still may leave forwards or backwards: its layers are stretched both ways (models.motion).
+FORWARD = (0.0, 0.0, 0.0, 0.1)
 R = 0.1  # object disc radius
 
 
@@ -86,7 +90,7 @@ def test_placement_makes_the_pair_innermost(pair):
 def test_table_1_cell(pair):
     """T1: each of the nine cells of Table 1 decides as the seed's table says, with the AGV driving at v."""
     side, d, cls, _ = PLACEMENTS[pair]
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 1.0))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 1.0))
     decision = place(cell, side, d, cls)
     assert decision.state == Severity[TABLE_1[pair]], (pair, decision.reasons)
     assert decision.state != Severity.SAFE
@@ -103,7 +107,7 @@ def test_table_1_cell(pair):
 def test_no_overlap_is_safe():
     # behind: the outermost pair (warning, warning) meets up to 1.1 + 1.9 = 3.0; at 3.2 nothing meets.
     assert meets("behind", 3.2, "unknown") == set()
-    cell = started(blockade_cell())
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=FORWARD)
     decision = place(cell, "behind", 3.2, "unknown")
     assert decision.state == Severity.SAFE and decision.speed == 1.0 and decision.energy
     assert decision.reason_names() == {"CLEAR"}
@@ -112,7 +116,7 @@ def test_no_overlap_is_safe():
 def test_fig8_story_slow_then_stop():
     """Seed 000 Fig. 8: the dummy stands still behind the AGV's path; as it comes closer the decision goes
     (a) run -> (b) slow (warning x warning) -> (c) stop (the AGV's warning area on the dummy's stop area)."""
-    cell = started(blockade_cell())
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=FORWARD)
     assert place(cell, "behind", 3.5, "unknown").state == Severity.SAFE           # (a) no overlap
     slow = place(cell, "behind", 2.85, "unknown")                                # (b) 2.7 < 2.85 <= 3.0
     assert slow.state == Severity.WARN and layer_pairs_of(slow) == {("warning", "warning")}
@@ -127,7 +131,7 @@ def test_fig8_story_slow_then_stop():
 def test_stop_layer_stretched_by_permitted_speed_when_reporting_zero():
     """A machine reporting 0 m/s while SAFE may be at 1.0 m/s before the next decision: its stop layer is swept by
     the braking distance at 1.0 m/s (reach 2.8 ahead), not by 0 m/s (reach 0.8 ahead)."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.0))
     # ahead at 2.65: meets (stop, object) at v = 1.0 (2.65 <= 2.8 + 0.1). At v = 0 the layers would only reach
     # 0.8 (stop) and 1.1 (warning) ahead, so only (warning, warning) could meet: 2.65 <= 1.1 + 1.9 = 3.0 -> WARN.
     decision = place(cell, "ahead", 2.65, "unknown")
@@ -139,7 +143,7 @@ def test_layers_stretch_with_a_reported_speed_above_the_permitted_one():
     """T2: the layers use max(reported, permitted). An AGV reporting 1.2 m/s (above SAFE's 1.0: OVERSPEED, STOP)
     brakes over 1.2 x 1.0 + 1.2^2 / (2 x 0.5) = 2.64 m, so its stop layer reaches 0.5 + 0.3 + 2.64 = 3.44 ahead: an
     unknown disc at 3.2 meets (stop, object) (3.2 <= 3.44 + 0.1), which at 1.0 m/s it would not (2.8 + 0.1)."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 1.2))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 1.2))
     decision = place(cell, "ahead", 3.2, "unknown")
     assert decision.state == Severity.STOP and "OVERSPEED" in decision.reason_names(), decision.reasons
     assert ("stop", "object") in layer_pairs_of(decision)
@@ -162,7 +166,7 @@ def test_a_vehicle_far_out_meets_through_its_enlarged_warning_layer():
     """T2: class "vehicle" adds 2.0 m to its layers; a vehicle disc 8.5 m ahead meets the AGV's warning layer with
     its warning layer (5.1 + 3.9 = 9.0) but not with its stop layer (5.1 + 2.9 = 8.0), where an unknown one meets
     nothing (5.1 + 1.9 = 7.0): WARN, not SAFE."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.0))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.0))
     decision = place(cell, "ahead", 8.5, "vehicle")
     assert decision.state == Severity.WARN and ("warning", "warning") in layer_pairs_of(decision), decision.reasons
     assert place(cell, "ahead", 8.5, "unknown").state == Severity.SAFE
@@ -171,7 +175,7 @@ def test_a_vehicle_far_out_meets_through_its_enlarged_warning_layer():
 def test_a_silent_machine_is_stale_not_overspeed():
     """C2: the machine's state claim going stale demands STOP as SOURCE_STALE; its last report (0.8 m/s, above
     what STOP permits, and past the 500 ms ramp by then) is not judged any more, so no OVERSPEED is claimed from it."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.8))
     cell.step()
     cell.silent.add("agv")
     decision = cell.run(800)[-1]                      # TTL 200 ms, ramp 500 ms
@@ -181,7 +185,7 @@ def test_a_silent_machine_is_stale_not_overspeed():
 
 def test_reported_speed_above_permitted_is_overspeed():
     """DESIGN §3: a mobile machine reporting a speed above the permitted one after the ramp demands STOP."""
-    cell = started(blockade_cell(safe=0.8, warn=0.4), agv=(0.0, 0.0, 0.0, 0.8))
+    cell = started(blockade_cell(safe=0.8, warn=0.4, max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.8))
     cell.agv = (0.0, 0.0, 0.0, 0.9)   # permitted while SAFE: 0.8 x 1.0 m/s; no ramp is running
     decision = cell.step()
     assert decision.state == Severity.STOP and "OVERSPEED" in decision.reason_names()
@@ -190,7 +194,7 @@ def test_reported_speed_above_permitted_is_overspeed():
 def test_overspeed_after_the_ramp_following_a_slow_down():
     """The AGV is told to slow (WARN: 0.5 m/s) and keeps reporting 0.8 m/s: accepted while the 500 ms ramp runs,
     STOP (OVERSPEED) once it has passed."""
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.8))
     cell.objects["cam1"] = [disc("dummy", -2.85, 0.0, R)]    # behind: warning x warning only, whatever the speed
     first = cell.step()
     assert first.state == Severity.WARN
@@ -201,7 +205,7 @@ def test_overspeed_after_the_ramp_following_a_slow_down():
 
 
 def test_slowing_down_in_time_keeps_warn():
-    cell = started(blockade_cell(), agv=(0.0, 0.0, 0.0, 0.8))
+    cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=(0.0, 0.0, 0.0, 0.8))
     cell.objects["cam1"] = [disc("dummy", -2.85, 0.0, R)]
     assert cell.step().state == Severity.WARN
     cell.agv = (0.0, 0.0, 0.0, 0.5)
@@ -215,7 +219,7 @@ def test_slowing_down_in_time_keeps_warn():
 def test_vehicle_label_never_less_severe_than_unknown(side, d):
     results = {}
     for cls in ("unknown", "vehicle"):
-        cell = started(blockade_cell())
+        cell = started(blockade_cell(max_yaw_rate_rps=STRAIGHT), agv=FORWARD)
         results[cls] = place(cell, side, d, cls).state
     assert results["vehicle"] >= results["unknown"]
 
@@ -223,7 +227,7 @@ def test_vehicle_label_never_less_severe_than_unknown(side, d):
 def severity_by_class(class_margins: str, side: str, d: float) -> dict:
     out = {}
     for cls in ("human", "unknown", "vehicle", "machine"):
-        cell = started(blockade_cell(class_margins=class_margins))
+        cell = started(blockade_cell(class_margins=class_margins, max_yaw_rate_rps=STRAIGHT), agv=FORWARD)
         out[cls] = place(cell, side, d, cls).state
     return out
 

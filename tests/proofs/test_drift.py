@@ -99,3 +99,21 @@ def test_blockade_joint_part_sees_the_zone_taken_from_the_body_layer_only():
         assert r.failures
     finally:
         ks.zone_of = original
+
+
+def test_drift_sees_the_machine_shadow_judged_at_the_wrong_height():
+    """H4 (DESIGN §3): the machine's floor shadow is the machine's only while it is *lower* than the smallest
+    person. A step that also attributes it at equal height (a shifted comparison), or always, disagrees with the
+    spec on the own part's machine heights 0.5 / 1.0 / 1.2 m against a 1.0 m person."""
+    import kernel.step as ks
+    original = ks.shadow_is_machine
+    tables, sm = en.tables_for("blockade")
+    try:
+        for broken in (lambda limits: limits.machine_height_m <= limits.min_person_height_m, lambda limits: True):
+            ks.shadow_is_machine = broken
+            assert any(en.compare(*point[:3], tables, sm, *point[3:])[0] for point in en.own_points("blockade")
+                       if len(point) == 4), "the drift check did not see the shadow judged wrongly"
+    finally:
+        ks.shadow_is_machine = original
+    assert not any(en.compare(*point[:3], tables, sm, *point[3:])[0] for point in en.own_points("blockade")
+                   if len(point) == 4)
