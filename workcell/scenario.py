@@ -41,6 +41,8 @@ class Expectation:
     reason: str | None
     why: str
     never_touch: tuple = ()
+    withdrawn: str | None = None         # a text every decision's withdrawn guarantees must name (S3, C3)
+    withdrawn_absent: str | None = None  # a text no decision's withdrawn guarantees may name
 
 
 @dataclass
@@ -102,8 +104,13 @@ def _check_faults(fname: str, faults) -> None:
 
 
 def _merge(base: dict, over: dict) -> dict:
+    """``over`` deep-merged into ``base``; a table's ``_remove = [keys]`` deletes those keys of it first."""
     out = copy.deepcopy(base)
+    for k in over.get("_remove", ()):
+        out.pop(k, None)
     for k, v in over.items():
+        if k == "_remove":
+            continue
         if isinstance(v, dict) and isinstance(out.get(k), dict):
             out[k] = _merge(out[k], v)
         else:
@@ -180,7 +187,8 @@ def load(path: Path | str) -> Scenario:
         if op not in ("==", ">=", "<="):
             raise ScenarioError(fname, f"expect[{i}].op", "must be '==', '>=' or '<='")
         expects.append(Expectation(str(e["from"]), str(e["to"]), state, op, bool(e.get("all", True)),
-                                   e.get("reason"), e.get("why", ""), tuple(e.get("never_touch", ()))))
+                                   e.get("reason"), e.get("why", ""), tuple(e.get("never_touch", ())),
+                                   e.get("withdrawn"), e.get("withdrawn_absent")))
     _check_faults(fname, data.get("faults", []))
     seq = data.get("expect_sequence", {}).get("states")
     scen = Scenario(path, sc["name"], sc.get("title", sc["name"]), sc.get("reference", ""), cell_file, cell_dict,
@@ -346,7 +354,14 @@ def evaluate(scen: Scenario, decisions, anchors: Anchors, rejections=()) -> list
                 problems.append(f"no decision with state {e.op} {e.state}")
         if e.reason and not any(e.reason in d.reason_names() for _, d in window):
             problems.append(f"reason {e.reason} never given")
+        named = [any(e.withdrawn in g for g in d.withdrawn) for _, d in window] if e.withdrawn else []
+        if e.withdrawn and not (all(named) if e.all else any(named)):
+            problems.append(f"withdrawn guarantee {e.withdrawn!r} not named")
+        if e.withdrawn_absent and any(e.withdrawn_absent in g for _, d in window for g in d.withdrawn):
+            problems.append(f"withdrawn guarantee {e.withdrawn_absent!r} named")
         want_text = (f"state {e.op} {e.state}" if e.state else "") + (f" reason {e.reason}" if e.reason else "")
+        want_text += (f" withdrawn {e.withdrawn!r}" if e.withdrawn else "") + \
+            (f" nothing withdrawn naming {e.withdrawn_absent!r}" if e.withdrawn_absent else "")
         quant = "always" if e.all else "at some point"
         checks.append(Check(not problems, f"{label}: {quant} {want_text.strip()}" +
                             (f" -- FAILED: {'; '.join(problems)}" if problems else "")))
