@@ -83,11 +83,13 @@ def cells_inside_circle(grid, cx: float, cy: float, r: float) -> int:
     return mask
 
 
-def cells_inside(grid, shape: Shape) -> int:
+def cells_inside(grid, shape: Shape, among: int | None = None) -> int:
     """Cells wholly inside a shape: used wherever cells are exempted from watching (the masked envelope, an exempt
-    vehicle's shadow allowance), so that never more than the configured region is left blind."""
+    vehicle's shadow allowance, the machine's own floor shadow), so that never more than the configured region is
+    left blind. ``among``: only these cells are looked at (the others are not asked about)."""
     inside = 0
-    for index in grid.cells_of(grid.mask_of(shape)):
+    candidates = grid.mask_of(shape) if among is None else (grid.mask_of(shape) & among if among else 0)
+    for index in grid.cells_of(candidates):
         x0, y0, x1, y1 = grid.cell_bounds(index)
         if contains(shape, Shape.rectangle(x0, y0, x1, y1)):
             inside |= 1 << index
@@ -137,6 +139,7 @@ class MachineLayers:
         self.geo = geo
         self.report, self.report_t_ns, self.speed_bound = None, 0, 0.0
         self._own_at: dict[int, Shape] = {}
+        self._pair_masks: dict[tuple[int, int], int] = {}
         if cfg.profile == "zones":
             self.shapes = tuple(z.shape for z in cfg.zones)
             self._masks = tuple((m,) for m in geo.zone_masks)
@@ -215,16 +218,27 @@ class MachineLayers:
     @property
     def masks(self) -> tuple[tuple[int, ...], ...]:
         """Per machine layer, per object layer: the cells from which an unknown object reaches that layer."""
-        if self._masks is None:
-            margins, grid = self.geo.object_margins("unknown"), self.geo.cfg.grid
-            self._masks = tuple(tuple(grid.mask_of(shape.dilate(m)) for m in margins) for shape in self.shapes)
+        if self._masks is None:   # blockade profile (the zones profile's masks are computed with the geometry)
+            n_object = len(self.geo.object_margins("unknown"))
+            self._masks = tuple(tuple(self.layer_mask(m, o) for o in range(n_object))
+                                for m in range(len(self.shapes)))
         return self._masks
+
+    def layer_mask(self, machine_layer: int, object_layer: int) -> int:
+        """One entry of ``masks``, rasterised on first use (a region meeting the innermost pair needs no other)."""
+        if self._masks is not None:
+            return self._masks[machine_layer][object_layer]
+        key = (machine_layer, object_layer)
+        if key not in self._pair_masks:
+            margin = self.geo.object_margins("unknown")[object_layer]
+            self._pair_masks[key] = self.geo.cfg.grid.mask_of(self.shapes[machine_layer].dilate(margin))
+        return self._pair_masks[key]
 
     def cell_mask(self, machine_layer: int, object_layer: int, cls: str) -> int:
         """Cells from which an object of this class, occupying them, reaches the machine layer with its layer."""
         margin = self.geo.object_margins(cls)[object_layer]
         if margin == self.geo.object_margins("unknown")[object_layer]:
-            return self.masks[machine_layer][object_layer]
+            return self.layer_mask(machine_layer, object_layer)
         return self.geo.cfg.grid.mask_of(self.shapes[machine_layer].dilate(margin))
 
     def outermost(self) -> Shape | None:
@@ -336,9 +350,16 @@ def layer_pairs(body: Shape, cells: int, cls: str, geo: CellGeometry, layers: Ma
     obj_layers = geo.person_layers(body, cls)
     for m, shape in enumerate(layers.shapes):
         for o, obj_shape in enumerate((obj_layers.object, obj_layers.stop, obj_layers.warning)):
-            if overlaps(shape, obj_shape) or (cells and cells & layers.cell_mask(m, o, cls)):
+            if implied_by_nesting(pairs, m, o) or overlaps(shape, obj_shape) or \
+                    (cells and cells & layers.cell_mask(m, o, cls)):
                 pairs.add((m, o))
     return frozenset(pairs)
+
+
+def implied_by_nesting(pairs: set, m: int, o: int) -> bool:
+    """T1, T2: the layers nest on both sides (object within stop within warning), so a pair inside (m, o) that
+    meets means (m, o) meets too: it need not be computed (visited innermost first, the set stays up-closed)."""
+    return (m - 1, o) in pairs or (m, o - 1) in pairs
 
 
 def layer_names(cfg: CellConfig) -> tuple[str, ...]:
@@ -404,10 +425,12 @@ def observed_cells(cfg: CellConfig, ctx: Context) -> int:
 
 
 def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
+    """T1, V1: the layer pairs an unknown object occupying these cells meets (the masks nest like the layers)."""
     pairs = set()
-    for m, per_object_layer in enumerate(layers.masks):
-        for o, layer_mask in enumerate(per_object_layer):
-            if mask & layer_mask:
+    n_object = 1 if layers.geo.cfg.profile == "zones" else len(layers.geo.object_margins("unknown"))
+    for m in range(len(layers.shapes)):
+        for o in range(n_object):
+            if implied_by_nesting(pairs, m, o) or mask & layers.layer_mask(m, o):
                 pairs.add((m, o))
     return frozenset(pairs)
 
@@ -456,8 +479,10 @@ def machine_shadow_cells(cfg: CellConfig, ctx: Context, layers: MachineLayers) -
         ox, oy = src.origin
         touched = grid.mask_of(floor_shadow(layers.own_area(claim.t_ns), ox, oy, src.height_m, spec.height_m))
         certain = layers.certain_body(claim.t_ns)
-        inside = (cells_inside(grid, floor_shadow(certain, ox, oy, src.height_m, spec.height_m))
-                  if certain is not None else 0)
+        # only the cells the source did not report observed need the shadow to account for them
+        unreported = touched & ~claim.body.coverage
+        inside = (cells_inside(grid, floor_shadow(certain, ox, oy, src.height_m, spec.height_m), unreported)
+                  if certain is not None and unreported else 0)
         hidden[claim.source] = touched
         accounted |= inside | (touched & claim.body.coverage)
     return hidden, accounted

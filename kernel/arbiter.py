@@ -252,6 +252,7 @@ class Arbiter:
         self._machine = MachineState(int(Severity.INTERLOCK), None, self._machine.last_decide,
                                      self._machine.ever_reset)
         self._reset_edge = False
+        self._last_empty = False   # F2: nothing was observed at this decision: a re-zero must not rely on the last
         stamp = now if isinstance(now, int) and not isinstance(now, bool) else (self._max_now or 0)
         reason = ReasonCode(Severity.INTERLOCK, Reason.INTERNAL_ERROR, type(exc).__name__, str(exc)[:200])
         return Decision(Severity.INTERLOCK, 0.0, False, (reason,), self._counter, stamp,

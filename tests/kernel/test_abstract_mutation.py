@@ -13,7 +13,7 @@ from kernel import wire
 from kernel.abstract import overlaps
 from models.geometry import EPS, Shape
 from models.geometry import overlaps as exact_overlaps
-from tests.kernel.seed_cells import (GATE_KEY_HEX, STRAIGHT, TROLLEY_TAG, ExceptionSpec, blockade_cell, blockade_text, disc,
+from tests.kernel.seed_cells import (GATE_KEY_HEX, MS, STRAIGHT, TROLLEY_TAG, ExceptionSpec, blockade_cell, blockade_text, disc,
                                      layer_pairs_of, started, trolley, zones_cell)
 
 # Seed 000's AGV parked at (-9, -9) heading +x (body x -9.5 .. -8.5, y -9.3 .. -8.7) beside the corner cell
@@ -67,6 +67,23 @@ def test_a_rezero_is_refused_unless_the_cell_is_both_empty_and_fully_observed(sc
         cell.coverage["cam1"] = cfg.grid.full_mask & ~(1 << cfg.grid.cell_index(4.0, 0.0))   # in the warning zone
     cell.step()
     # sampled 1 ns after the gate's last claim: a source's sampling times strictly increase (C3)
+    rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now + 1, 0, rezero=True), "hmac",
+                       bytes.fromhex(GATE_KEY_HEX))
+    verdict = cell.arb.submit(rezero, cell.now)
+    assert (verdict.accepted, verdict.reason) == (False, Reason.REZERO_REFUSED), verdict
+
+
+def test_after_an_internal_error_a_rezero_is_refused(monkeypatch):
+    """E2, F2: a decision that fails inside the abstraction observed nothing; the "observed empty" of the decision
+    before it must not let a re-zero through."""
+    import kernel.arbiter as arbiter_module
+    cell = started(zones_cell(gate=True))
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("planted failure inside abstract()")
+    monkeypatch.setattr(arbiter_module, "abstract", failing)
+    cell.now += 50 * MS
+    assert cell.arb.decide(cell.now).state == Severity.INTERLOCK
     rezero = wire.seal(wire.people_count_claim("gate", 0, 10_000, cell.now + 1, 0, rezero=True), "hmac",
                        bytes.fromhex(GATE_KEY_HEX))
     verdict = cell.arb.submit(rezero, cell.now)
