@@ -62,7 +62,8 @@ REACH = {
     "C3": ("tested", ("kernel.validate.check_claim",), "the black-channel checks of one claim"),
     "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.matrix_problems"), ""),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
-           "the overspeed rule; the layer shapes (models.blockade) are geometry, tested by oracles"),
+           "the overspeed rule; the layer shapes (models.blockade, models.motion: along the velocity, swept for "
+           "the yaw rate) are geometry, tested by oracles"),
     "T3": ("proved (code)", ("kernel.step.own_judgement",),
            "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
     "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
@@ -70,8 +71,9 @@ REACH = {
     "H2": ("proved (code)", ("kernel.step.exception_holds",),
            "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested"),
     "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"), ""),
-    "H4": ("proved (code)", ("kernel.step.own_judgement",),
-           "the 0.10 m cap of the self band is a configuration check (tested)"),
+    "H4": ("proved (code)", ("kernel.step.own_judgement", "kernel.step.shadow_is_machine"),
+           "the 0.10 m cap of the self band is a configuration check (tested); the own area at a snapshot's time "
+           "and the floor shadow are measured by models.motion (geometry, tested by oracles)"),
     "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
            "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test)"),
     "F1": ("proved (code)", ("kernel.step.demand_of",), ""),
