@@ -43,6 +43,7 @@ NOT_LOGIC = {"C3", "Z1", "C4"}
 RUNNER_CHECKS = {
     "DRIFT.step_matches_spec_everywhere": ("A1",),
     "A1.reasons_explain_every_decision": ("A1",),
+    "S1.arbiter_starts_latched": ("S1", "E1"),
     "D1.replay_independent_of_hash_seed": ("D1",),
     "CROSSHAIR.contracts_confirmed_over_all_paths": ("C2", "T1", "T3", "H4"),
     "CROSSHAIR.contracts_without_counterexample": ("C1", "H1", "H3", "E1", "S2", "S3", "W1"),
@@ -79,7 +80,9 @@ REACH = {
     "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
            "the step's rule is proved; the arbiter flagging a backwards or non-int now is tested"),
     "Z1": ("tested", ("kernel.config.CellConfig.danger_distance_mm",), "the ISO 13855 sizing in the configuration"),
-    "S1": ("proved (code)", ("kernel.step.next_state", "kernel.tables.transition_problems"), ""),
+    "S1": ("proved (code)", ("kernel.step.next_state", "kernel.arbiter.Arbiter.__init__", "kernel.facts.MachineState"),
+           "the start: a real Arbiter's memory and loaded tables, for every bundled cell (S1.arbiter_starts_latched); "
+           "0 < warn <= safe <= 1 is a configuration check (tested)"),
     "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"), ""),
     "S3": ("proved (code)", ("kernel.step.guards", "kernel.tables.restart_transitions"),
            "which cells may run automatic is a configuration check (tested)"),

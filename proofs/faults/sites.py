@@ -2,18 +2,24 @@
 
 A fault is named by (module, function, what) and the requirement ids it attacks. Two forms:
 
-* a *patch*: an exact piece of source text inside the function, which must occur there exactly once, and its
-  replacement (the hand-written faults of ``catalogue.toml``);
+* a *patch* (the hand-written faults of ``catalogue.toml``): a piece of code inside the function and its
+  replacement. It is anchored on the code's structure, not on its text: ``old`` is parsed, and when it is one or
+  more whole statements (a statement deleted or replaced) or an expression (a condition changed), the function's
+  syntax tree must hold exactly one such run of statements, or one such expression, equal to it whatever the
+  layout, comments or line numbers; the replacement is parsed the same way. Only a fragment that does not parse
+  on its own (a line such as ``if x:``) is matched as exact text, which must occur exactly once;
 * a *rewrite*: the n-th node of one kind inside the function (a statement, a comparison operator, an ``if``, an
   operand of ``and``/``or``), recorded with its source text; applying it re-finds the node and checks the text.
 
-A site that is not there any more (the function was renamed or moved, the text changed, the node is different)
-raises ``SiteNotFound``: a fault is never silently skipped.
+A site that is not there any more (the function was renamed or moved, the code changed, the node is different)
+raises ``SiteNotFound`` naming the fault, its function and what is missing: a fault is never silently skipped.
 """
 from __future__ import annotations
 
 import ast
 import copy
+import difflib
+import textwrap
 from dataclasses import dataclass, field
 
 KINDS = {
@@ -62,7 +68,12 @@ class Fault:
 
     def apply(self, source: str) -> str:
         """The module's text with this fault in it; raises SiteNotFound, or SyntaxError for a bad patch."""
-        changed = apply_patch(source, self) if self.op == "" else apply_rewrite(source, self)
+        try:
+            changed = apply_patch(source, self) if self.op == "" else apply_rewrite(source, self)
+        except SiteNotFound as exc:
+            text = str(exc)
+            text = text if text.startswith(f"{self.id}:") else f"{self.id}: {text}"
+            raise SiteNotFound(text if self.module in text else f"{text} in {self.module}") from None
         if changed == source:
             raise SiteNotFound(f"{self.id}: the fault changes nothing at {self.site}")
         compile(changed, self.module, "exec")
@@ -80,7 +91,11 @@ def find_node(tree: ast.Module, qualname: str) -> ast.AST:
         hits = [n for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))
                 and n.name == part]
         if len(hits) != 1:
-            raise SiteNotFound(f"function {qualname!r}: {'not found' if not hits else 'defined twice'}")
+            if hits:
+                raise SiteNotFound(f"function {qualname!r}: defined twice")
+            names = [n.name for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))]
+            near = difflib.get_close_matches(part, names, n=3)
+            raise SiteNotFound(f"function {qualname!r}: not found" + (f" (near: {', '.join(near)})" if near else ""))
         node = hits[0]
     return node
 
@@ -106,7 +121,127 @@ def functions(source: str) -> list[str]:
 
 
 # --- patches ----------------------------------------------------------------------------------------------------
+_NO_POSITIONS = dict(annotate_fields=True, include_attributes=False)
+
+
+def _same(a: ast.AST, b: ast.AST) -> bool:
+    return ast.dump(a, **_NO_POSITIONS) == ast.dump(b, **_NO_POSITIONS)
+
+
+def _code(text: str) -> list[ast.stmt] | None:
+    """The statements of a fault's ``old`` or ``new`` text (its indentation removed), or None if it is only a
+    fragment (a line such as ``if x:``)."""
+    try:
+        return ast.parse(textwrap.dedent(text).strip("\n")).body
+    except SyntaxError:
+        return None
+
+
+def _all_statement_lists(fn: ast.AST):
+    if fn_is_module := isinstance(fn, ast.Module):
+        yield fn, "body"
+    for owner, name in _statement_lists(fn):
+        if not (fn_is_module and owner is fn):
+            yield owner, name
+
+
+def _statement_runs(fn: ast.AST, wanted: list[ast.stmt]) -> list[tuple[list, int]]:
+    """Every (statement list, start) inside the function where the statements ``wanted`` stand in a row."""
+    out = []
+    for owner, name in _all_statement_lists(fn):
+        body = getattr(owner, name)
+        for i in range(len(body) - len(wanted) + 1):
+            if all(_same(body[i + k], w) for k, w in enumerate(wanted)):
+                out.append((body, i))
+    return out
+
+
+def _expressions(fn: ast.AST, wanted: ast.expr) -> list[tuple[ast.AST, str, int | None]]:
+    """Every (parent, field, index) inside the function holding an expression equal to ``wanted``."""
+    out = []
+    for parent in ast.walk(fn):
+        for name, value in ast.iter_fields(parent):
+            if isinstance(value, ast.expr) and _same(value, wanted):
+                out.append((parent, name, None))
+            elif isinstance(value, list):
+                out += [(parent, name, i) for i, v in enumerate(value) if isinstance(v, ast.expr) and _same(v, wanted)]
+    return out
+
+
+def _unparse_into(source: str, tree: ast.Module, node: ast.AST) -> str:
+    """The module's text with the (changed) def or class ``node`` written in place; the whole module when the site
+    is its top level."""
+    ast.fix_missing_locations(tree)
+    if node is tree:
+        return ast.unparse(tree) + "\n"
+    return replace_function(source, node, node)
+
+
+def _structural_patch(source: str, fault: "Fault") -> str | None:
+    """The fault applied by syntax tree, or None when ``old`` is only a text fragment."""
+    wanted = _code(fault.old)
+    if not wanted:
+        return None
+    tree = ast.parse(source)
+    node = find_node(tree, fault.function)
+    where = fault.site
+    is_expression = len(wanted) == 1 and isinstance(wanted[0], ast.Expr)
+    runs = _statement_runs(node, wanted)
+    if is_expression and not runs:
+        hits = _expressions(node, wanted[0].value)
+        if not hits:
+            elsewhere = [name for name in functions(source) if name != fault.function
+                         and _expressions(find_node(ast.parse(source), name), wanted[0].value)]
+            if elsewhere:
+                where += f"; it is now in {', '.join(elsewhere)} (move the fault there)"
+        if len(hits) != 1:
+            raise SiteNotFound(f"fault site not found: the expression `{ast.unparse(wanted[0].value)[:100]}` occurs "
+                               f"{len(hits)} times in {where} (it must occur exactly once)")
+        replacement = _code(fault.new)
+        if not (replacement and len(replacement) == 1 and isinstance(replacement[0], ast.Expr)):
+            raise SiteNotFound(f"the replacement of an expression must be an expression: {fault.new!r}")
+        parent, name, index = hits[0]
+        if index is None:
+            setattr(parent, name, replacement[0].value)
+        else:
+            getattr(parent, name)[index] = replacement[0].value
+        return _unparse_into(source, tree, node)
+    if not runs and not is_expression:
+        elsewhere = [name for name in functions(source) if name != fault.function
+                     and _statement_runs(find_node(ast.parse(source), name), wanted)]
+        if elsewhere:
+            where += f"; it is now in {', '.join(elsewhere)} (move the fault there)"
+    if len(runs) != 1:
+        first = ast.unparse(wanted[0]).splitlines()[0][:100]
+        raise SiteNotFound(f"fault site not found: the statement{'s' if len(wanted) > 1 else ''} `{first}`"
+                           f"{' ...' if len(wanted) > 1 else ''} occur{'' if len(wanted) > 1 else 's'} {len(runs)} "
+                           f"times in {where} (it must occur exactly once)")
+    body, start = runs[0]
+    replacement = _code(fault.new) if fault.new.strip() else []
+    if replacement is None:
+        raise SiteNotFound(f"the replacement of statements must be statements: {fault.new!r}")
+    body[start:start + len(wanted)] = replacement
+    if not body:
+        body.append(ast.Pass())
+    return _unparse_into(source, tree, node)
+
+
 def apply_patch(source: str, fault: Fault) -> str:
+    """Structure first; the exact text when ``old`` is a fragment, or a part of a larger node (some operands of
+    an ``and``, a keyword argument) that the tree does not hold on its own."""
+    try:
+        structural = _structural_patch(source, fault)
+    except SiteNotFound as exc:
+        try:
+            return _text_patch(source, fault)
+        except SiteNotFound:
+            raise exc from None
+    if structural is not None:
+        return structural
+    return _text_patch(source, fault)
+
+
+def _text_patch(source: str, fault: Fault) -> str:
     tree = ast.parse(source)
     node = find_node(tree, fault.function)
     lines = source.splitlines(keepends=True)
@@ -114,7 +249,8 @@ def apply_patch(source: str, fault: Fault) -> str:
     segment = "".join(lines[first - 1:last])
     found = segment.count(fault.old)
     if found != 1:
-        raise SiteNotFound(f"{fault.id}: fault site not found: {fault.old!r} occurs {found} times in {fault.site}")
+        raise SiteNotFound(f"{fault.id}: fault site not found: the text {fault.old!r} occurs {found} times in "
+                           f"{fault.site} (it must occur exactly once)")
     return "".join(lines[:first - 1]) + segment.replace(fault.old, fault.new) + "".join(lines[last:])
 
 

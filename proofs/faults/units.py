@@ -6,6 +6,7 @@ The units are exactly the lines of ``python -m proofs``, computed by the same fu
   controls on the first profile (as ``proofs.__main__.run_properties`` does);
 * ``enum:<part>:<profile>``: one part of the drift check (``DRIFT.step_matches_spec_everywhere`` and
   ``A1.reasons_explain_every_decision`` over that part);
+* ``S1.startup``: a real Arbiter's start memory and loaded tables (``proofs.startup.check``);
 * ``D1.replay``: the replay under four PYTHONHASHSEED values (``proofs.replay.check``);
 * ``CROSSHAIR``: the crosshair contracts (``proofs.crosshair_run.check``).
 
@@ -22,7 +23,7 @@ def unit_names() -> list[str]:
     from proofs import enumerate as en
     from proofs import properties as P
     return ([f"prop:{p.name}" for p in P.ALL_PROPS] + [f"enum:{part}:{profile}" for part, profile in en.PLAN]
-            + ["D1.replay", "CROSSHAIR"])
+            + ["S1.startup", "D1.replay", "CROSSHAIR"])
 
 
 def run_prop(name: str) -> tuple[bool, str]:
@@ -66,6 +67,9 @@ def run_unit(name: str) -> tuple[bool, str]:
     if name.startswith("enum:"):
         _, part, profile = name.split(":")
         return run_enum(part, profile)
+    if name == "S1.startup":
+        from proofs import startup
+        return run_line(startup.check())
     if name == "D1.replay":
         from proofs import replay
         return run_line(replay.check())

@@ -52,6 +52,69 @@ def test_every_requirement_has_a_fault_and_every_site_is_there(catalogue):
     assert {(f.module, f.function) for f in generated} == set(catalogue.reqs_of())
 
 
+ANCHOR_SOURCE = '''\
+def guard(kind, crc_ok, seq, last):
+    # a comment the fault must not depend on
+    if kind == "tags" or crc_ok is False:
+        raise ValueError("corrupted")
+    if seq == last:
+        raise ValueError("repeated")
+    return seq > last
+'''
+
+REFORMATTED = '''\
+def helper():
+    return 1
+
+
+def guard(kind, crc_ok, seq, last):
+    if (kind == "tags"
+            or crc_ok is False):   # the same code, laid out differently and moved down
+        raise ValueError(
+            "corrupted")
+    if seq == last: raise ValueError("repeated")
+    return seq > last
+'''
+
+
+def _fault(old, new, function="guard", fid="F-test"):
+    from proofs.faults.sites import Fault
+    return Fault(id=fid, module="pkg/guard.py", function=function, kind="patch", what="", reqs=("C3",), old=old,
+                 new=new)
+
+
+@pytest.mark.parametrize("source", [ANCHOR_SOURCE, REFORMATTED])
+def test_a_fault_site_is_anchored_on_the_code_not_its_layout(source):
+    """The same statement deletion and the same condition change apply to both layouts, and change only the
+    node they name (the fault's effect is checked by running the faulted function)."""
+    deleted = _fault('''
+        if seq == last:
+            raise ValueError("repeated")
+    ''', "").apply(source)
+    space: dict = {}
+    exec(compile(deleted, "guard", "exec"), space)
+    assert space["guard"]("objects", True, 3, 3) is False          # the repetition check is gone
+    shifted = _fault("seq > last", "seq >= last").apply(source)
+    exec(compile(shifted, "guard", "exec"), space)
+    with pytest.raises(ValueError, match="repeated"):
+        space["guard"]("objects", True, 3, 3)                        # still there
+    assert space["guard"]("objects", True, 4, 3) is True
+    with pytest.raises(ValueError, match="corrupted"):
+        space["guard"]("tags", True, 4, 3)
+
+
+def test_a_site_that_is_gone_is_an_error_naming_the_fault_and_where_it_went():
+    from proofs.faults.sites import SiteNotFound
+    with pytest.raises(SiteNotFound, match=r"F-gone: .*seq < last.* occurs 0 times in pkg/guard.py::guard"):
+        _fault("seq < last", "seq <= last", fid="F-gone").apply(ANCHOR_SOURCE)
+    with pytest.raises(SiteNotFound, match=r"F-moved: .*it is now in guard"):
+        _fault("return seq > last", "return True", function="helper", fid="F-moved").apply(REFORMATTED)
+    with pytest.raises(SiteNotFound, match=r"F-renamed: function 'gaurd': not found \(near: guard\) in pkg/guard.py"):
+        _fault("seq > last", "True", function="gaurd", fid="F-renamed").apply(ANCHOR_SOURCE)
+    with pytest.raises(SiteNotFound, match=r"F-twice: .*occurs 2 times"):
+        _fault("ValueError", "KeyError", fid="F-twice").apply(ANCHOR_SOURCE)
+
+
 def test_the_budgeted_units_prove_on_the_unfaulted_code():
     env = R.environment(REPO)
     p = subprocess.run([sys.executable, "-m", "proofs.faults.units", *sorted(set(BUDGET.values()))], cwd=REPO,
