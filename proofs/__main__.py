@@ -3,7 +3,9 @@
 One line per property: ``proved`` / ``failed`` / ``vacuous`` (or ``error``), its seconds, and what it covered.
 A proved line says what it reaches (DESIGN §4): ``proved (code)`` for z3 over the loaded tables with the step's
 judgement held to ``kernel.step`` by the drift check, for the drift check itself, and for crosshair contracts
-confirmed over all paths of a kernel function; ``proved (model)`` for a formula stated in ``proofs/`` only;
+confirmed over all paths of a kernel function, and for a kernel function run on every value of a finite domain;
+``proved (bounded)`` for a kernel function run on every class of input it distinguishes (the bound argued in
+docs/PROOFS.md §4); ``proved (model)`` for a formula stated in ``proofs/`` only;
 ``tested`` where only tests reach it (a replay, crosshair runs without exhaustive confirmation).
 Exit status 0 only if everything is proved, every non-vacuity check passes and every negative control is caught.
 ``--junit FILE`` writes JUnit XML for CI systems.
@@ -26,7 +28,7 @@ class Line:
     detail: str = ""
     reqs: tuple = ()
     failure: str = ""
-    reach: str = "code"       # code / model / tested (DESIGN §4 "proved means the code was proven")
+    reach: str = "code"       # code / bounded / model / tested (DESIGN §4 "proved means the code was proven")
 
     @property
     def label(self) -> str:
@@ -168,8 +170,9 @@ def main(argv=None) -> int:
         run_extras(report, args)
     bad = [line.name for line in report.lines if line.status != "proved"]
     reach = {r: sum(1 for line in report.lines if line.status == "proved" and line.reach == r)
-             for r in ("code", "model", "tested")}
-    print(f"reach: {reach['code']} proved (code), {reach['model']} proved (model), {reach['tested']} tested")
+             for r in ("code", "bounded", "model", "tested")}
+    print(f"reach: {reach['code']} proved (code), {reach['bounded']} proved (bounded), {reach['model']} proved "
+          f"(model), {reach['tested']} tested")
     print(f"{len(report.lines) - len(bad)}/{len(report.lines)} proved in {time.perf_counter() - t0:.1f}s"
           + (f"; not proved: {', '.join(bad)}" if bad else ""))
     if args.junit:

@@ -32,6 +32,13 @@ def main(argv=None) -> int:
                     help="leave out proof units and test files that fail on the unfaulted code instead of stopping")
     ap.add_argument("--skip-tests", action="store_true",
                     help="run the proofs only (every fault is then at best 'proofs' or 'inconclusive')")
+    ap.add_argument("--test-reach", choices=("static", "measured"), default="static",
+                    help="static (default): run the test files that can import the faulted module, kernel and model "
+                         "tests first; measured: the files seen executing the faulted function (one run of every "
+                         "test file first)")
+    ap.add_argument("--tests-always", action="store_true",
+                    help="run the tests on every fault (default: only on faults the proofs do not catch; the "
+                         "verdict is the same, the tests' own figure is then complete)")
     ap.add_argument("--timeout-proofs", type=float, default=None, help="seconds per fault (default: catalogue)")
     ap.add_argument("--timeout-tests", type=float, default=None, help="seconds per fault (default: catalogue)")
     args = ap.parse_args(argv)
@@ -54,7 +61,13 @@ def main(argv=None) -> int:
         print("no fault selected", file=sys.stderr)
         return 1
     t0 = time.perf_counter()
-    reach = C.reach_for(root, cat, everything, args.workers, tests=not args.skip_tests)
+    reach = C.reach_for(root, cat, everything, args.workers,
+                        tests=not args.skip_tests and args.test_reach == "measured")
+    if not args.skip_tests and args.test_reach == "static":
+        from proofs.faults import reach as R
+        graph = R.module_graph(root, cat.project["copy"])
+        reach = dict(reach, tests_by_module={m: R.static_test_files(root, cat.project, m, graph)
+                                             for m in sorted({f.module for f in faults})})
     failing = C.baseline_failures(reach)
     if failing:
         print("fails on the unfaulted code:\n  " + "\n  ".join(failing))
@@ -70,7 +83,8 @@ def main(argv=None) -> int:
     journal = os.path.join(root, "out", "faults", "journal.jsonl")
     os.makedirs(os.path.dirname(journal), exist_ok=True)
     print(f"each result is also appended to {os.path.relpath(journal, root)}")
-    results = C.run(faults, root, cat.project, reach, args.workers, timeouts, journal=journal)
+    results = C.run(faults, root, cat.project, reach, args.workers, timeouts, journal=journal,
+                    tests_always=args.tests_always)
     status = C.report(results)
     meta = {"faults": len(faults), "workers": args.workers, "reach_seconds": round(t1 - t0, 1),
             "run_seconds": round(time.perf_counter() - t1, 1), "operators": list(operators),

@@ -100,9 +100,27 @@ def select(faults: list[Fault], patterns: list[str]) -> list[Fault]:
                                      for p in patterns)]
 
 
-def ordered(names: dict, reached: str) -> list[str]:
-    """The units (or files) that executed the function, quickest first (pytest -x stops at the first failure)."""
-    return sorted((n for n, r in names.items() if reached in r["reached"]), key=lambda n: (names[n]["seconds"], n))
+def ordered(names: dict, reached: str, catches: dict | None = None) -> list[str]:
+    """The units (or files) that executed the function: those that caught most faults before first (from the
+    journal of earlier runs), then quickest first; the run stops at the first that fails."""
+    catches = catches or {}
+    return sorted((n for n, r in names.items() if reached in r["reached"]),
+                  key=lambda n: (-catches.get(n, 0), names[n]["seconds"], n))
+
+
+def catch_history(journal: str) -> dict[str, int]:
+    """unit -> how many faults it caught in the runs recorded in ``journal`` (a JSON line per fault)."""
+    counts: dict[str, int] = {}
+    if journal and os.path.exists(journal):
+        with open(journal, encoding="utf-8") as f:
+            for line in f:
+                try:
+                    by = json.loads(line).get("proofs_by", "")
+                except ValueError:
+                    continue
+                if by and not by.startswith("exit"):
+                    counts[by] = counts.get(by, 0) + 1
+    return counts
 
 
 def first_failure(output: str, proofs: bool) -> str:
@@ -114,7 +132,10 @@ def first_failure(output: str, proofs: bool) -> str:
     return ""
 
 
-def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tuple[float, float]) -> Result:
+def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tuple[float, float],
+              tests_always: bool = True, catches: dict | None = None) -> Result:
+    """Plant one fault in a copy, run the proof units that execute its function (stopping at the first that
+    fails) and, unless the proofs caught it and ``tests_always`` is False, the test files that execute it."""
     t0 = time.perf_counter()
     result = Result(fault)
     with tempfile.TemporaryDirectory(prefix="fault-") as tmp:
@@ -134,8 +155,11 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
         with open(path, "w", encoding="utf-8") as f:
             f.write(changed)
         env = R.environment(copy)
-        units = ordered(reach["units"], key)
-        files = None if reach.get("tests") is None else ordered(reach["tests"], key)
+        units = ordered(reach["units"], key, catches)
+        if "tests_by_module" in reach:          # static: every test file that can import the faulted module
+            files = list(reach["tests_by_module"].get(fault.module, ()))
+        else:
+            files = None if reach.get("tests") is None else ordered(reach["tests"], key)
         result.units, result.files = len(units), len(files or ())
         if not units:
             result.proofs = "excluded" if key in reach.get("excluded_keys", ()) else "unreached"
@@ -143,7 +167,9 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
             rc, out = run_bounded(R.command(project["proof_units"]) + units, copy, env, timeouts[0])
             result.proofs = "timeout" if rc == "timeout" else ("missed" if rc == 0 else "caught")
             result.proofs_by = first_failure(out, True) or ("" if rc in (0, "timeout") else f"exit {rc}")
-        if files is None:
+        if result.proofs == "caught" and not tests_always:
+            result.tests = "not needed"
+        elif files is None:
             result.tests = "not run"
         elif not files:
             result.tests = "excluded" if key in reach.get("excluded_test_keys", ()) else "unreached"
@@ -183,12 +209,16 @@ def line_of(i: int, n: int, r: Result) -> str:
 
 
 def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int = 2,
-        timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None) -> list[Result]:
+        timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None,
+        tests_always: bool = True) -> list[Result]:
     """Run every fault; each result is printed, and appended to ``journal`` (JSON lines) as soon as it is known,
-    so that an interrupted campaign keeps what it found."""
+    so that an interrupted campaign keeps what it found. The proof units that caught most faults in the journal's
+    earlier runs go first."""
     results: list[Result] = []
+    catches = catch_history(journal)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_fault, f, root, project, reach, timeouts): f for f in faults}
+        futures = {pool.submit(run_fault, f, root, project, reach, timeouts, tests_always, catches): f
+                   for f in faults}
         for future in as_completed(futures):
             r = future.result()
             results.append(r)

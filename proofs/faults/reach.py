@@ -239,6 +239,12 @@ def measure(root: str, project: dict, keys: set[str], modules: set[str], workers
                     for kind in ("unit", "test"):
                         if label in results[kind] and key not in results[kind][label]["reached"]:
                             results[kind][label]["reached"].append(key)
+        # crosshair analyses in a process that ends without running atexit handlers, so its probe records
+        # nothing: credit the unit with every probed function of every module the contracts import (a superset).
+        if "CROSSHAIR" in results["unit"]:
+            users = {m for m in modules if "proofs.contracts" in importers(module_graph(copy, project["copy"]), m)}
+            results["unit"]["CROSSHAIR"]["reached"] = sorted(k for k in keys if k.partition(":")[0] in users)
+            results["unit"]["CROSSHAIR"]["static"] = True
         for kind in ("unit", "test"):
             for r in results[kind].values():
                 r["reached"].sort()
@@ -270,3 +276,85 @@ def load_or_measure(root: str, project: dict, keys: set[str], modules: set[str],
         json.dump(result, f, indent=1, sort_keys=True)
     log(f"reach: measured in {result['seconds']:.0f}s, kept in {os.path.relpath(path, root)}")
     return result
+
+
+# --- static reach: which files can import a module at all -----------------------------------------------------------
+def module_graph(root: str, paths: list[str]) -> dict[str, set[str]]:
+    """module name -> the project modules it imports (any ``import`` or ``from ... import`` anywhere in the file,
+    a package's ``__init__`` included, and any string constant that names a project module: a test that starts
+    ``python -m workcell`` in a subprocess depends on ``workcell``)."""
+    files = {}
+    for top in paths:
+        full = os.path.join(root, top)
+        if not os.path.isdir(full):
+            continue
+        for d, dirs, fs in os.walk(full):
+            dirs[:] = [x for x in dirs if x != "__pycache__" and not x.startswith(".")]
+            for f in fs:
+                if f.endswith(".py"):
+                    rel = os.path.relpath(os.path.join(d, f), root).replace(os.sep, "/")
+                    name = rel[:-3].replace("/", ".").removesuffix(".__init__")
+                    files[name] = os.path.join(d, f)
+    known = set(files)
+    graph: dict[str, set[str]] = {}
+    for name, path in files.items():
+        with open(path, encoding="utf-8") as fh:
+            try:
+                tree = ast.parse(fh.read())
+            except SyntaxError:
+                tree = ast.Module(body=[], type_ignores=[])
+        package = name if path.endswith("__init__.py") else name.rpartition(".")[0]
+        deps: set[str] = set()
+        for node in ast.walk(tree):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    parts = package.split(".")
+                    parent = ".".join(parts[:len(parts) - node.level + 1])
+                    base = f"{parent}.{base}".strip(".") if base else parent
+                targets = [base] + [f"{base}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in known:
+                targets = [node.value]
+            for t in targets:
+                parts = t.split(".")
+                deps.update(".".join(parts[:i]) for i in range(1, len(parts) + 1) if ".".join(parts[:i]) in known)
+        graph[name] = deps - {name}
+    return graph
+
+
+def importers(graph: dict[str, set[str]], module_path: str) -> set[str]:
+    """Every module that imports ``module_path`` (a file path in the project), directly or not, and itself."""
+    target = module_path[:-3].replace("/", ".").removesuffix(".__init__")
+    users, frontier = {target}, [target]
+    reverse: dict[str, set[str]] = {}
+    for m, deps in graph.items():
+        for d in deps:
+            reverse.setdefault(d, set()).add(m)
+    while frontier:
+        for m in reverse.get(frontier.pop(), ()):
+            if m not in users:
+                users.add(m)
+                frontier.append(m)
+    return users
+
+
+def static_test_files(root: str, project: dict, module_path: str, graph: dict | None = None) -> list[str]:
+    """The candidate test files that can reach ``module_path``: those that import it, directly or through any
+    project module, or whose directory's conftest.py does. A superset of the files that execute a function in it,
+    found without running anything. Ordered: the kernel and model tests first (small and aimed at the code), then
+    by file size."""
+    graph = graph if graph is not None else module_graph(root, project["copy"])
+    users = importers(graph, module_path)
+    out = []
+    for rel in test_files(root, project):
+        name = rel[:-3].replace(os.sep, ".").replace("/", ".")
+        parts = name.split(".")
+        conftests = {".".join(parts[:i] + ["conftest"]) for i in range(1, len(parts))}
+        if name in users or conftests & users:
+            out.append(rel)
+    rank = {"tests/kernel/": 0, "tests/models/": 1, "tests/proofs/": 2}
+    return sorted(out, key=lambda r: (next((v for k, v in rank.items() if r.startswith(k)), 3),
+                                      os.path.getsize(os.path.join(root, r)), r))

@@ -7,6 +7,7 @@ The units are exactly the lines of ``python -m proofs``, computed by the same fu
 * ``enum:<part>:<profile>``: one part of the drift check (``DRIFT.step_matches_spec_everywhere`` and
   ``A1.reasons_explain_every_decision`` over that part);
 * ``S1.startup``: a real Arbiter's start memory and loaded tables (``proofs.startup.check``);
+* ``BOUNDED``: kernel functions over every class of their input (``proofs.bounded.check``);
 * ``D1.replay``: the replay under four PYTHONHASHSEED values (``proofs.replay.check``);
 * ``CROSSHAIR``: the crosshair contracts (``proofs.crosshair_run.check``).
 
@@ -23,7 +24,7 @@ def unit_names() -> list[str]:
     from proofs import enumerate as en
     from proofs import properties as P
     return ([f"prop:{p.name}" for p in P.ALL_PROPS] + [f"enum:{part}:{profile}" for part, profile in en.PLAN]
-            + ["S1.startup", "D1.replay", "CROSSHAIR"])
+            + ["S1.startup", "BOUNDED", "D1.replay", "CROSSHAIR"])
 
 
 def run_prop(name: str) -> tuple[bool, str]:
@@ -70,6 +71,11 @@ def run_unit(name: str) -> tuple[bool, str]:
     if name == "S1.startup":
         from proofs import startup
         return run_line(startup.check())
+    if name == "BOUNDED":
+        from proofs import bounded
+        lines = bounded.check()
+        bad = [line for line in lines if line["status"] != "proved"]
+        return run_line(bad[0] if bad else lines[0])
     if name == "D1.replay":
         from proofs import replay
         return run_line(replay.check())

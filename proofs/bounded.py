@@ -1,0 +1,341 @@
+"""Kernel functions checked over every class of their input (DESIGN §4: where a judgement cannot move into the step).
+
+Each check calls the running kernel function on every member of a finite set of inputs and compares it with the
+requirement's words. Where the function's domain is itself finite the check is exhaustive (``proved (code)``);
+where it is not, the set covers every class the function distinguishes, and the bound is argued in docs/PROOFS.md
+§4 (``proved (bounded)``).
+
+* ``E1.energy_only_in_safe_or_warn`` (exhaustive): ``Severity.energy`` for each of the four states; a decision's
+  energy is read from it.
+* ``C3.seal_checked_on_every_kind`` (bounded): ``kernel.validate.check_claim`` for every claim kind, every integrity
+  mode the configuration accepts for the role sending it, and every class of seal ``_check_integrity``
+  distinguishes: the right seal; a claim changed after sealing (corruption); one character of the seal changed;
+  the seal missing (integrity field deleted); another mode's field; both fields; a malformed seal; an hmac
+  computed with another key (masquerade). Only the right seal (and, with integrity "none", an unsealed claim)
+  is accepted.
+* ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
+  masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
+  (C2: count, depth and machine sources always required), and every time of 0 (C2: never "disabled").
+* ``Z1.danger_zone_sized_by_iso13855`` (bounded): on each bundled zones cell, the kernel's S equals seed 001's
+  eq. 1 with ΣT as in DESIGN §3, and a danger zone 1 cm short of S around the hazard is refused, 1 cm beyond it
+  accepted.
+"""
+from __future__ import annotations
+
+import time
+
+KEYS = {"rtls": "11" * 16, "hog": "22" * 16, "gate": "33" * 16, "cam2": "44" * 16}
+OTHER_KEY = bytes.fromhex("55" * 16)
+
+CELL = '''schema_version = 1
+name = "bounded-integrity"
+profile = "zones"
+
+[timing]
+ttl_ms = 200
+loss_timeout_ms = 1000
+hold_ms = 1000
+max_cycle_ms = 50
+skew_ms = 10
+output_latency_ms = 10
+stopping_time_ms = 300
+perception_delay_ms = 100
+
+[speeds]
+safe = 1.0
+warn = 0.5
+
+[cell]
+floor = [-6.0, -6.0, 6.0, 6.0]
+grid_resolution_m = 0.25
+machine_position = [0.0, 0.0]
+
+[approach]
+kind = "horizontal"
+height_mm = 0
+K_mm_s = 1600
+S_R_mm = 540
+S_T_mm = 100
+S_W_mm = 50
+
+[[zones]]
+name = "danger"
+kind = "danger"
+circle = [0.0, 0.0, 3.2]
+
+[[zones]]
+name = "warning"
+kind = "warning"
+circle = [0.0, 0.0, 4.5]
+
+[[sources]]
+id = "cam1"
+role = "depth"
+integrity = "crc32"
+masquerade_withdrawn_reason = "bounded integrity check: a crc32 camera"
+
+[[sources]]
+id = "cam0"
+role = "depth"
+integrity = "none"
+masquerade_withdrawn_reason = "bounded integrity check: an unsealed camera"
+'''
+
+
+def _hmac_source(ident: str, role: str) -> str:
+    return f'\n[[sources]]\nid = "{ident}"\nrole = "{role}"\nintegrity = "hmac"\nkey_hex = "{KEYS[ident]}"\n'
+
+
+def integrity_cell():
+    from kernel.config import CellConfig
+    return CellConfig.from_toml(CELL + _hmac_source("cam2", "depth") + _hmac_source("rtls", "rtls")
+                                + _hmac_source("hog", "person_detector") + _hmac_source("gate", "gate"))
+
+
+def machine_cell():
+    """The bundled blockade cell carries the machine_state source (blockade needs exactly one)."""
+    import glob
+    import os
+    from kernel.config import CellConfig
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for path in sorted(glob.glob(os.path.join(here, "workcell", "cells", "*.toml"))):
+        with open(path, encoding="utf-8") as f:
+            cfg = CellConfig.from_toml(f.read())
+        if any(s.kind == "machine_state" for s in cfg.sources):
+            return cfg
+    raise LookupError("no bundled cell with a machine_state source")
+
+
+def claim_for(cfg, source, t_ns: int) -> dict:
+    from kernel import wire
+    from models.grid import format_mask
+    if source.kind == "objects":
+        return wire.objects_claim(source.id, 0, 1, t_ns, format_mask(cfg.grid.full_mask), [])
+    if source.kind == "tags":
+        return wire.tags_claim(source.id, 0, 1, t_ns, [])
+    if source.kind == "people_count":
+        return wire.people_count_claim(source.id, 0, 1, t_ns, 0)
+    if source.kind == "machine_state":
+        x, y = cfg.machine_position
+        return wire.machine_state_claim(source.id, 0, 1, t_ns, x, y, 0.0, (0.0, 0.0))
+    raise ValueError(source.kind)
+
+
+def _changed_body(claim: dict) -> dict:
+    """The claim after sealing, with one value of its payload changed (corruption on the channel)."""
+    out = dict(claim)
+    out["seq"] = "2" if claim["seq"] != "2" else "3"
+    return out
+
+
+def _flip(text: str) -> str:
+    return ("0" if text[0] != "0" else "1") + text[1:]
+
+
+def seal_variants(claim: dict, source) -> list[tuple[str, dict, bool]]:
+    """(class, claim, must be accepted) for every class of seal the integrity check distinguishes."""
+    from kernel import wire
+    mode, key = source.integrity, source.key
+    other = "hmac" if mode != "hmac" else "crc32"
+    right = wire.seal(claim, mode, key)
+    out = [("right seal", right, True), ("changed after sealing", _changed_body(right), mode == "none"),
+           ("unsealed", wire.seal(claim, "none"), mode == "none")]
+    other_sealed = wire.seal(claim, other, OTHER_KEY)
+    out.append((f"{other} field instead", other_sealed, False))
+    both = dict(right, **{other: other_sealed[other]})
+    out.append(("both fields", both, False))
+    if mode != "none":
+        out.append(("one character of the seal changed", dict(right, **{mode: _flip(right[mode])}), False))
+        out.append(("malformed seal", dict(right, **{mode: right[mode] + "0"}), False))
+        out.append(("seal not a string", dict(right, **{mode: 0}), False))
+    if mode == "hmac":
+        out.append(("hmac with another key (masquerade)", wire.seal(claim, "hmac", OTHER_KEY), False))
+    return out
+
+
+def seal_problems() -> tuple[list[str], int, set]:
+    from kernel.validate import Rejection, check_claim
+    problems, cases, covered = [], 0, set()
+    now = 10_000_000_000
+    for cfg in (integrity_cell(), machine_cell()):
+        for source in cfg.sources:
+            claim = claim_for(cfg, source, now - 1_000_000)
+            for label, raw, accept in seal_variants(claim, source):
+                cases += 1
+                result = check_claim(raw, now, cfg, None)
+                accepted = not isinstance(result, Rejection)
+                if accepted != accept:
+                    problems.append(f"{source.kind} claim of {source.id} ({source.integrity}), {label}: "
+                                    f"{'accepted' if accepted else 'refused: ' + str(result)[:120]}")
+            covered.add((source.kind, source.integrity))
+    return problems, cases, covered
+
+
+# Every (claim kind, integrity mode) pair the configuration accepts: relaxing roles (tags, person detectors,
+# gates, machines) only with hmac (C4); objects from depth cameras with any mode.
+ACCEPTED_PAIRS = {("objects", "none"), ("objects", "crc32"), ("objects", "hmac"), ("tags", "hmac"),
+                  ("people_count", "hmac"), ("machine_state", "hmac")}
+
+
+def check_seals() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases, covered = seal_problems()
+    except Exception as exc:   # a broken check must fail, never pass
+        problems, cases, covered = [f"error: {exc!r}"], 0, set()
+    missing = sorted(ACCEPTED_PAIRS - covered)
+    problems += [f"not covered: {kind} with {mode}" for kind, mode in missing]
+    return {"name": "C3.seal_checked_on_every_kind", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C3", "C4", "C1"), "reach": "bounded",
+            "detail": f"kernel.validate.check_claim: {cases} claims, every kind x every accepted integrity mode x "
+                      f"every seal class (corrupted, missing, foreign, malformed, masquerade)  (C3)",
+            "failure": "\n".join(problems[:12])}
+
+
+def _source_entry(role: str, mode: str, withdrawn: bool, extra: str = "") -> str:
+    return (f'\n[[sources]]\nid = "x"\nrole = "{role}"\nintegrity = "{mode}"\n'
+            + (f'key_hex = "{"66" * 16}"\n' if mode == "hmac" else "")
+            + ('masquerade_withdrawn_reason = "bounded check"\n' if withdrawn else "") + extra)
+
+
+def config_cases() -> list[tuple[str, str, bool]]:
+    """(what, configuration text, must be accepted): every role x integrity mode x masquerade withdrawal (C3, C4);
+    every always-required role configured not required (C2); every time of the timing table and of a source at 0
+    (C2: 0 never means disabled)."""
+    from kernel.config import ALWAYS_REQUIRED, RELAXING_ROLES, ROLES
+    out = []
+    for role in sorted(ROLES):
+        for mode in ("hmac", "crc32", "none"):
+            for withdrawn in (False, True):
+                accept = (mode == "hmac" and not withdrawn) or (mode != "hmac" and withdrawn
+                                                                 and role not in RELAXING_ROLES)
+                out.append((f"a {role} source with {mode}{', masquerade withdrawn' if withdrawn else ''}",
+                            CELL + _source_entry(role, mode, withdrawn), accept))
+        out.append((f"a {role} source not required", CELL + _source_entry(role, "hmac", False, "required = false\n"),
+                    role not in ALWAYS_REQUIRED))
+        out.append((f"a {role} source required", CELL + _source_entry(role, "hmac", False, "required = true\n"), True))
+    for key in ("ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms"):
+        out.append((f"[timing] {key} = 0", CELL.replace(f"\n{key} = ", f"\n{key} = 0\n# was: "), False))
+    for key in ("ttl_ms", "loss_timeout_ms"):
+        out.append((f"a source's {key} = 0", CELL + _source_entry("depth", "hmac", False, f"{key} = 0\n"), False))
+    return out
+
+
+def config_problems() -> tuple[list[str], int]:
+    from kernel.config import CellConfig, ConfigError
+    problems = []
+    cases = config_cases()
+    for what, text, accept in cases:
+        try:
+            CellConfig.from_toml(text)
+            accepted, why = True, ""
+        except ConfigError as exc:
+            accepted, why = False, str(exc)[:100]
+        if accepted != accept:
+            problems.append(f"{what}: {'accepted' if accepted else 'refused: ' + why}")
+    return problems, len(cases)
+
+
+def check_config() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = config_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C4.configuration_refusals", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C3", "C2"), "reach": "bounded",
+            "detail": f"kernel.config.CellConfig.from_toml: {cases} configurations: hmac for every source that can "
+                      f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
+                      f"always required, no time of 0  (C4, C2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def _zones_cells():
+    import glob
+    import os
+    from kernel.config import CellConfig
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for path in sorted(glob.glob(os.path.join(here, "workcell", "cells", "*.toml"))):
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        cfg = CellConfig.from_toml(text)
+        if cfg.profile == "zones" and dict(cfg.approach).get("kind") == "horizontal":
+            yield os.path.basename(path), text, cfg
+
+
+DANGER = 'kind = "danger"\ncircle = [0.0, 0.0, 3.2]'
+WARNING = 'kind = "warning"\ncircle = [0.0, 0.0, 4.5]'
+
+
+def iso13855_s_mm(cfg) -> float:
+    """Z1 in seed 001's words (eq. 1, horizontal approach): S = K x ΣT + C + S_R + S_T + S_W, C = max(850, 1200 -
+    0.4 H), ΣT = the largest required TTL + skew + max_cycle + output latency + stopping time + perception delay."""
+    t = cfg.timing
+    ttl = max([t.ttl_ns] + [s.ttl_ns for s in cfg.sources if s.required])
+    sigma_t = (ttl + t.skew_ns + t.max_cycle_ns + t.output_latency_ns + t.stopping_time_ns
+               + t.perception_delay_ns) / 1e9
+    a = dict(cfg.approach)
+    return a["K_mm_s"] * sigma_t + max(850.0, 1200.0 - 0.4 * a["height_mm"]) + a["S_R_mm"] + a["S_T_mm"] + a["S_W_mm"]
+
+
+def z1_problems() -> tuple[list[str], int]:
+    from kernel.config import CellConfig, ConfigError
+    problems, cases = [], 0
+    for label, text, cfg in _zones_cells():
+        cases += 1
+        expected = iso13855_s_mm(cfg)
+        if abs(cfg.danger_distance_mm - expected) > 1e-6:
+            problems.append(f"{label}: S = {cfg.danger_distance_mm:.3f} mm, ISO 13855 gives {expected:.3f} mm")
+        if DANGER not in text or WARNING not in text or cfg.machine_position != (0.0, 0.0):
+            problems.append(f"{label}: the check expects the danger and warning circles around the origin")
+            continue
+        hazard_m = cfg.mask.radius if cfg.mask is not None else 0.0
+        needed = hazard_m + expected / 1000.0
+        for radius, accept in ((needed - 0.01, False), (needed + 0.01, True)):
+            cases += 1
+            changed = text.replace(DANGER, f'kind = "danger"\ncircle = [0.0, 0.0, {radius:.4f}]').replace(
+                WARNING, f'kind = "warning"\ncircle = [0.0, 0.0, {max(4.5, needed + 1.0):.4f}]')
+            try:
+                CellConfig.from_toml(changed)
+                accepted, why = True, ""
+            except ConfigError as exc:
+                accepted, why = False, str(exc)[:100]
+            if accepted != accept:
+                problems.append(f"{label}: a danger zone of {radius:.3f} m (S + hazard = {needed:.3f} m) "
+                                f"{'accepted' if accepted else 'refused: ' + why}")
+    if not cases:
+        problems.append("no bundled zones cell with a horizontal approach")
+    return problems, cases
+
+
+def check_z1() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = z1_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "Z1.danger_zone_sized_by_iso13855", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("Z1",), "reach": "bounded",
+            "detail": f"kernel.config on the bundled zones cells ({cases} configurations): S = K x ΣT + C + S_R + "
+                      f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, 1 cm "
+                      f"beyond accepted  (Z1)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_energy() -> dict:
+    from kernel.severity import Severity
+    t0 = time.perf_counter()
+    problems = [f"{s.name}.energy is {s.energy}" for s in Severity if s.energy != (s in (Severity.SAFE, Severity.WARN))]
+    return {"name": "E1.energy_only_in_safe_or_warn", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("E1",), "reach": "code",
+            "detail": "kernel.severity.Severity.energy on all four states: energy in SAFE and WARN only  (E1)",
+            "failure": "\n".join(problems)}
+
+
+def check() -> list[dict]:
+    return [check_energy(), check_seals(), check_config(), check_z1()]
+
+
+if __name__ == "__main__":
+    for line in check():
+        print(line["status"], line["name"], f"{line['seconds']:.1f}s", line["detail"], line["failure"])
