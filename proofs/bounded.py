@@ -7,12 +7,15 @@ where it is not, the set covers every class the function distinguishes, and the 
 
 * ``E1.energy_only_in_safe_or_warn`` (exhaustive): ``Severity.energy`` for each of the four states; a decision's
   energy is read from it.
+* ``T1.laxer_matrix_refused`` (exhaustive over single-entry weakenings): ``validate_tables`` refuses every
+  profile's default matrix with any one entry lowered to any lower severity, and accepts the defaults.
 * ``C3.seal_checked_on_every_kind`` (bounded): ``kernel.validate.check_claim`` for every claim kind, every integrity
   mode the configuration accepts for the role sending it, and every class of seal ``_check_integrity``
   distinguishes: the right seal; a claim changed after sealing (corruption); one character of the seal changed;
   the seal missing (integrity field deleted); another mode's field; both fields; a malformed seal; an hmac
   computed with another key (masquerade). Only the right seal (and, with integrity "none", an unsealed claim)
-  is accepted.
+  is accepted; and on ``Arbiter.submit`` (C1), each refused claim leaves what follows exactly as if it had been
+  lost: a twin arbiter that never saw it gives the same verdict to the next claim and the same decision.
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), and every time of 0 (C2: never "disabled").
@@ -106,19 +109,44 @@ def machine_cell():
     raise LookupError("no bundled cell with a machine_state source")
 
 
-def claim_for(cfg, source, t_ns: int) -> dict:
+def claim_for(cfg, source, t_ns: int, seq: int = 1) -> dict:
     from kernel import wire
     from models.grid import format_mask
     if source.kind == "objects":
-        return wire.objects_claim(source.id, 0, 1, t_ns, format_mask(cfg.grid.full_mask), [])
+        return wire.objects_claim(source.id, 0, seq, t_ns, format_mask(cfg.grid.full_mask), [])
     if source.kind == "tags":
-        return wire.tags_claim(source.id, 0, 1, t_ns, [])
+        return wire.tags_claim(source.id, 0, seq, t_ns, [])
     if source.kind == "people_count":
-        return wire.people_count_claim(source.id, 0, 1, t_ns, 0)
+        return wire.people_count_claim(source.id, 0, seq, t_ns, 0)
     if source.kind == "machine_state":
         x, y = cfg.machine_position
-        return wire.machine_state_claim(source.id, 0, 1, t_ns, x, y, 0.0, (0.0, 0.0))
+        return wire.machine_state_claim(source.id, 0, seq, t_ns, x, y, 0.0, (0.0, 0.0))
     raise ValueError(source.kind)
+
+
+def twin_problems(cfg, source, now: int) -> tuple[list[str], int]:
+    """C1 on ``Arbiter.submit``: a rejected claim has exactly the effect of a lost one. Two arbiters get the same
+    first claim; one of them also gets a rejected claim (every seal class, stating a later sequence number); both
+    then get the same next claim and decide: their verdicts and decisions must be identical."""
+    from kernel import Arbiter, wire
+    problems, cases = [], 0
+    first = wire.seal(claim_for(cfg, source, now - 3_000_000, 1), source.integrity, source.key)
+    later = claim_for(cfg, source, now - 2_000_000, 5)
+    following = wire.seal(claim_for(cfg, source, now - 1_000_000, 3), source.integrity, source.key)
+    for label, raw, accept in seal_variants(later, source):
+        if accept:
+            continue
+        cases += 1
+        twin, tried = Arbiter(cfg), Arbiter(cfg)
+        for arbiter in (twin, tried):
+            arbiter.submit(first, now - 3_000_000)
+        rejected = tried.submit(raw, now - 2_000_000)
+        verdicts = [a.submit(following, now - 1_000_000) for a in (twin, tried)]
+        decisions = [a.decide(now).canonical() for a in (twin, tried)]
+        if rejected.accepted or verdicts[0] != verdicts[1] or decisions[0] != decisions[1]:
+            problems.append(f"{source.kind} claim of {source.id} ({source.integrity}), {label}: the rejected claim "
+                            f"changed what followed ({verdicts[1].reason.name} instead of {verdicts[0].reason.name})")
+    return problems, cases
 
 
 def _changed_body(claim: dict) -> dict:
@@ -168,6 +196,9 @@ def seal_problems() -> tuple[list[str], int, set]:
                     problems.append(f"{source.kind} claim of {source.id} ({source.integrity}), {label}: "
                                     f"{'accepted' if accepted else 'refused: ' + str(result)[:120]}")
             covered.add((source.kind, source.integrity))
+            twins, n = twin_problems(cfg, source, now)
+            problems += twins
+            cases += n
     return problems, cases, covered
 
 
@@ -187,8 +218,9 @@ def check_seals() -> dict:
     problems += [f"not covered: {kind} with {mode}" for kind, mode in missing]
     return {"name": "C3.seal_checked_on_every_kind", "status": "failed" if problems else "proved",
             "seconds": time.perf_counter() - t0, "reqs": ("C3", "C4", "C1"), "reach": "bounded",
-            "detail": f"kernel.validate.check_claim: {cases} claims, every kind x every accepted integrity mode x "
-                      f"every seal class (corrupted, missing, foreign, malformed, masquerade)  (C3)",
+            "detail": f"kernel.validate.check_claim, Arbiter.submit: {cases} claims, every kind x every accepted "
+                      f"integrity mode x every seal class (corrupted, missing, foreign, malformed, masquerade); each "
+                      f"refused one has the effect of a lost one (twin arbiter)  (C3, C1)",
             "failure": "\n".join(problems[:12])}
 
 
@@ -322,6 +354,48 @@ def check_z1() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+def table_problems() -> tuple[list[str], int]:
+    """T1, E2 on ``kernel.tables.validate_tables``: each profile's default tables pass; every matrix with one entry
+    made less strict than the default is refused (one entry at a time, to every lower severity)."""
+    import dataclasses
+    from kernel.severity import Severity
+    from kernel.tables import Tables, default_matrix, validate_tables
+    problems, cases = [], 0
+    for profile, zones in (("blockade", ()), ("zones", ("interlock", "danger", "warning")), ("zones", ("danger",
+                                                                                                   "warning"))):
+        default = default_matrix(profile, zones)
+        cases += 1
+        try:
+            validate_tables(Tables(default), default)
+        except ValueError as exc:
+            problems.append(f"{profile} {zones}: the default tables are refused: {exc}")
+        for m, row in enumerate(default.rows):
+            for o, value in enumerate(row):
+                for lower in (s for s in Severity if s < value):
+                    rows = tuple(tuple(lower if (i, j) == (m, o) else v for j, v in enumerate(r))
+                                 for i, r in enumerate(default.rows))
+                    cases += 1
+                    try:
+                        validate_tables(Tables(dataclasses.replace(default, rows=rows)), default)
+                        problems.append(f"{profile} {zones}: [{m}][{o}] = {lower.name} (default {value.name}) accepted")
+                    except ValueError:
+                        pass
+    return problems, cases
+
+
+def check_tables() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = table_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "T1.laxer_matrix_refused", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("T1", "E2"), "reach": "code",
+            "detail": f"kernel.tables.validate_tables: {cases} matrices, every entry of every profile's default at "
+                      f"every lower severity: each refused, the defaults accepted  (T1, E2)",
+            "failure": "\n".join(problems[:12])}
+
+
 def check_energy() -> dict:
     from kernel.severity import Severity
     t0 = time.perf_counter()
@@ -333,7 +407,7 @@ def check_energy() -> dict:
 
 
 def check() -> list[dict]:
-    return [check_energy(), check_seals(), check_config(), check_z1()]
+    return [check_energy(), check_tables(), check_seals(), check_config(), check_z1()]
 
 
 if __name__ == "__main__":

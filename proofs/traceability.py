@@ -45,6 +45,7 @@ RUNNER_CHECKS = {
     "A1.reasons_explain_every_decision": ("A1",),
     "S1.arbiter_starts_latched": ("S1", "E1"),
     "E1.energy_only_in_safe_or_warn": ("E1",),
+    "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C4.configuration_refusals": ("C4", "C3", "C2"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
