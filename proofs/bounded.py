@@ -18,7 +18,8 @@ where it is not, the set covers every class the function distinguishes, and the 
   lost: a twin arbiter that never saw it gives the same verdict to the next claim and the same decision.
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
-  (C2: count, depth and machine sources always required), and every time of 0 (C2: never "disabled").
+  (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
+  and around each bound of 0 < warn <= safe <= 1 (S1), and a cell without ``[restart]`` (manual, S3).
 * ``Z1.danger_zone_sized_by_iso13855`` (bounded): on each bundled zones cell, the kernel's S equals seed 001's
   eq. 1 with ΣT as in DESIGN §3, and a danger zone 1 cm short of S around the hazard is refused, 1 cm beyond it
   accepted.
@@ -250,6 +251,12 @@ def config_cases() -> list[tuple[str, str, bool]]:
         out.append((f"[timing] {key} = 0", CELL.replace(f"\n{key} = ", f"\n{key} = 0\n# was: "), False))
     for key in ("ttl_ms", "loss_timeout_ms"):
         out.append((f"a source's {key} = 0", CELL + _source_entry("depth", "hmac", False, f"{key} = 0\n"), False))
+    # S1: 0 < warn <= safe <= 1, at and around each bound
+    for safe, warn in ((1.0, 0.5), (1.0, 1.0), (0.5, 0.5), (0.5, 0.51), (1.01, 0.5), (1.0, 0.0), (0.0, 0.0),
+                       (1.0, -0.1), (-0.5, -0.6)):
+        ok = 0 < warn <= safe <= 1
+        out.append((f"[speeds] safe = {safe}, warn = {warn}",
+                    CELL.replace("safe = 1.0\nwarn = 0.5", f"safe = {safe}\nwarn = {warn}"), ok))
     return out
 
 
@@ -265,7 +272,11 @@ def config_problems() -> tuple[list[str], int]:
             accepted, why = False, str(exc)[:100]
         if accepted != accept:
             problems.append(f"{what}: {'accepted' if accepted else 'refused: ' + why}")
-    return problems, len(cases)
+    # S3: the restart mode is manual unless [restart] says otherwise
+    mode = CellConfig.from_toml(CELL).restart_mode
+    if mode != "manual":
+        problems.append(f"a cell without [restart] restarts {mode!r}, not 'manual'")
+    return problems, len(cases) + 1
 
 
 def check_config() -> dict:
@@ -275,10 +286,11 @@ def check_config() -> dict:
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "C4.configuration_refusals", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C3", "C2"), "reach": "bounded",
+            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C3", "C2", "S1", "S3"), "reach": "bounded",
             "detail": f"kernel.config.CellConfig.from_toml: {cases} configurations: hmac for every source that can "
                       f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
-                      f"always required, no time of 0  (C4, C2)",
+                      f"always required, no time of 0, 0 < warn <= safe <= 1, manual restart by default  "
+                      f"(C4, C2, S1, S3)",
             "failure": "\n".join(problems[:12])}
 
 

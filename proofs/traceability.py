@@ -47,7 +47,7 @@ RUNNER_CHECKS = {
     "E1.energy_only_in_safe_or_warn": ("E1",),
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
-    "C4.configuration_refusals": ("C4", "C3", "C2"),
+    "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
     "CROSSHAIR.contracts_confirmed_over_all_paths": ("C2", "T1", "T3", "H4"),
@@ -55,20 +55,30 @@ RUNNER_CHECKS = {
 }
 
 # What each requirement's proof reaches (DESIGN §4), and the kernel function that discharges it. "proved (code)":
-# z3 over the loaded tables and the step's judgement, held to kernel.step by the drift check; "tested": only
-# tests reach the deciding code. Checked by tests/proofs/test_docs_current.py: every function named exists.
+# z3 over the loaded tables and the step's judgement, held to kernel.step by the drift check, or a kernel function
+# on every value of a finite domain; "proved (bounded)": a kernel function on every class of input it
+# distinguishes (the bound argued in docs/PROOFS.md §4); "tested": only tests reach the deciding code. Checked by tests/proofs/test_docs_current.py: every function named exists.
 REACH = {
-    "E1": ("proved (code)", ("kernel.step.step", "kernel.severity.Severity.energy"), ""),
+    "E1": ("proved (code)", ("kernel.step.step", "kernel.severity.Severity.energy"),
+           "z3 and the drift check on the step; Severity.energy on all four states (E1.energy_only_in_safe_or_warn)"),
     "E2": ("proved (code)", ("kernel.step.next_state", "kernel.tables.validate_tables"),
-           "no fallthrough is proved; decide() catching internal errors and config refusals are tested"),
-    "C1": ("tested", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
-           "validating one claim cannot move into the step: the twin-arbiter test and a crosshair contract"),
+           "no fallthrough (z3); every single-entry weakening of a matrix refused (T1.laxer_matrix_refused); "
+           "decide() catching internal errors and the configuration's other refusals are tested"),
+    "C1": ("proved (bounded)", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
+           "every claim kind x accepted integrity mode x seal class, each refused claim against a twin arbiter "
+           "(C3.seal_checked_on_every_kind); the schema and bounds of one claim are tested"),
     "C2": ("proved (code)", ("kernel.step.source_health", "kernel.step.is_fresh", "kernel.step.is_lost"),
-           "ages measured by kernel.abstract.source_facts (oracle test); t_eff by validation: proved (model)"),
-    "C3": ("tested", ("kernel.validate.check_claim",), "the black-channel checks of one claim"),
-    "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.matrix_problems"), ""),
+           "ages measured by kernel.abstract.source_facts (oracle test); t_eff by validation: proved (model); no 0 "
+           "and always-required roles in the configuration: proved (bounded) (C4.configuration_refusals)"),
+    "C3": ("proved (bounded)", ("kernel.validate._check_integrity", "kernel.validate._check_sequence",
+                                "kernel.validate._check_time"),
+           "seals: every kind x mode x seal class (C3.seal_checked_on_every_kind); sequence and delay: crosshair "
+           "contracts (contract_claim_sequence, contract_claim_timing)"),
+    "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.validate_tables"),
+           "the matrix (z3, drift check); the refusal of a laxer matrix on every single-entry weakening"),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
-           "the overspeed rule; the layer shapes (models.blockade) are geometry, tested by oracles"),
+           "the overspeed rule; the layer shapes (kernel.abstract.MachineLayers, models.blockade) are geometry, "
+           "tested by oracles"),
     "T3": ("proved (code)", ("kernel.step.own_judgement",),
            "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
     "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
@@ -80,18 +90,25 @@ REACH = {
            "the 0.10 m cap of the self band is a configuration check (tested)"),
     "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
            "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test)"),
-    "F1": ("proved (code)", ("kernel.step.demand_of",), ""),
-    "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen"), ""),
+    "F1": ("proved (code)", ("kernel.step.demand_of",),
+           "which detections are collected (kernel.abstract.collect_detections) is a measurement, tested"),
+    "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen"),
+           "re-zeroing only when the cell was observed empty (Arbiter._accept) is tested"),
     "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
            "the step's rule is proved; the arbiter flagging a backwards or non-int now is tested"),
-    "Z1": ("tested", ("kernel.config.CellConfig.danger_distance_mm",), "the ISO 13855 sizing in the configuration"),
+    "Z1": ("proved (bounded)", ("kernel.config._Parser.check_danger_zone", "kernel.config.Timing.response_time_s"),
+           "on the bundled zones cells: S as seed 001 eq. 1, a danger zone 1 cm short refused and 1 cm beyond "
+           "accepted (Z1.danger_zone_sized_by_iso13855); other shapes and approaches are tested"),
     "S1": ("proved (code)", ("kernel.step.next_state", "kernel.arbiter.Arbiter.__init__", "kernel.facts.MachineState"),
            "the start: a real Arbiter's memory and loaded tables, for every bundled cell (S1.arbiter_starts_latched); "
            "0 < warn <= safe <= 1 is a configuration check (tested)"),
-    "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"), ""),
+    "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"),
+           "the reset input's edge (Arbiter.set_reset_input) is tested"),
     "S3": ("proved (code)", ("kernel.step.guards", "kernel.tables.restart_transitions"),
-           "which cells may run automatic is a configuration check (tested)"),
-    "C4": ("tested", ("kernel.validate.check_claim",), "bounded work is a benchmark and tests"),
+           "which cells may run automatic, and manual by default, are configuration checks (tested)"),
+    "C4": ("proved (bounded)", ("kernel.config._Parser.integrity", "kernel.validate._check_integrity"),
+           "hmac for every role that can relax a decision (C4.configuration_refusals) and masquerade detected "
+           "(C3.seal_checked_on_every_kind); bounded work before hashing is a benchmark and tests"),
     "W1": ("proved (code)", ("kernel.step.conditions",), "valid_until on each decision is tested"),
     "D1": ("tested", ("kernel.arbiter.Arbiter.decide",), "replay under four PYTHONHASHSEED values"),
     "A1": ("proved (code)", ("kernel.step.object_reasons", "kernel.step.state_reasons"),
@@ -157,8 +174,10 @@ def render_md() -> str:
              "under `tests/` that cite it. What each proof assumes is in docs/PROOFS.md.", "",
              "",
              "Reach: `proved (code)` = z3 over the loaded tables and the step's judgement, held to `kernel.step` by "
-             "the drift check (or crosshair confirmed over all paths); `proved (model)` = a formula in `proofs/` "
-             "only; `tested` = only tests reach the deciding code. The note says what is not proved.", "",
+             "the drift check, crosshair confirmed over all paths, or a kernel function run on every value of a "
+             "finite domain; `proved (bounded)` = a kernel function run on every class of input it distinguishes "
+             "(the bound is argued in docs/PROOFS.md §4); `proved (model)` = a formula in `proofs/` only; `tested` "
+             "= only tests reach the deciding code. The note says what is not proved.", "",
              "| id | requirement | reach | discharged by | code | proofs | tests |", "|---|---|---|---|---|---|---|"]
     for r, text in REQUIREMENTS.items():
         c = "<br>".join(f"`{x}`" for x in code[r][:12]) + (f"<br>(+{len(code[r]) - 12} more)" if len(code[r]) > 12 else "")

@@ -54,5 +54,6 @@ def test_every_requirement_says_what_its_proof_reaches_and_names_existing_functi
     """DESIGN §4: the docs say, per requirement, whether the running code is proven, and by which function."""
     from proofs import traceability
     assert set(traceability.REACH) == set(traceability.REQUIREMENTS)
-    assert {label for label, _, _ in traceability.REACH.values()} <= {"proved (code)", "proved (model)", "tested"}
+    assert {label for label, _, _ in traceability.REACH.values()} <= {"proved (code)", "proved (bounded)", "proved (model)",
+                                                                           "tested"}
     assert traceability.missing_functions() == []

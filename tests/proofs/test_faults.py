@@ -26,6 +26,9 @@ BUDGET = {
     "H3-declaration-without-zero-counts": "enum:single:zones-2",
     "T1-table1-warning-safe": "prop:T1.matrix_is_profile_default",
     "A1-rule-reason-missing": "enum:single:zones-2",
+    "S1-starts-in-stop": "S1.startup",
+    "C3-seal-skipped-for-tags": "BOUNDED",
+    "Z1-refusal-checks-warning-zone": "BOUNDED",
 }
 
 
