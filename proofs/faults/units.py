@@ -36,7 +36,9 @@ def run_prop(name: str) -> tuple[bool, str]:
         return False, f"no property {name!r}"
     if not prop.breaks:
         return False, "no negative control"
-    for i, profile in enumerate(PROFILES if prop.kind != "fresh" else PROFILES[:1]):
+    profiles = [p for p in (PROFILES if prop.kind != "fresh" else PROFILES[:1])
+                if P.applies(prop, en.tables_for(p)[0])]     # the profiles python -m proofs proves it on
+    for i, profile in enumerate(profiles):
         tables, sm = en.tables_for(profile)
         out = P.prove(prop, tables, sm)
         if out.status != "proved":
