@@ -56,7 +56,7 @@ class Result:
         if self.proofs in ("timeout", "error", "excluded") or \
                 self.tests in ("timeout", "error", "not run", "excluded"):
             return "inconclusive"
-        return "neither"
+        return "equivalent (argued)" if self.fault.equivalent else "neither"
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -230,7 +230,7 @@ def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int
     return sorted(results, key=lambda r: order[r.fault.id])
 
 
-VERDICTS = ("proofs", "tests only", "neither", "inconclusive", "site not found")
+VERDICTS = ("proofs", "tests only", "neither", "inconclusive", "site not found", "equivalent (argued)")
 
 
 def table(results: list[Result], key) -> list[tuple[str, Counter]]:
@@ -277,9 +277,15 @@ def report(results: list[Result], log=print) -> int:
             for r in group:
                 log(f"  {r.fault.id} [{','.join(r.fault.reqs)}] {r.fault.site}: {r.fault.what}"
                     + (f" -- {r.note}" if r.note else ""))
+    equivalent = [r for r in results if r.verdict == "equivalent (argued)"]
+    if equivalent:
+        log(f"equivalent, argued in the catalogue ({len(equivalent)}):")
+        for r in equivalent:
+            log(f"  {r.fault.id} [{','.join(r.fault.reqs)}] {r.fault.site}: {r.fault.what}")
     c = Counter(r.verdict for r in results)
     log(f"{len(results)} faults: caught by the proofs {c['proofs']}, by the tests only {c['tests only']}, by "
-        f"neither {c['neither']}, inconclusive {c['inconclusive']}, site not found {c['site not found']}")
+        f"neither {c['neither']}, inconclusive {c['inconclusive']}, site not found {c['site not found']}, "
+        f"equivalent (argued) {c['equivalent (argued)']}")
     return 1 if bad else 0
 
 

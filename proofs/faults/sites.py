@@ -61,6 +61,7 @@ class Fault:
     target: str = ""            # rewrite: ast.unparse of that node when the fault was made
     detail: int = 0             # rewrite: which comparison operator / boolean operand inside the node
     why: str = ""
+    equivalent: str = ""        # why no valid configuration can tell this fault from the code (argued), if so
 
     @property
     def site(self) -> str:
@@ -125,7 +126,8 @@ _NO_POSITIONS = dict(annotate_fields=True, include_attributes=False)
 
 
 def _same(a: ast.AST, b: ast.AST) -> bool:
-    return ast.dump(a, **_NO_POSITIONS) == ast.dump(b, **_NO_POSITIONS)
+    """Equal syntax trees, positions aside (the cheap type test first: dumping every subtree is slow)."""
+    return type(a) is type(b) and ast.dump(a, **_NO_POSITIONS) == ast.dump(b, **_NO_POSITIONS)
 
 
 def _code(text: str) -> list[ast.stmt] | None:
@@ -171,7 +173,6 @@ def _expressions(fn: ast.AST, wanted: ast.expr) -> list[tuple[ast.AST, str, int 
 def _unparse_into(source: str, tree: ast.Module, node: ast.AST) -> str:
     """The module's text with the (changed) def or class ``node`` written in place; the whole module when the site
     is its top level."""
-    ast.fix_missing_locations(tree)
     if node is tree:
         return ast.unparse(tree) + "\n"
     return replace_function(source, node, node)
@@ -189,11 +190,6 @@ def _structural_patch(source: str, fault: "Fault") -> str | None:
     runs = _statement_runs(node, wanted)
     if is_expression and not runs:
         hits = _expressions(node, wanted[0].value)
-        if not hits:
-            elsewhere = [name for name in functions(source) if name != fault.function
-                         and _expressions(find_node(ast.parse(source), name), wanted[0].value)]
-            if elsewhere:
-                where += f"; it is now in {', '.join(elsewhere)} (move the fault there)"
         if len(hits) != 1:
             raise SiteNotFound(f"fault site not found: the expression `{ast.unparse(wanted[0].value)[:100]}` occurs "
                                f"{len(hits)} times in {where} (it must occur exactly once)")
@@ -206,11 +202,6 @@ def _structural_patch(source: str, fault: "Fault") -> str | None:
         else:
             getattr(parent, name)[index] = replacement[0].value
         return _unparse_into(source, tree, node)
-    if not runs and not is_expression:
-        elsewhere = [name for name in functions(source) if name != fault.function
-                     and _statement_runs(find_node(ast.parse(source), name), wanted)]
-        if elsewhere:
-            where += f"; it is now in {', '.join(elsewhere)} (move the fault there)"
     if len(runs) != 1:
         first = ast.unparse(wanted[0]).splitlines()[0][:100]
         raise SiteNotFound(f"fault site not found: the statement{'s' if len(wanted) > 1 else ''} `{first}`"
@@ -235,10 +226,31 @@ def apply_patch(source: str, fault: Fault) -> str:
         try:
             return _text_patch(source, fault)
         except SiteNotFound:
-            raise exc from None
+            try:
+                find_node(ast.parse(source), fault.function)
+            except SiteNotFound:
+                raise exc from None          # the function itself is gone: the nearest names say enough
+            raise SiteNotFound(str(exc) + _moved_to(source, fault)) from None
     if structural is not None:
         return structural
     return _text_patch(source, fault)
+
+
+def _moved_to(source: str, fault: Fault) -> str:
+    """Where else in the module the fault's code stands now, as a hint for the error ("" if nowhere)."""
+    wanted = _code(fault.old)
+    if not wanted:
+        return ""
+    tree = ast.parse(source)
+    found = []
+    for name in functions(source):
+        if name == fault.function:
+            continue
+        node = find_node(tree, name)
+        if _statement_runs(node, wanted) or (len(wanted) == 1 and isinstance(wanted[0], ast.Expr)
+                                              and _expressions(node, wanted[0].value)):
+            found.append(name)
+    return f"; it is now in {', '.join(found)} (move the fault there)" if found else ""
 
 
 def _text_patch(source: str, fault: Fault) -> str:
@@ -448,7 +460,8 @@ def load_catalogue(path: str) -> Catalogue:
         seen.add(raw["id"])
         reqs = (raw["req"],) if isinstance(raw["req"], str) else tuple(raw["req"])
         hand.append(Fault(id=raw["id"], module=raw["module"], function=raw["function"], kind=raw["kind"],
-                          what=raw["what"], reqs=reqs, old=raw["old"], new=raw["new"], why=raw.get("why", "")))
+                          what=raw["what"], reqs=reqs, old=raw["old"], new=raw["new"], why=raw.get("why", ""),
+                          equivalent=raw.get("equivalent", "").strip()))
     for entries in data.get("requirements", {}).values():
         for entry in entries:
             if ":" not in entry:

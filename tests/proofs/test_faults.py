@@ -135,3 +135,22 @@ def test_planted_fault_is_caught_by_the_proofs(catalogue, fault_id):
     assert result.proofs == "caught", (result.proofs, result.note)
     assert result.proofs_by == BUDGET[fault_id]
     assert result.tests == "unreached"       # the tests are not run here
+
+
+def test_an_argued_equivalent_fault_is_reported_as_such_and_only_when_nothing_catches_it():
+    from proofs.faults.sites import Fault
+    plain = Fault(id="F", module="m.py", function="f", kind="patch", what="", reqs=("E1",), old="a", new="b")
+    argued = Fault(id="G", module="m.py", function="f", kind="patch", what="", reqs=("E1",), old="a", new="b",
+                   equivalent="no valid configuration reaches it")
+    assert C.Result(plain, proofs="missed", tests="missed").verdict == "neither"
+    assert C.Result(argued, proofs="missed", tests="missed").verdict == "equivalent (argued)"
+    assert C.Result(argued, proofs="caught", tests="not needed").verdict == "proofs"
+    assert C.Result(argued, proofs="missed", tests="timeout").verdict == "inconclusive"
+    lines: list[str] = []
+    assert C.report([C.Result(argued, proofs="missed", tests="missed")], log=lines.append) == 0
+    assert C.report([C.Result(plain, proofs="missed", tests="missed")], log=lines.append) == 1
+
+
+def test_every_argued_equivalent_fault_says_why(catalogue):
+    for fault in catalogue.hand:
+        assert fault.equivalent == "" or len(fault.equivalent) > 40, fault.id
