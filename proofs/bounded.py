@@ -16,6 +16,9 @@ where it is not, the set covers every class the function distinguishes, and the 
   computed with another key (masquerade). Only the right seal (and, with integrity "none", an unsealed claim)
   is accepted; and on ``Arbiter.submit`` (C1), each refused claim leaves what follows exactly as if it had been
   lost: a twin arbiter that never saw it gives the same verdict to the next claim and the same decision.
+* ``C3.sequence_and_delay_refused`` (bounded): ``_check_sequence`` and ``_check_time`` with every comparison they
+  make at, just below and just above its boundary (epoch, seq and sampling time against the last accepted claim;
+  the stamp against now + skew; the age on arrival against the TTL).
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
@@ -225,6 +228,67 @@ def check_seals() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+def sequence_and_time_problems() -> tuple[list[str], int]:
+    """C3 (repetition, resequencing, delay, a claim from the future) on ``kernel.validate._check_sequence`` and
+    ``_check_time``: every comparison they make, at, just below and just above its boundary."""
+    from kernel.validate import SequenceMemory, _check_sequence, _check_time, _Reject
+    from kernel.severity import Reason
+    problems, cases = [], 0
+    m_epoch, m_seq, m_t = 4, 40, 4_000
+    for d_epoch in (-1, 0, 1):
+        for d_seq in (-2, -1, 0, 1, 2):
+            for d_t in (-1, 0, 1):
+                for known in (False, True):
+                    cases += 1
+                    epoch, seq, t = m_epoch + d_epoch, m_seq + d_seq, m_t + d_t
+                    memory = SequenceMemory(m_epoch, m_seq, m_t) if known else None
+                    try:
+                        _check_sequence(epoch, seq, t, memory)
+                        passed = True
+                    except _Reject:
+                        passed = False
+                    # DESIGN §3 "Claims": within an epoch seq strictly increases; the epoch never goes back; the
+                    # sampling time strictly increases per source; a source's first claim passes.
+                    expected = not known or ((d_epoch > 0 or (d_epoch == 0 and d_seq > 0)) and d_t > 0)
+                    if passed != expected:
+                        problems.append(f"sequence: epoch {d_epoch:+}, seq {d_seq:+}, t {d_t:+} after the last "
+                                        f"accepted claim ({'known' if known else 'first claim'}): "
+                                        f"{'passed' if passed else 'refused'}")
+    cfg = integrity_cell()
+    skew = cfg.timing.skew_ns
+    now = 10_000_000_000
+    for ttl in (1, 7, 200_000_000):
+        offsets = {skew - 1, skew, skew + 1, 0, -1, 1, -ttl - 1, -ttl, -ttl + 1, -2 * ttl}
+        for offset in sorted(offsets):
+            cases += 1
+            t = now + offset
+            try:
+                _check_time(t, now, ttl, cfg)
+                verdict = "passed"
+            except _Reject as refusal:
+                verdict = {Reason.FUTURE_TIMESTAMP: "future", Reason.DELAYED: "delayed"}.get(refusal.reason, "other")
+            # a stamp beyond now + skew is from the future; an age on arrival, now - min(t, now), of at least the
+            # TTL is a delay; anything else passes
+            expected = "future" if offset > skew else ("delayed" if now - min(t, now) >= ttl else "passed")
+            if verdict != expected:
+                problems.append(f"time: t = now {offset:+} ns, TTL {ttl} ns, skew {skew} ns: {verdict}, "
+                                f"expected {expected}")
+    return problems, cases
+
+
+def check_sequence_and_time() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = sequence_and_time_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C3.sequence_and_delay_refused", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C3",), "reach": "bounded",
+            "detail": f"kernel.validate._check_sequence, _check_time: {cases} cases, every comparison at and "
+                      f"around its boundary: repetition, resequencing, time going back, future, delay  (C3)",
+            "failure": "\n".join(problems[:12])}
+
+
 def _source_entry(role: str, mode: str, withdrawn: bool, extra: str = "") -> str:
     return (f'\n[[sources]]\nid = "x"\nrole = "{role}"\nintegrity = "{mode}"\n'
             + (f'key_hex = "{"66" * 16}"\n' if mode == "hmac" else "")
@@ -419,7 +483,7 @@ def check_energy() -> dict:
 
 
 def check() -> list[dict]:
-    return [check_energy(), check_tables(), check_seals(), check_config(), check_z1()]
+    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_config(), check_z1()]
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ RUNNER_CHECKS = {
     "E1.energy_only_in_safe_or_warn": ("E1",),
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
+    "C3.sequence_and_delay_refused": ("C3",),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -72,8 +73,8 @@ REACH = {
            "and always-required roles in the configuration: proved (bounded) (C4.configuration_refusals)"),
     "C3": ("proved (bounded)", ("kernel.validate._check_integrity", "kernel.validate._check_sequence",
                                 "kernel.validate._check_time"),
-           "seals: every kind x mode x seal class (C3.seal_checked_on_every_kind); sequence and delay: crosshair "
-           "contracts (contract_claim_sequence, contract_claim_timing)"),
+           "seals: every kind x mode x seal class (C3.seal_checked_on_every_kind); sequence and delay: every "
+           "comparison at and around its boundary (C3.sequence_and_delay_refused)"),
     "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.validate_tables"),
            "the matrix (z3, drift check); the refusal of a laxer matrix on every single-entry weakening"),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
@@ -101,11 +102,12 @@ REACH = {
            "accepted (Z1.danger_zone_sized_by_iso13855); other shapes and approaches are tested"),
     "S1": ("proved (code)", ("kernel.step.next_state", "kernel.arbiter.Arbiter.__init__", "kernel.facts.MachineState"),
            "the start: a real Arbiter's memory and loaded tables, for every bundled cell (S1.arbiter_starts_latched); "
-           "0 < warn <= safe <= 1 is a configuration check (tested)"),
+           "0 < warn <= safe <= 1 and manual by default: proved (bounded) (C4.configuration_refusals)"),
     "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"),
            "the reset input's edge (Arbiter.set_reset_input) is tested"),
     "S3": ("proved (code)", ("kernel.step.guards", "kernel.tables.restart_transitions"),
-           "which cells may run automatic, and manual by default, are configuration checks (tested)"),
+           "manual by default: proved (bounded) (C4.configuration_refusals); which cells may run automatic is a "
+           "configuration check (tested)"),
     "C4": ("proved (bounded)", ("kernel.config._Parser.integrity", "kernel.validate._check_integrity"),
            "hmac for every role that can relax a decision (C4.configuration_refusals) and masquerade detected "
            "(C3.seal_checked_on_every_kind); bounded work before hashing is a benchmark and tests"),
