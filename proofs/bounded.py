@@ -289,6 +289,82 @@ def check_sequence_and_time() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+EVENTS = [("decide", d, None) for d in (-1, 0, 1)] + [("reset", d, level) for level in (True, False)
+                                                        for d in (-1, 0, 1)]
+
+
+def arbiter_problems(max_events: int = 3) -> tuple[list[str], int]:
+    """M1, S2, W1 on the arbiter's own memories, which the step proofs take as given: every sequence of up to
+    ``max_events`` calls (decide, or the reset input pressed or released, each at the largest now seen so far -1, +0
+    or +1), then a decide. At every decide, what the arbiter hands to ``kernel.step`` must be what DESIGN says:
+    the clock fault raised iff some call's now since the previous decide went backwards (M1); a reset edge iff
+    the input went from released to pressed since then, at a now that did not go backwards (S2); the reset's clock
+    check passed iff now is past the largest now seen before the latest clock fault (M1, S2); and every decision
+    valid until now + max_cycle (W1)."""
+    import itertools
+    from kernel import Arbiter
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Severity
+    cfg = integrity_cell()
+    base, handed = 10_000_000_000, []
+    real_step = arbiter_module.step
+
+    def recording_step(machine, facts, timing, tables, limits):
+        handed.append((facts.clock_fault, timing.reset_edge, timing.reset_clock_ok))
+        return real_step(machine, facts, timing, tables, limits)
+    problems, cases = [], 0
+    arbiter_module.step = recording_step
+    try:
+        for n in range(max_events + 1):
+            for events in itertools.product(EVENTS, repeat=n):
+                cases += 1
+                events = events + (("decide", 1, None),)
+                arbiter = Arbiter(cfg)
+                max_now, level, edge, fault, high_water = None, False, False, False, None
+                for i, (kind, offset, pressed) in enumerate(events):
+                    now = (base if max_now is None else max_now) + offset
+                    backwards = max_now is not None and now < max_now
+                    if backwards:
+                        fault, high_water = True, max_now
+                    else:
+                        max_now = now
+                    if kind == "reset":
+                        arbiter.set_reset_input(pressed, now)
+                        if not backwards:
+                            edge = edge or (pressed and not level)
+                            level = pressed
+                        continue
+                    handed.clear()
+                    decision = arbiter.decide(now)
+                    expected = (fault, edge, high_water is None or now > high_water)
+                    where = f"{[(k, o, p) for k, o, p in events[:i + 1]]}"
+                    if handed != [expected]:
+                        problems.append(f"{where}: handed (clock fault, reset edge, reset clock ok) = "
+                                        f"{handed}, expected {expected}")
+                    if decision.valid_until != now + cfg.timing.max_cycle_ns:
+                        problems.append(f"{where}: valid until now + {decision.valid_until - now} ns")
+                    if fault and decision.state != Severity.INTERLOCK:
+                        problems.append(f"{where}: a clock fault gives {decision.state.name}")
+                    edge, fault = False, False
+    finally:
+        arbiter_module.step = real_step
+    return problems, cases
+
+
+def check_arbiter() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = arbiter_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1"), "reach": "bounded",
+            "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
+                      f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
+                      f"check and valid_until as DESIGN says  (M1, S2, W1)",
+            "failure": "\n".join(problems[:12])}
+
+
 def _source_entry(role: str, mode: str, withdrawn: bool, extra: str = "") -> str:
     return (f'\n[[sources]]\nid = "x"\nrole = "{role}"\nintegrity = "{mode}"\n'
             + (f'key_hex = "{"66" * 16}"\n' if mode == "hmac" else "")
@@ -483,7 +559,8 @@ def check_energy() -> dict:
 
 
 def check() -> list[dict]:
-    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_config(), check_z1()]
+    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(), check_config(),
+            check_z1()]
 
 
 if __name__ == "__main__":

@@ -48,6 +48,7 @@ RUNNER_CHECKS = {
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3",),
+    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -96,7 +97,8 @@ REACH = {
     "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen"),
            "re-zeroing only when the cell was observed empty (Arbiter._accept) is tested"),
     "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
-           "the step's rule is proved; the arbiter flagging a backwards or non-int now is tested"),
+           "the step's rule (z3, drift check); the arbiter flagging a backwards now and refusing a reset until now "
+           "passes the high-water mark: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "Z1": ("proved (bounded)", ("kernel.config._Parser.check_danger_zone", "kernel.config.Timing.response_time_s"),
            "on the bundled zones cells: S as seed 001 eq. 1, a danger zone 1 cm short refused and 1 cm beyond "
            "accepted (Z1.danger_zone_sized_by_iso13855); other shapes and approaches are tested"),
@@ -104,14 +106,16 @@ REACH = {
            "the start: a real Arbiter's memory and loaded tables, for every bundled cell (S1.arbiter_starts_latched); "
            "0 < warn <= safe <= 1 and manual by default: proved (bounded) (C4.configuration_refusals)"),
     "S2": ("proved (code)", ("kernel.step.guards", "kernel.step.step"),
-           "the reset input's edge (Arbiter.set_reset_input) is tested"),
+           "the reset input's edge (Arbiter.set_reset_input): proved (bounded) "
+           "(M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "S3": ("proved (code)", ("kernel.step.guards", "kernel.tables.restart_transitions"),
            "manual by default: proved (bounded) (C4.configuration_refusals); which cells may run automatic is a "
            "configuration check (tested)"),
     "C4": ("proved (bounded)", ("kernel.config._Parser.integrity", "kernel.validate._check_integrity"),
            "hmac for every role that can relax a decision (C4.configuration_refusals) and masquerade detected "
            "(C3.seal_checked_on_every_kind); bounded work before hashing is a benchmark and tests"),
-    "W1": ("proved (code)", ("kernel.step.conditions",), "valid_until on each decision is tested"),
+    "W1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._decision"),
+           "valid_until = now + max_cycle: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "D1": ("tested", ("kernel.arbiter.Arbiter.decide",), "replay under four PYTHONHASHSEED values"),
     "A1": ("proved (code)", ("kernel.step.object_reasons", "kernel.step.state_reasons"),
            "every enumerated point of the drift check"),
