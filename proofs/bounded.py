@@ -351,17 +351,49 @@ def arbiter_problems(max_events: int = 3) -> tuple[list[str], int]:
     return problems, cases
 
 
+def rezero_problems() -> tuple[list[str], int]:
+    """F2 on ``Arbiter._accept``: a people count is re-zeroed only when the latest decide saw the cell observed
+    empty: no decide yet, a person in the cell, part of the floor unobserved, and the cell observed empty."""
+    from kernel import Arbiter, wire
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    cam = next(s for s in cfg.sources if s.id == "cam1")
+    gate = next(s for s in cfg.sources if s.role == "gate")
+    now = 10_000_000_000
+    full = cfg.grid.full_mask
+    half = full >> (cfg.grid.ncells // 2)          # the lower half of the cells only
+    person = wire.object_entry("p1", [[1.0, 1.0]], "human", radius=0.25)
+    scenes = {"no decide yet": None, "a person in the cell": (full, [person]),
+              "part of the cell unobserved": (half, []), "the cell observed empty": (full, [])}
+    problems = []
+    for label, scene in scenes.items():
+        arbiter = Arbiter(cfg)
+        if scene is not None:
+            mask, objects = scene
+            arbiter.submit(wire.seal(wire.objects_claim(cam.id, 0, 1, now - 2_000_000, format_mask(mask), objects),
+                                     "crc32"), now - 2_000_000)
+            arbiter.decide(now - 1_000_000)
+        claim = wire.seal(wire.people_count_claim(gate.id, 0, 1, now - 500_000, 0, rezero=True), "hmac", gate.key)
+        verdict = arbiter.submit(claim, now)
+        if verdict.accepted != (label == "the cell observed empty"):
+            problems.append(f"re-zeroing with {label}: {'accepted' if verdict.accepted else verdict.reason.name}")
+    return problems, len(scenes)
+
+
 def check_arbiter() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = arbiter_problems()
+        more, n = rezero_problems()
+        problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1"), "reach": "bounded",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2"), "reach": "bounded",
             "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
                       f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
-                      f"check and valid_until as DESIGN says  (M1, S2, W1)",
+                      f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
+                      f"the cell observed empty  (M1, S2, W1, F2)",
             "failure": "\n".join(problems[:12])}
 
 

@@ -48,7 +48,7 @@ RUNNER_CHECKS = {
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3",),
-    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1"),
+    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -94,8 +94,9 @@ REACH = {
            "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test)"),
     "F1": ("proved (code)", ("kernel.step.demand_of",),
            "which detections are collected (kernel.abstract.collect_detections) is a measurement, tested"),
-    "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen"),
-           "re-zeroing only when the cell was observed empty (Arbiter._accept) is tested"),
+    "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen", "kernel.arbiter.Arbiter._accept"),
+           "re-zeroing only after a decide that saw the cell observed empty: proved (bounded) "
+           "(M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
            "the step's rule (z3, drift check); the arbiter flagging a backwards now and refusing a reset until now "
            "passes the high-water mark: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
