@@ -380,20 +380,53 @@ def rezero_problems() -> tuple[list[str], int]:
     return problems, len(scenes)
 
 
+def internal_error_problems() -> tuple[list[str], int]:
+    """E2 on ``Arbiter.decide``: whatever the step raises (every built-in exception class, standing for an error
+    inside the kernel), decide() returns a decision, INTERLOCK without energy, and the arbiter still decides
+    (latched until a reset) once the cause is gone."""
+    import builtins
+    from kernel import Arbiter
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Severity
+    cfg = integrity_cell()
+    classes = sorted({c for c in vars(builtins).values() if isinstance(c, type) and issubclass(c, Exception)
+                      and not issubclass(c, (Warning, StopIteration, StopAsyncIteration))}, key=lambda c: c.__name__)
+    real_step = arbiter_module.step
+    problems = []
+    for cls in classes:
+        def failing_step(*args, _cls=cls):
+            raise _cls("planted by the E2 check")
+        arbiter = Arbiter(cfg)
+        arbiter_module.step = failing_step
+        try:
+            decision = arbiter.decide(10_000_000_000)
+        except BaseException as exc:   # decide() must never raise
+            problems.append(f"{cls.__name__} from the step escaped decide(): {exc!r}")
+            continue
+        finally:
+            arbiter_module.step = real_step
+        after = arbiter.decide(10_001_000_000)
+        if decision.state != Severity.INTERLOCK or decision.energy or after.state != Severity.INTERLOCK:
+            problems.append(f"{cls.__name__} from the step gives {decision.state.name} (energy {decision.energy}), "
+                            f"then {after.state.name}")
+    return problems, len(classes)
+
+
 def check_arbiter() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = arbiter_problems()
-        more, n = rezero_problems()
-        problems, cases = problems + more, cases + n
+        for more, n in (rezero_problems(), internal_error_problems()):
+            problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2"), "reach": "bounded",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2"), "reach": "bounded",
             "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
                       f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
                       f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
-                      f"the cell observed empty  (M1, S2, W1, F2)",
+                      f"the cell observed empty; every built-in exception raised inside a decide gives INTERLOCK "
+                      f"without energy  (M1, S2, W1, F2, E2)",
             "failure": "\n".join(problems[:12])}
 
 

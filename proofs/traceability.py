@@ -48,7 +48,7 @@ RUNNER_CHECKS = {
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3",),
-    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2"),
+    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -65,7 +65,8 @@ REACH = {
            "z3 and the drift check on the step; Severity.energy on all four states (E1.energy_only_in_safe_or_warn)"),
     "E2": ("proved (code)", ("kernel.step.next_state", "kernel.tables.validate_tables"),
            "no fallthrough (z3); every single-entry weakening of a matrix refused (T1.laxer_matrix_refused); "
-           "decide() catching internal errors and the configuration's other refusals are tested"),
+           "decide() turning every built-in exception into INTERLOCK: proved (bounded) "
+           "(M1.arbiter_hands_the_step_its_clock_and_reset); the configuration's other refusals are tested"),
     "C1": ("proved (bounded)", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
            "every claim kind x accepted integrity mode x seal class, each refused claim against a twin arbiter "
            "(C3.seal_checked_on_every_kind); the schema and bounds of one claim are tested"),
