@@ -430,6 +430,63 @@ def check_arbiter() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+def margin_problems() -> tuple[list[str], int]:
+    """T2 on ``kernel.abstract.CellGeometry.class_margin``: a class label only enlarges margins. For configured
+    class margins of 0 and 0.5 m on each label (human, vehicle, machine, unknown) in turn, every label (and one
+    nobody configured) gets at least the human and the unclassified margin, and at least its own."""
+    from kernel.abstract import CellGeometry
+    from kernel.config import CellConfig
+    labels = ("human", "vehicle", "machine", "unknown")
+    problems, cases = [], 0
+    for raised in labels:
+        margins = "\n".join(f"{k} = {0.5 if k == raised else 0.0}" for k in labels)
+        cfg = CellConfig.from_toml(CELL + f"\n[class_margins]\n{margins}\n")
+        geometry = CellGeometry(cfg)
+        for label in labels + ("pallet",):
+            cases += 1
+            floor = max(cfg.class_margin("human"), cfg.class_margin("unknown"), cfg.class_margin(label))
+            if geometry.class_margin(label) < floor:
+                problems.append(f"class_margins {raised} = 0.5: a {label!r} gets {geometry.class_margin(label)} m, "
+                                f"less than {floor} m")
+    return problems, cases
+
+
+def list_bound_problems() -> tuple[list[str], int]:
+    """C4 (bounded work) and C1 on ``kernel.validate.check_claim``: a list at its bound is accepted and one entry
+    more is refused, for the objects of a claim and the points of a footprint; an object's cells outside the
+    claim's coverage are refused."""
+    from kernel import wire
+    from kernel.validate import Rejection, check_claim
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    MAX_OBJECTS, MAX_POINTS = cfg.limits.max_objects, cfg.limits.max_points
+    cam = next(s for s in cfg.sources if s.id == "cam1")
+    now = 10_000_000_000
+    full = cfg.grid.full_mask
+
+    def verdict(objects, coverage=full):
+        raw = wire.seal(wire.objects_claim(cam.id, 0, 1, now - 1_000_000, format_mask(coverage), objects), "crc32")
+        return not isinstance(check_claim(raw, now, cfg, None), Rejection)
+    point = [[1.0, 1.0]]
+    cases = [("objects at the bound", [wire.object_entry(f"o{i}", point) for i in range(MAX_OBJECTS)], True),
+             ("one object beyond the bound", [wire.object_entry(f"o{i}", point) for i in range(MAX_OBJECTS + 1)],
+              False),
+             ("footprint points at the bound", [wire.object_entry("o", [[1.0 + i * 1e-3, 1.0] for i in
+                                                                        range(MAX_POINTS)])], True),
+             ("one footprint point beyond the bound", [wire.object_entry("o", [[1.0 + i * 1e-3, 1.0] for i in
+                                                                               range(MAX_POINTS + 1)])], False)]
+    problems = [f"{label}: {'accepted' if got else 'refused'}" for label, objects, accept in cases
+                if (got := verdict(objects)) != accept]
+    inside = cfg.grid.cell_index(1.0, 1.0)
+    cells = format_mask(1 << inside)
+    for label, coverage, accept in (("an object's cells inside the coverage", full, True),
+                                    ("an object's cells outside the coverage", full & ~(1 << inside), False)):
+        got = verdict([wire.object_entry("o", point, cells=cells)], coverage)
+        if got != accept:
+            problems.append(f"{label}: {'accepted' if got else 'refused'}")
+    return problems, len(cases) + 2
+
+
 def _source_entry(role: str, mode: str, withdrawn: bool, extra: str = "") -> str:
     return (f'\n[[sources]]\nid = "x"\nrole = "{role}"\nintegrity = "{mode}"\n'
             + (f'key_hex = "{"66" * 16}"\n' if mode == "hmac" else "")
@@ -482,6 +539,22 @@ def config_problems() -> tuple[list[str], int]:
     if mode != "manual":
         problems.append(f"a cell without [restart] restarts {mode!r}, not 'manual'")
     return problems, len(cases) + 1
+
+
+def check_claim_and_geometry_bounds() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = list_bound_problems()
+        more, n = margin_problems()
+        problems, cases = problems + more, cases + n
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C4.bounded_lists_and_class_margins", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C1", "T2"), "reach": "bounded",
+            "detail": f"kernel.validate.check_claim, kernel.abstract.CellGeometry.class_margin: {cases} cases: lists "
+                      f"at their bound accepted, one entry more refused; an object's cells outside the coverage "
+                      f"refused; a class label only enlarges margins  (C4, C1, T2)",
+            "failure": "\n".join(problems[:12])}
 
 
 def check_config() -> dict:
@@ -624,8 +697,8 @@ def check_energy() -> dict:
 
 
 def check() -> list[dict]:
-    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(), check_config(),
-            check_z1()]
+    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
+            check_claim_and_geometry_bounds(), check_config(), check_z1()]
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ RUNNER_CHECKS = {
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3",),
     "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
+    "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -69,7 +70,8 @@ REACH = {
            "(M1.arbiter_hands_the_step_its_clock_and_reset); the configuration's other refusals are tested"),
     "C1": ("proved (bounded)", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
            "every claim kind x accepted integrity mode x seal class, each refused claim against a twin arbiter "
-           "(C3.seal_checked_on_every_kind); the schema and bounds of one claim are tested"),
+           "(C3.seal_checked_on_every_kind); list bounds and cells inside the coverage (C4.bounded_lists_and_class_"
+           "margins); the rest of one claim's schema and bounds is tested"),
     "C2": ("proved (code)", ("kernel.step.source_health", "kernel.step.is_fresh", "kernel.step.is_lost"),
            "ages measured by kernel.abstract.source_facts (oracle test); t_eff by validation: proved (model); no 0 "
            "and always-required roles in the configuration: proved (bounded) (C4.configuration_refusals)"),
@@ -80,8 +82,8 @@ REACH = {
     "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.validate_tables"),
            "the matrix (z3, drift check); the refusal of a laxer matrix on every single-entry weakening"),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
-           "the overspeed rule; the layer shapes (kernel.abstract.MachineLayers, models.blockade) are geometry, "
-           "tested by oracles"),
+           "the overspeed rule; a class only enlarges margins: proved (bounded) (C4.bounded_lists_and_class_margins); "
+           "the layer shapes (kernel.abstract.MachineLayers, models.blockade) are geometry, tested by oracles"),
     "T3": ("proved (code)", ("kernel.step.own_judgement",),
            "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
     "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
@@ -115,7 +117,8 @@ REACH = {
            "configuration check (tested)"),
     "C4": ("proved (bounded)", ("kernel.config._Parser.integrity", "kernel.validate._check_integrity"),
            "hmac for every role that can relax a decision (C4.configuration_refusals) and masquerade detected "
-           "(C3.seal_checked_on_every_kind); bounded work before hashing is a benchmark and tests"),
+           "(C3.seal_checked_on_every_kind); every list at its bound and one beyond (C4.bounded_lists_and_class_margins); "
+           "the work before hashing is benchmarked and tested"),
     "W1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._decision"),
            "valid_until = now + max_cycle: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "D1": ("tested", ("kernel.arbiter.Arbiter.decide",), "replay under four PYTHONHASHSEED values"),
