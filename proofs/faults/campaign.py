@@ -177,7 +177,15 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
             rc, out = run_bounded(R.pytest_command(files), copy, env, timeouts[1])
             result.tests = {"timeout": "timeout", 0: "missed", 1: "caught", 2: "caught", 5: "missed"}.get(rc, "error")
             result.tests_by = first_failure(out, False)
-            if result.tests == "error":
+            if result.tests == "caught" and "tests_by_module" in reach:
+                # the files were chosen by imports and never run on the unfaulted code: the failing test must
+                # pass there, or it caught nothing
+                target = result.tests_by or files[0]
+                rc0, out0 = run_bounded(R.pytest_command([target]), root, R.environment(root), timeouts[1])
+                if rc0 != 0:
+                    result.tests = "error"
+                    result.note = f"{target} fails on the unfaulted code too (exit {rc0}): {out0[-200:]}"
+            if result.tests == "error" and not result.note:
                 result.note = f"pytest exit {rc}: {out[-300:]}"
     result.seconds = round(time.perf_counter() - t0, 1)
     return result

@@ -153,7 +153,7 @@ def run_campaign(root, *args):
 
 def test_campaign_tells_caught_from_missed(tmp_path):
     root = make_project(tmp_path / "project")
-    p = run_campaign(root, "--json", str(tmp_path / "results.json"))
+    p = run_campaign(root, "--json", str(tmp_path / "results.json"), "--test-reach", "measured", "--tests-always")
     assert p.returncode == 1, p.stdout + p.stderr          # a fault caught by neither fails the campaign
     results = {r["fault"]["id"]: r for r in json.loads((tmp_path / "results.json").read_text())["results"]}
     assert results["R1-off-by-one"]["verdict"] == "proofs"
@@ -174,11 +174,33 @@ def test_campaign_tells_caught_from_missed(tmp_path):
     assert (root / "pkg" / "limits.py").read_text() == LIMITS         # the project itself is never changed
 
 
+def test_by_default_the_tests_run_only_where_the_proofs_miss_and_are_chosen_by_imports(tmp_path):
+    """The cheap campaign: a fault the proofs catch costs no test run; the test files are those that import the
+    faulted module (a superset of those that execute the function), so label() is tested and unchecked() too."""
+    root = make_project(tmp_path / "project")
+    p = run_campaign(root, "R1-off-by-one", "R2-label-boundary", "R3-unchecked", "--json",
+                     str(tmp_path / "results.json"))
+    assert p.returncode == 1, p.stdout + p.stderr
+    results = {r["fault"]["id"]: r for r in json.loads((tmp_path / "results.json").read_text())["results"]}
+    assert results["R1-off-by-one"]["verdict"] == "proofs" and results["R1-off-by-one"]["tests"] == "not needed"
+    assert results["R2-label-boundary"]["verdict"] == "tests only"
+    assert results["R2-label-boundary"]["tests_by"].endswith("test_label")
+    assert results["R3-unchecked"]["verdict"] == "neither"
+    assert results["R3-unchecked"]["tests"] == "missed" and results["R3-unchecked"]["files"] == 1
+
+
 def test_campaign_refuses_when_the_unfaulted_code_fails(tmp_path):
     root = make_project(tmp_path / "project", tests=TESTS + "\n\ndef test_broken():\n    assert False\n")
-    p = run_campaign(root, "R1-off-by-one")
+    p = run_campaign(root, "R1-off-by-one", "--test-reach", "measured")
     assert p.returncode == 2, p.stdout + p.stderr
     assert "fails on the unfaulted code" in p.stdout and "tests/test_limits.py" in p.stdout
+    # chosen by imports, the tests are not run on the unfaulted code first: a failing test is checked there once
+    # it "catches" a fault, and one that fails without the fault is no catch (inconclusive)
+    p = run_campaign(root, "R2-label-boundary", "R3-unchecked", "--json", str(tmp_path / "static.json"))
+    results = {r["fault"]["id"]: r for r in json.loads((tmp_path / "static.json").read_text())["results"]}
+    assert results["R2-label-boundary"]["verdict"] == "tests only", results["R2-label-boundary"]
+    assert results["R3-unchecked"]["verdict"] == "inconclusive" and results["R3-unchecked"]["tests"] == "error"
+    assert "fails on the unfaulted code too" in results["R3-unchecked"]["note"]
 
 
 def test_reach_is_measured_per_test_file_and_unit(tmp_path):
