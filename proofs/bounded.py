@@ -541,6 +541,58 @@ def config_problems() -> tuple[list[str], int]:
     return problems, len(cases) + 1
 
 
+def danger_from_every_source_problems() -> tuple[list[str], int]:
+    """F1 on the arbiter (``kernel.abstract.collect_detections`` and what follows): a human or unclassified object
+    reported by either kind of object source (a depth camera or a person detector), in the danger zone, the warning
+    zone or outside both, raises the demand to at least that zone's severity, with every other source fresh and
+    seeing nothing."""
+    from kernel import Arbiter, wire
+    from kernel.severity import Severity
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    now = 10_000_000_000
+    full = format_mask(cfg.grid.full_mask)
+    places = {"the danger zone": ((2.0, 0.0), Severity.STOP), "the warning zone": ((4.0, 0.0), Severity.WARN),
+              "outside both": ((5.5, 5.5), Severity.SAFE)}
+    problems, cases = [], 0
+    for reporter in ("cam1", "hog"):
+        for where, ((x, y), floor) in places.items():
+            for cls in ("human", "unknown"):
+                cases += 1
+                arbiter = Arbiter(cfg)
+                for source in cfg.sources:
+                    if source.kind == "objects":
+                        objects = [wire.object_entry("o1", [[x, y]], cls, radius=0.25)] if source.id == reporter \
+                            else []
+                        raw = wire.objects_claim(source.id, 0, 1, now - 2_000_000, full, objects)
+                    elif source.kind == "people_count":
+                        raw = wire.people_count_claim(source.id, 0, 1, now - 2_000_000, 1)
+                    else:
+                        continue
+                    verdict = arbiter.submit(wire.seal(raw, source.integrity, source.key), now - 1_000_000)
+                    if not verdict.accepted:
+                        problems.append(f"setup: the claim of {source.id} was refused: {verdict.reason.name}")
+                decision = arbiter.decide(now)
+                if decision.demand < floor:
+                    problems.append(f"a {cls} object in {where} reported by {reporter}: demand "
+                                    f"{decision.demand.name}, below {floor.name}")
+    return problems, cases
+
+
+def check_danger_from_every_source() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = danger_from_every_source_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "F1.danger_from_every_object_source", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("F1",), "reach": "bounded",
+            "detail": f"kernel.Arbiter: {cases} cells: a human or unclassified object from a depth camera or a "
+                      f"person detector, in the danger zone, the warning zone or outside, raises the demand to at "
+                      f"least that zone's severity  (F1)",
+            "failure": "\n".join(problems[:12])}
+
+
 def check_claim_and_geometry_bounds() -> dict:
     t0 = time.perf_counter()
     try:
@@ -698,7 +750,7 @@ def check_energy() -> dict:
 
 def check() -> list[dict]:
     return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
-            check_claim_and_geometry_bounds(), check_config(), check_z1()]
+            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_config(), check_z1()]
 
 
 if __name__ == "__main__":

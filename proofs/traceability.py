@@ -50,6 +50,7 @@ RUNNER_CHECKS = {
     "C3.sequence_and_delay_refused": ("C3",),
     "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
+    "F1.danger_from_every_object_source": ("F1",),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -96,7 +97,8 @@ REACH = {
     "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
            "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test)"),
     "F1": ("proved (code)", ("kernel.step.demand_of",),
-           "which detections are collected (kernel.abstract.collect_detections) is a measurement, tested"),
+           "which detections are collected (kernel.abstract.collect_detections): from every object source, "
+           "proved (bounded) (F1.danger_from_every_object_source)"),
     "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen", "kernel.arbiter.Arbiter._accept"),
            "re-zeroing only after a decide that saw the cell observed empty: proved (bounded) "
            "(M1.arbiter_hands_the_step_its_clock_and_reset)"),
