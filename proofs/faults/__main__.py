@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         C.save(results, args.json, meta)
     if args.markdown:
         with open(args.markdown, "w", encoding="utf-8") as f:
-            f.write("\n".join(C.summary_lines(results, markdown=True)) + "\n")
+            f.write("\n".join(C.summary_lines(results, markdown=True) + [""] + C.fault_rows(results)) + "\n")
     return status
 
 

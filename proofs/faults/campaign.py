@@ -269,6 +269,17 @@ def summary_lines(results: list[Result], markdown: bool = False) -> list[str]:
     return out
 
 
+def fault_rows(results: list[Result]) -> list[str]:
+    """One Markdown row per fault: what it is, where, and who caught it (for docs/PROOFS.md)."""
+    out = ["| fault | req | kind | site | verdict | proofs | tests |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        proofs = r.proofs + (f" (`{r.proofs_by}`)" if r.proofs_by else "")
+        tests = r.tests + (f" (`{r.tests_by}`)" if r.tests_by else "")
+        out.append(f"| `{r.fault.id}` | {', '.join(r.fault.reqs)} | {r.fault.kind} | `{r.fault.site}` | "
+                   f"{r.verdict} | {proofs} | {tests} |")
+    return out
+
+
 def report(results: list[Result], log=print) -> int:
     for line in summary_lines(results):
         log(line)
