@@ -56,7 +56,7 @@ class Result:
         if self.proofs in ("timeout", "error", "excluded") or \
                 self.tests in ("timeout", "error", "not run", "excluded"):
             return "inconclusive"
-        return "neither"
+        return "equivalent (argued)" if self.fault.equivalent else "neither"
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -100,9 +100,27 @@ def select(faults: list[Fault], patterns: list[str]) -> list[Fault]:
                                      for p in patterns)]
 
 
-def ordered(names: dict, reached: str) -> list[str]:
-    """The units (or files) that executed the function, quickest first (pytest -x stops at the first failure)."""
-    return sorted((n for n, r in names.items() if reached in r["reached"]), key=lambda n: (names[n]["seconds"], n))
+def ordered(names: dict, reached: str, catches: dict | None = None) -> list[str]:
+    """The units (or files) that executed the function: those that caught most faults before first (from the
+    journal of earlier runs), then quickest first; the run stops at the first that fails."""
+    catches = catches or {}
+    return sorted((n for n, r in names.items() if reached in r["reached"]),
+                  key=lambda n: (-catches.get(n, 0), names[n]["seconds"], n))
+
+
+def catch_history(journal: str) -> dict[str, int]:
+    """unit -> how many faults it caught in the runs recorded in ``journal`` (a JSON line per fault)."""
+    counts: dict[str, int] = {}
+    if journal and os.path.exists(journal):
+        with open(journal, encoding="utf-8") as f:
+            for line in f:
+                try:
+                    by = json.loads(line).get("proofs_by", "")
+                except ValueError:
+                    continue
+                if by and not by.startswith("exit"):
+                    counts[by] = counts.get(by, 0) + 1
+    return counts
 
 
 def first_failure(output: str, proofs: bool) -> str:
@@ -114,7 +132,10 @@ def first_failure(output: str, proofs: bool) -> str:
     return ""
 
 
-def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tuple[float, float]) -> Result:
+def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tuple[float, float],
+              tests_always: bool = True, catches: dict | None = None) -> Result:
+    """Plant one fault in a copy, run the proof units that execute its function (stopping at the first that
+    fails) and, unless the proofs caught it and ``tests_always`` is False, the test files that execute it."""
     t0 = time.perf_counter()
     result = Result(fault)
     with tempfile.TemporaryDirectory(prefix="fault-") as tmp:
@@ -134,8 +155,11 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
         with open(path, "w", encoding="utf-8") as f:
             f.write(changed)
         env = R.environment(copy)
-        units = ordered(reach["units"], key)
-        files = None if reach.get("tests") is None else ordered(reach["tests"], key)
+        units = ordered(reach["units"], key, catches)
+        if "tests_by_module" in reach:          # static: every test file that can import the faulted module
+            files = list(reach["tests_by_module"].get(fault.module, ()))
+        else:
+            files = None if reach.get("tests") is None else ordered(reach["tests"], key)
         result.units, result.files = len(units), len(files or ())
         if not units:
             result.proofs = "excluded" if key in reach.get("excluded_keys", ()) else "unreached"
@@ -143,7 +167,9 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
             rc, out = run_bounded(R.command(project["proof_units"]) + units, copy, env, timeouts[0])
             result.proofs = "timeout" if rc == "timeout" else ("missed" if rc == 0 else "caught")
             result.proofs_by = first_failure(out, True) or ("" if rc in (0, "timeout") else f"exit {rc}")
-        if files is None:
+        if result.proofs == "caught" and not tests_always:
+            result.tests = "not needed"
+        elif files is None:
             result.tests = "not run"
         elif not files:
             result.tests = "excluded" if key in reach.get("excluded_test_keys", ()) else "unreached"
@@ -151,7 +177,15 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
             rc, out = run_bounded(R.pytest_command(files), copy, env, timeouts[1])
             result.tests = {"timeout": "timeout", 0: "missed", 1: "caught", 2: "caught", 5: "missed"}.get(rc, "error")
             result.tests_by = first_failure(out, False)
-            if result.tests == "error":
+            if result.tests == "caught" and "tests_by_module" in reach:
+                # the files were chosen by imports and never run on the unfaulted code: the failing test must
+                # pass there, or it caught nothing
+                target = result.tests_by or files[0]
+                rc0, out0 = run_bounded(R.pytest_command([target]), root, R.environment(root), timeouts[1])
+                if rc0 != 0:
+                    result.tests = "error"
+                    result.note = f"{target} fails on the unfaulted code too (exit {rc0}): {out0[-200:]}"
+            if result.tests == "error" and not result.note:
                 result.note = f"pytest exit {rc}: {out[-300:]}"
     result.seconds = round(time.perf_counter() - t0, 1)
     return result
@@ -183,12 +217,16 @@ def line_of(i: int, n: int, r: Result) -> str:
 
 
 def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int = 2,
-        timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None) -> list[Result]:
+        timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None,
+        tests_always: bool = True) -> list[Result]:
     """Run every fault; each result is printed, and appended to ``journal`` (JSON lines) as soon as it is known,
-    so that an interrupted campaign keeps what it found."""
+    so that an interrupted campaign keeps what it found. The proof units that caught most faults in the journal's
+    earlier runs go first."""
     results: list[Result] = []
+    catches = catch_history(journal)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_fault, f, root, project, reach, timeouts): f for f in faults}
+        futures = {pool.submit(run_fault, f, root, project, reach, timeouts, tests_always, catches): f
+                   for f in faults}
         for future in as_completed(futures):
             r = future.result()
             results.append(r)
@@ -200,7 +238,7 @@ def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int
     return sorted(results, key=lambda r: order[r.fault.id])
 
 
-VERDICTS = ("proofs", "tests only", "neither", "inconclusive", "site not found")
+VERDICTS = ("proofs", "tests only", "neither", "inconclusive", "site not found", "equivalent (argued)")
 
 
 def table(results: list[Result], key) -> list[tuple[str, Counter]]:
@@ -231,6 +269,17 @@ def summary_lines(results: list[Result], markdown: bool = False) -> list[str]:
     return out
 
 
+def fault_rows(results: list[Result]) -> list[str]:
+    """One Markdown row per fault: what it is, where, and who caught it (for docs/PROOFS.md)."""
+    out = ["| fault | req | kind | site | verdict | proofs | tests |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        proofs = r.proofs + (f" (`{r.proofs_by}`)" if r.proofs_by else "")
+        tests = r.tests + (f" (`{r.tests_by}`)" if r.tests_by else "")
+        out.append(f"| `{r.fault.id}` | {', '.join(r.fault.reqs)} | {r.fault.kind} | `{r.fault.site}` | "
+                   f"{r.verdict} | {proofs} | {tests} |")
+    return out
+
+
 def report(results: list[Result], log=print) -> int:
     for line in summary_lines(results):
         log(line)
@@ -247,9 +296,15 @@ def report(results: list[Result], log=print) -> int:
             for r in group:
                 log(f"  {r.fault.id} [{','.join(r.fault.reqs)}] {r.fault.site}: {r.fault.what}"
                     + (f" -- {r.note}" if r.note else ""))
+    equivalent = [r for r in results if r.verdict == "equivalent (argued)"]
+    if equivalent:
+        log(f"equivalent, argued in the catalogue ({len(equivalent)}):")
+        for r in equivalent:
+            log(f"  {r.fault.id} [{','.join(r.fault.reqs)}] {r.fault.site}: {r.fault.what}")
     c = Counter(r.verdict for r in results)
     log(f"{len(results)} faults: caught by the proofs {c['proofs']}, by the tests only {c['tests only']}, by "
-        f"neither {c['neither']}, inconclusive {c['inconclusive']}, site not found {c['site not found']}")
+        f"neither {c['neither']}, inconclusive {c['inconclusive']}, site not found {c['site not found']}, "
+        f"equivalent (argued) {c['equivalent (argued)']}")
     return 1 if bad else 0
 
 

@@ -1,0 +1,758 @@
+"""Kernel functions checked over every class of their input (DESIGN §4: where a judgement cannot move into the step).
+
+Each check calls the running kernel function on every member of a finite set of inputs and compares it with the
+requirement's words. Where the function's domain is itself finite the check is exhaustive (``proved (code)``);
+where it is not, the set covers every class the function distinguishes, and the bound is argued in docs/PROOFS.md
+§4 (``proved (bounded)``).
+
+* ``E1.energy_only_in_safe_or_warn`` (exhaustive): ``Severity.energy`` for each of the four states; a decision's
+  energy is read from it.
+* ``T1.laxer_matrix_refused`` (exhaustive over single-entry weakenings): ``validate_tables`` refuses every
+  profile's default matrix with any one entry lowered to any lower severity, and accepts the defaults.
+* ``C3.seal_checked_on_every_kind`` (bounded): ``kernel.validate.check_claim`` for every claim kind, every integrity
+  mode the configuration accepts for the role sending it, and every class of seal ``_check_integrity``
+  distinguishes: the right seal; a claim changed after sealing (corruption); one character of the seal changed;
+  the seal missing (integrity field deleted); another mode's field; both fields; a malformed seal; an hmac
+  computed with another key (masquerade). Only the right seal (and, with integrity "none", an unsealed claim)
+  is accepted; and on ``Arbiter.submit`` (C1), each refused claim leaves what follows exactly as if it had been
+  lost: a twin arbiter that never saw it gives the same verdict to the next claim and the same decision.
+* ``C3.sequence_and_delay_refused`` (bounded): ``_check_sequence`` and ``_check_time`` with every comparison they
+  make at, just below and just above its boundary (epoch, seq and sampling time against the last accepted claim;
+  the stamp against now + skew; the age on arrival against the TTL).
+* ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
+  masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
+  (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
+  and around each bound of 0 < warn <= safe <= 1 (S1), and a cell without ``[restart]`` (manual, S3).
+* ``Z1.danger_zone_sized_by_iso13855`` (bounded): on each bundled zones cell, the kernel's S equals seed 001's
+  eq. 1 with ΣT as in DESIGN §3, and a danger zone 1 cm short of S around the hazard is refused, 1 cm beyond it
+  accepted.
+"""
+from __future__ import annotations
+
+import time
+
+KEYS = {"rtls": "11" * 16, "hog": "22" * 16, "gate": "33" * 16, "cam2": "44" * 16}
+OTHER_KEY = bytes.fromhex("55" * 16)
+
+CELL = '''schema_version = 1
+name = "bounded-integrity"
+profile = "zones"
+
+[timing]
+ttl_ms = 200
+loss_timeout_ms = 1000
+hold_ms = 1000
+max_cycle_ms = 50
+skew_ms = 10
+output_latency_ms = 10
+stopping_time_ms = 300
+perception_delay_ms = 100
+
+[speeds]
+safe = 1.0
+warn = 0.5
+
+[cell]
+floor = [-6.0, -6.0, 6.0, 6.0]
+grid_resolution_m = 0.25
+machine_position = [0.0, 0.0]
+
+[approach]
+kind = "horizontal"
+height_mm = 0
+K_mm_s = 1600
+S_R_mm = 540
+S_T_mm = 100
+S_W_mm = 50
+
+[[zones]]
+name = "danger"
+kind = "danger"
+circle = [0.0, 0.0, 3.2]
+
+[[zones]]
+name = "warning"
+kind = "warning"
+circle = [0.0, 0.0, 4.5]
+
+[[sources]]
+id = "cam1"
+role = "depth"
+integrity = "crc32"
+masquerade_withdrawn_reason = "bounded integrity check: a crc32 camera"
+
+[[sources]]
+id = "cam0"
+role = "depth"
+integrity = "none"
+masquerade_withdrawn_reason = "bounded integrity check: an unsealed camera"
+'''
+
+
+def _hmac_source(ident: str, role: str) -> str:
+    return f'\n[[sources]]\nid = "{ident}"\nrole = "{role}"\nintegrity = "hmac"\nkey_hex = "{KEYS[ident]}"\n'
+
+
+def integrity_cell():
+    from kernel.config import CellConfig
+    return CellConfig.from_toml(CELL + _hmac_source("cam2", "depth") + _hmac_source("rtls", "rtls")
+                                + _hmac_source("hog", "person_detector") + _hmac_source("gate", "gate"))
+
+
+def machine_cell():
+    """The bundled blockade cell carries the machine_state source (blockade needs exactly one)."""
+    import glob
+    import os
+    from kernel.config import CellConfig
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for path in sorted(glob.glob(os.path.join(here, "workcell", "cells", "*.toml"))):
+        with open(path, encoding="utf-8") as f:
+            cfg = CellConfig.from_toml(f.read())
+        if any(s.kind == "machine_state" for s in cfg.sources):
+            return cfg
+    raise LookupError("no bundled cell with a machine_state source")
+
+
+def claim_for(cfg, source, t_ns: int, seq: int = 1) -> dict:
+    from kernel import wire
+    from models.grid import format_mask
+    if source.kind == "objects":
+        return wire.objects_claim(source.id, 0, seq, t_ns, format_mask(cfg.grid.full_mask), [])
+    if source.kind == "tags":
+        return wire.tags_claim(source.id, 0, seq, t_ns, [])
+    if source.kind == "people_count":
+        return wire.people_count_claim(source.id, 0, seq, t_ns, 0)
+    if source.kind == "machine_state":
+        x, y = cfg.machine_position
+        return wire.machine_state_claim(source.id, 0, seq, t_ns, x, y, 0.0, (0.0, 0.0))
+    raise ValueError(source.kind)
+
+
+def twin_problems(cfg, source, now: int) -> tuple[list[str], int]:
+    """C1 on ``Arbiter.submit``: a rejected claim has exactly the effect of a lost one. Two arbiters get the same
+    first claim; one of them also gets a rejected claim (every seal class, stating a later sequence number); both
+    then get the same next claim and decide: their verdicts and decisions must be identical."""
+    from kernel import Arbiter, wire
+    problems, cases = [], 0
+    first = wire.seal(claim_for(cfg, source, now - 3_000_000, 1), source.integrity, source.key)
+    later = claim_for(cfg, source, now - 2_000_000, 5)
+    following = wire.seal(claim_for(cfg, source, now - 1_000_000, 3), source.integrity, source.key)
+    for label, raw, accept in seal_variants(later, source):
+        if accept:
+            continue
+        cases += 1
+        twin, tried = Arbiter(cfg), Arbiter(cfg)
+        for arbiter in (twin, tried):
+            arbiter.submit(first, now - 3_000_000)
+        rejected = tried.submit(raw, now - 2_000_000)
+        verdicts = [a.submit(following, now - 1_000_000) for a in (twin, tried)]
+        decisions = [a.decide(now).canonical() for a in (twin, tried)]
+        if rejected.accepted or verdicts[0] != verdicts[1] or decisions[0] != decisions[1]:
+            problems.append(f"{source.kind} claim of {source.id} ({source.integrity}), {label}: the rejected claim "
+                            f"changed what followed ({verdicts[1].reason.name} instead of {verdicts[0].reason.name})")
+    return problems, cases
+
+
+def _changed_body(claim: dict) -> dict:
+    """The claim after sealing, with one value of its payload changed (corruption on the channel)."""
+    out = dict(claim)
+    out["seq"] = "2" if claim["seq"] != "2" else "3"
+    return out
+
+
+def _flip(text: str) -> str:
+    return ("0" if text[0] != "0" else "1") + text[1:]
+
+
+def seal_variants(claim: dict, source) -> list[tuple[str, dict, bool]]:
+    """(class, claim, must be accepted) for every class of seal the integrity check distinguishes."""
+    from kernel import wire
+    mode, key = source.integrity, source.key
+    other = "hmac" if mode != "hmac" else "crc32"
+    right = wire.seal(claim, mode, key)
+    out = [("right seal", right, True), ("changed after sealing", _changed_body(right), mode == "none"),
+           ("unsealed", wire.seal(claim, "none"), mode == "none")]
+    other_sealed = wire.seal(claim, other, OTHER_KEY)
+    out.append((f"{other} field instead", other_sealed, False))
+    both = dict(right, **{other: other_sealed[other]})
+    out.append(("both fields", both, False))
+    if mode != "none":
+        out.append(("one character of the seal changed", dict(right, **{mode: _flip(right[mode])}), False))
+        out.append(("malformed seal", dict(right, **{mode: right[mode] + "0"}), False))
+        out.append(("seal not a string", dict(right, **{mode: 0}), False))
+    if mode == "hmac":
+        out.append(("hmac with another key (masquerade)", wire.seal(claim, "hmac", OTHER_KEY), False))
+    return out
+
+
+def seal_problems() -> tuple[list[str], int, set]:
+    from kernel.validate import Rejection, check_claim
+    problems, cases, covered = [], 0, set()
+    now = 10_000_000_000
+    for cfg in (integrity_cell(), machine_cell()):
+        for source in cfg.sources:
+            claim = claim_for(cfg, source, now - 1_000_000)
+            for label, raw, accept in seal_variants(claim, source):
+                cases += 1
+                result = check_claim(raw, now, cfg, None)
+                accepted = not isinstance(result, Rejection)
+                if accepted != accept:
+                    problems.append(f"{source.kind} claim of {source.id} ({source.integrity}), {label}: "
+                                    f"{'accepted' if accepted else 'refused: ' + str(result)[:120]}")
+            covered.add((source.kind, source.integrity))
+            twins, n = twin_problems(cfg, source, now)
+            problems += twins
+            cases += n
+    return problems, cases, covered
+
+
+# Every (claim kind, integrity mode) pair the configuration accepts: relaxing roles (tags, person detectors,
+# gates, machines) only with hmac (C4); objects from depth cameras with any mode.
+ACCEPTED_PAIRS = {("objects", "none"), ("objects", "crc32"), ("objects", "hmac"), ("tags", "hmac"),
+                  ("people_count", "hmac"), ("machine_state", "hmac")}
+
+
+def check_seals() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases, covered = seal_problems()
+    except Exception as exc:   # a broken check must fail, never pass
+        problems, cases, covered = [f"error: {exc!r}"], 0, set()
+    missing = sorted(ACCEPTED_PAIRS - covered)
+    problems += [f"not covered: {kind} with {mode}" for kind, mode in missing]
+    return {"name": "C3.seal_checked_on_every_kind", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C3", "C4", "C1"), "reach": "bounded",
+            "detail": f"kernel.validate.check_claim, Arbiter.submit: {cases} claims, every kind x every accepted "
+                      f"integrity mode x every seal class (corrupted, missing, foreign, malformed, masquerade); each "
+                      f"refused one has the effect of a lost one (twin arbiter)  (C3, C1)",
+            "failure": "\n".join(problems[:12])}
+
+
+def sequence_and_time_problems() -> tuple[list[str], int]:
+    """C3 (repetition, resequencing, delay, a claim from the future) on ``kernel.validate._check_sequence`` and
+    ``_check_time``: every comparison they make, at, just below and just above its boundary."""
+    from kernel.validate import SequenceMemory, _check_sequence, _check_time, _Reject
+    from kernel.severity import Reason
+    problems, cases = [], 0
+    m_epoch, m_seq, m_t = 4, 40, 4_000
+    for d_epoch in (-1, 0, 1):
+        for d_seq in (-2, -1, 0, 1, 2):
+            for d_t in (-1, 0, 1):
+                for known in (False, True):
+                    cases += 1
+                    epoch, seq, t = m_epoch + d_epoch, m_seq + d_seq, m_t + d_t
+                    memory = SequenceMemory(m_epoch, m_seq, m_t) if known else None
+                    try:
+                        _check_sequence(epoch, seq, t, memory)
+                        passed = True
+                    except _Reject:
+                        passed = False
+                    # DESIGN §3 "Claims": within an epoch seq strictly increases; the epoch never goes back; the
+                    # sampling time strictly increases per source; a source's first claim passes.
+                    expected = not known or ((d_epoch > 0 or (d_epoch == 0 and d_seq > 0)) and d_t > 0)
+                    if passed != expected:
+                        problems.append(f"sequence: epoch {d_epoch:+}, seq {d_seq:+}, t {d_t:+} after the last "
+                                        f"accepted claim ({'known' if known else 'first claim'}): "
+                                        f"{'passed' if passed else 'refused'}")
+    cfg = integrity_cell()
+    skew = cfg.timing.skew_ns
+    now = 10_000_000_000
+    for ttl in (1, 7, 200_000_000):
+        offsets = {skew - 1, skew, skew + 1, 0, -1, 1, -ttl - 1, -ttl, -ttl + 1, -2 * ttl}
+        for offset in sorted(offsets):
+            cases += 1
+            t = now + offset
+            try:
+                _check_time(t, now, ttl, cfg)
+                verdict = "passed"
+            except _Reject as refusal:
+                verdict = {Reason.FUTURE_TIMESTAMP: "future", Reason.DELAYED: "delayed"}.get(refusal.reason, "other")
+            # a stamp beyond now + skew is from the future; an age on arrival, now - min(t, now), of at least the
+            # TTL is a delay; anything else passes
+            expected = "future" if offset > skew else ("delayed" if now - min(t, now) >= ttl else "passed")
+            if verdict != expected:
+                problems.append(f"time: t = now {offset:+} ns, TTL {ttl} ns, skew {skew} ns: {verdict}, "
+                                f"expected {expected}")
+    return problems, cases
+
+
+def check_sequence_and_time() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = sequence_and_time_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C3.sequence_and_delay_refused", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C3",), "reach": "bounded",
+            "detail": f"kernel.validate._check_sequence, _check_time: {cases} cases, every comparison at and "
+                      f"around its boundary: repetition, resequencing, time going back, future, delay  (C3)",
+            "failure": "\n".join(problems[:12])}
+
+
+EVENTS = [("decide", d, None) for d in (-1, 0, 1)] + [("reset", d, level) for level in (True, False)
+                                                        for d in (-1, 0, 1)]
+
+
+def arbiter_problems(max_events: int = 3) -> tuple[list[str], int]:
+    """M1, S2, W1 on the arbiter's own memories, which the step proofs take as given: every sequence of up to
+    ``max_events`` calls (decide, or the reset input pressed or released, each at the largest now seen so far -1, +0
+    or +1), then a decide. At every decide, what the arbiter hands to ``kernel.step`` must be what DESIGN says:
+    the clock fault raised iff some call's now since the previous decide went backwards (M1); a reset edge iff
+    the input went from released to pressed since then, at a now that did not go backwards (S2); the reset's clock
+    check passed iff now is past the largest now seen before the latest clock fault (M1, S2); and every decision
+    valid until now + max_cycle (W1)."""
+    import itertools
+    from kernel import Arbiter
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Severity
+    cfg = integrity_cell()
+    base, handed = 10_000_000_000, []
+    real_step = arbiter_module.step
+
+    def recording_step(machine, facts, timing, tables, limits):
+        handed.append((facts.clock_fault, timing.reset_edge, timing.reset_clock_ok))
+        return real_step(machine, facts, timing, tables, limits)
+    problems, cases = [], 0
+    arbiter_module.step = recording_step
+    try:
+        for n in range(max_events + 1):
+            for events in itertools.product(EVENTS, repeat=n):
+                cases += 1
+                events = events + (("decide", 1, None),)
+                arbiter = Arbiter(cfg)
+                max_now, level, edge, fault, high_water = None, False, False, False, None
+                for i, (kind, offset, pressed) in enumerate(events):
+                    now = (base if max_now is None else max_now) + offset
+                    backwards = max_now is not None and now < max_now
+                    if backwards:
+                        fault, high_water = True, max_now
+                    else:
+                        max_now = now
+                    if kind == "reset":
+                        arbiter.set_reset_input(pressed, now)
+                        if not backwards:
+                            edge = edge or (pressed and not level)
+                            level = pressed
+                        continue
+                    handed.clear()
+                    decision = arbiter.decide(now)
+                    expected = (fault, edge, high_water is None or now > high_water)
+                    where = f"{[(k, o, p) for k, o, p in events[:i + 1]]}"
+                    if handed != [expected]:
+                        problems.append(f"{where}: handed (clock fault, reset edge, reset clock ok) = "
+                                        f"{handed}, expected {expected}")
+                    if decision.valid_until != now + cfg.timing.max_cycle_ns:
+                        problems.append(f"{where}: valid until now + {decision.valid_until - now} ns")
+                    if fault and decision.state != Severity.INTERLOCK:
+                        problems.append(f"{where}: a clock fault gives {decision.state.name}")
+                    edge, fault = False, False
+    finally:
+        arbiter_module.step = real_step
+    return problems, cases
+
+
+def rezero_problems() -> tuple[list[str], int]:
+    """F2 on ``Arbiter._accept``: a people count is re-zeroed only when the latest decide saw the cell observed
+    empty: no decide yet, a person in the cell, part of the floor unobserved, and the cell observed empty."""
+    from kernel import Arbiter, wire
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    cam = next(s for s in cfg.sources if s.id == "cam1")
+    gate = next(s for s in cfg.sources if s.role == "gate")
+    now = 10_000_000_000
+    full = cfg.grid.full_mask
+    half = full >> (cfg.grid.ncells // 2)          # the lower half of the cells only
+    person = wire.object_entry("p1", [[1.0, 1.0]], "human", radius=0.25)
+    scenes = {"no decide yet": None, "a person in the cell": (full, [person]),
+              "part of the cell unobserved": (half, []), "the cell observed empty": (full, [])}
+    problems = []
+    for label, scene in scenes.items():
+        arbiter = Arbiter(cfg)
+        if scene is not None:
+            mask, objects = scene
+            arbiter.submit(wire.seal(wire.objects_claim(cam.id, 0, 1, now - 2_000_000, format_mask(mask), objects),
+                                     "crc32"), now - 2_000_000)
+            arbiter.decide(now - 1_000_000)
+        claim = wire.seal(wire.people_count_claim(gate.id, 0, 1, now - 500_000, 0, rezero=True), "hmac", gate.key)
+        verdict = arbiter.submit(claim, now)
+        if verdict.accepted != (label == "the cell observed empty"):
+            problems.append(f"re-zeroing with {label}: {'accepted' if verdict.accepted else verdict.reason.name}")
+    return problems, len(scenes)
+
+
+def internal_error_problems() -> tuple[list[str], int]:
+    """E2 on ``Arbiter.decide``: whatever the step raises (every built-in exception class, standing for an error
+    inside the kernel), decide() returns a decision, INTERLOCK without energy, and the arbiter still decides
+    (latched until a reset) once the cause is gone."""
+    import builtins
+    from kernel import Arbiter
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Severity
+    cfg = integrity_cell()
+    classes = sorted({c for c in vars(builtins).values() if isinstance(c, type) and issubclass(c, Exception)
+                      and not issubclass(c, (Warning, StopIteration, StopAsyncIteration))}, key=lambda c: c.__name__)
+    real_step = arbiter_module.step
+    problems = []
+    for cls in classes:
+        def failing_step(*args, _cls=cls):
+            raise _cls("planted by the E2 check")
+        arbiter = Arbiter(cfg)
+        arbiter_module.step = failing_step
+        try:
+            decision = arbiter.decide(10_000_000_000)
+        except BaseException as exc:   # decide() must never raise
+            problems.append(f"{cls.__name__} from the step escaped decide(): {exc!r}")
+            continue
+        finally:
+            arbiter_module.step = real_step
+        after = arbiter.decide(10_001_000_000)
+        if decision.state != Severity.INTERLOCK or decision.energy or after.state != Severity.INTERLOCK:
+            problems.append(f"{cls.__name__} from the step gives {decision.state.name} (energy {decision.energy}), "
+                            f"then {after.state.name}")
+    return problems, len(classes)
+
+
+def check_arbiter() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = arbiter_problems()
+        for more, n in (rezero_problems(), internal_error_problems()):
+            problems, cases = problems + more, cases + n
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2"), "reach": "bounded",
+            "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
+                      f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
+                      f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
+                      f"the cell observed empty; every built-in exception raised inside a decide gives INTERLOCK "
+                      f"without energy  (M1, S2, W1, F2, E2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def margin_problems() -> tuple[list[str], int]:
+    """T2 on ``kernel.abstract.CellGeometry.class_margin``: a class label only enlarges margins. For configured
+    class margins of 0 and 0.5 m on each label (human, vehicle, machine, unknown) in turn, every label (and one
+    nobody configured) gets at least the human and the unclassified margin, and at least its own."""
+    from kernel.abstract import CellGeometry
+    from kernel.config import CellConfig
+    labels = ("human", "vehicle", "machine", "unknown")
+    problems, cases = [], 0
+    for raised in labels:
+        margins = "\n".join(f"{k} = {0.5 if k == raised else 0.0}" for k in labels)
+        cfg = CellConfig.from_toml(CELL + f"\n[class_margins]\n{margins}\n")
+        geometry = CellGeometry(cfg)
+        for label in labels + ("pallet",):
+            cases += 1
+            floor = max(cfg.class_margin("human"), cfg.class_margin("unknown"), cfg.class_margin(label))
+            if geometry.class_margin(label) < floor:
+                problems.append(f"class_margins {raised} = 0.5: a {label!r} gets {geometry.class_margin(label)} m, "
+                                f"less than {floor} m")
+    return problems, cases
+
+
+def list_bound_problems() -> tuple[list[str], int]:
+    """C4 (bounded work) and C1 on ``kernel.validate.check_claim``: a list at its bound is accepted and one entry
+    more is refused, for the objects of a claim and the points of a footprint; an object's cells outside the
+    claim's coverage are refused."""
+    from kernel import wire
+    from kernel.validate import Rejection, check_claim
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    MAX_OBJECTS, MAX_POINTS = cfg.limits.max_objects, cfg.limits.max_points
+    cam = next(s for s in cfg.sources if s.id == "cam1")
+    now = 10_000_000_000
+    full = cfg.grid.full_mask
+
+    def verdict(objects, coverage=full):
+        raw = wire.seal(wire.objects_claim(cam.id, 0, 1, now - 1_000_000, format_mask(coverage), objects), "crc32")
+        return not isinstance(check_claim(raw, now, cfg, None), Rejection)
+    point = [[1.0, 1.0]]
+    cases = [("objects at the bound", [wire.object_entry(f"o{i}", point) for i in range(MAX_OBJECTS)], True),
+             ("one object beyond the bound", [wire.object_entry(f"o{i}", point) for i in range(MAX_OBJECTS + 1)],
+              False),
+             ("footprint points at the bound", [wire.object_entry("o", [[1.0 + i * 1e-3, 1.0] for i in
+                                                                        range(MAX_POINTS)])], True),
+             ("one footprint point beyond the bound", [wire.object_entry("o", [[1.0 + i * 1e-3, 1.0] for i in
+                                                                               range(MAX_POINTS + 1)])], False)]
+    problems = [f"{label}: {'accepted' if got else 'refused'}" for label, objects, accept in cases
+                if (got := verdict(objects)) != accept]
+    inside = cfg.grid.cell_index(1.0, 1.0)
+    cells = format_mask(1 << inside)
+    for label, coverage, accept in (("an object's cells inside the coverage", full, True),
+                                    ("an object's cells outside the coverage", full & ~(1 << inside), False)):
+        got = verdict([wire.object_entry("o", point, cells=cells)], coverage)
+        if got != accept:
+            problems.append(f"{label}: {'accepted' if got else 'refused'}")
+    return problems, len(cases) + 2
+
+
+def _source_entry(role: str, mode: str, withdrawn: bool, extra: str = "") -> str:
+    return (f'\n[[sources]]\nid = "x"\nrole = "{role}"\nintegrity = "{mode}"\n'
+            + (f'key_hex = "{"66" * 16}"\n' if mode == "hmac" else "")
+            + ('masquerade_withdrawn_reason = "bounded check"\n' if withdrawn else "") + extra)
+
+
+def config_cases() -> list[tuple[str, str, bool]]:
+    """(what, configuration text, must be accepted): every role x integrity mode x masquerade withdrawal (C3, C4);
+    every always-required role configured not required (C2); every time of the timing table and of a source at 0
+    (C2: 0 never means disabled)."""
+    from kernel.config import ALWAYS_REQUIRED, RELAXING_ROLES, ROLES
+    out = []
+    for role in sorted(ROLES):
+        for mode in ("hmac", "crc32", "none"):
+            for withdrawn in (False, True):
+                accept = (mode == "hmac" and not withdrawn) or (mode != "hmac" and withdrawn
+                                                                 and role not in RELAXING_ROLES)
+                out.append((f"a {role} source with {mode}{', masquerade withdrawn' if withdrawn else ''}",
+                            CELL + _source_entry(role, mode, withdrawn), accept))
+        out.append((f"a {role} source not required", CELL + _source_entry(role, "hmac", False, "required = false\n"),
+                    role not in ALWAYS_REQUIRED))
+        out.append((f"a {role} source required", CELL + _source_entry(role, "hmac", False, "required = true\n"), True))
+    for key in ("ttl_ms", "loss_timeout_ms", "hold_ms", "max_cycle_ms"):
+        out.append((f"[timing] {key} = 0", CELL.replace(f"\n{key} = ", f"\n{key} = 0\n# was: "), False))
+    for key in ("ttl_ms", "loss_timeout_ms"):
+        out.append((f"a source's {key} = 0", CELL + _source_entry("depth", "hmac", False, f"{key} = 0\n"), False))
+    # S1: 0 < warn <= safe <= 1, at and around each bound
+    for safe, warn in ((1.0, 0.5), (1.0, 1.0), (0.5, 0.5), (0.5, 0.51), (1.01, 0.5), (1.0, 0.0), (0.0, 0.0),
+                       (1.0, -0.1), (-0.5, -0.6)):
+        ok = 0 < warn <= safe <= 1
+        out.append((f"[speeds] safe = {safe}, warn = {warn}",
+                    CELL.replace("safe = 1.0\nwarn = 0.5", f"safe = {safe}\nwarn = {warn}"), ok))
+    return out
+
+
+def config_problems() -> tuple[list[str], int]:
+    from kernel.config import CellConfig, ConfigError
+    problems = []
+    cases = config_cases()
+    for what, text, accept in cases:
+        try:
+            CellConfig.from_toml(text)
+            accepted, why = True, ""
+        except ConfigError as exc:
+            accepted, why = False, str(exc)[:100]
+        if accepted != accept:
+            problems.append(f"{what}: {'accepted' if accepted else 'refused: ' + why}")
+    # S3: the restart mode is manual unless [restart] says otherwise
+    mode = CellConfig.from_toml(CELL).restart_mode
+    if mode != "manual":
+        problems.append(f"a cell without [restart] restarts {mode!r}, not 'manual'")
+    return problems, len(cases) + 1
+
+
+def danger_from_every_source_problems() -> tuple[list[str], int]:
+    """F1 on the arbiter (``kernel.abstract.collect_detections`` and what follows): a human or unclassified object
+    reported by either kind of object source (a depth camera or a person detector), in the danger zone, the warning
+    zone or outside both, raises the demand to at least that zone's severity, with every other source fresh and
+    seeing nothing."""
+    from kernel import Arbiter, wire
+    from kernel.severity import Severity
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    now = 10_000_000_000
+    full = format_mask(cfg.grid.full_mask)
+    places = {"the danger zone": ((2.0, 0.0), Severity.STOP), "the warning zone": ((4.0, 0.0), Severity.WARN),
+              "outside both": ((5.5, 5.5), Severity.SAFE)}
+    problems, cases = [], 0
+    for reporter in ("cam1", "hog"):
+        for where, ((x, y), floor) in places.items():
+            for cls in ("human", "unknown"):
+                cases += 1
+                arbiter = Arbiter(cfg)
+                for source in cfg.sources:
+                    if source.kind == "objects":
+                        objects = [wire.object_entry("o1", [[x, y]], cls, radius=0.25)] if source.id == reporter \
+                            else []
+                        raw = wire.objects_claim(source.id, 0, 1, now - 2_000_000, full, objects)
+                    elif source.kind == "people_count":
+                        raw = wire.people_count_claim(source.id, 0, 1, now - 2_000_000, 1)
+                    else:
+                        continue
+                    verdict = arbiter.submit(wire.seal(raw, source.integrity, source.key), now - 1_000_000)
+                    if not verdict.accepted:
+                        problems.append(f"setup: the claim of {source.id} was refused: {verdict.reason.name}")
+                decision = arbiter.decide(now)
+                if decision.demand < floor:
+                    problems.append(f"a {cls} object in {where} reported by {reporter}: demand "
+                                    f"{decision.demand.name}, below {floor.name}")
+    return problems, cases
+
+
+def check_danger_from_every_source() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = danger_from_every_source_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "F1.danger_from_every_object_source", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("F1",), "reach": "bounded",
+            "detail": f"kernel.Arbiter: {cases} cells: a human or unclassified object from a depth camera or a "
+                      f"person detector, in the danger zone, the warning zone or outside, raises the demand to at "
+                      f"least that zone's severity  (F1)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_claim_and_geometry_bounds() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = list_bound_problems()
+        more, n = margin_problems()
+        problems, cases = problems + more, cases + n
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C4.bounded_lists_and_class_margins", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C1", "T2"), "reach": "bounded",
+            "detail": f"kernel.validate.check_claim, kernel.abstract.CellGeometry.class_margin: {cases} cases: lists "
+                      f"at their bound accepted, one entry more refused; an object's cells outside the coverage "
+                      f"refused; a class label only enlarges margins  (C4, C1, T2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_config() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = config_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "C4.configuration_refusals", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C3", "C2", "S1", "S3"), "reach": "bounded",
+            "detail": f"kernel.config.CellConfig.from_toml: {cases} configurations: hmac for every source that can "
+                      f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
+                      f"always required, no time of 0, 0 < warn <= safe <= 1, manual restart by default  "
+                      f"(C4, C2, S1, S3)",
+            "failure": "\n".join(problems[:12])}
+
+
+def _zones_cells():
+    import glob
+    import os
+    from kernel.config import CellConfig
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for path in sorted(glob.glob(os.path.join(here, "workcell", "cells", "*.toml"))):
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        cfg = CellConfig.from_toml(text)
+        if cfg.profile == "zones" and dict(cfg.approach).get("kind") == "horizontal":
+            yield os.path.basename(path), text, cfg
+
+
+DANGER = 'kind = "danger"\ncircle = [0.0, 0.0, 3.2]'
+WARNING = 'kind = "warning"\ncircle = [0.0, 0.0, 4.5]'
+
+
+def iso13855_s_mm(cfg) -> float:
+    """Z1 in seed 001's words (eq. 1, horizontal approach): S = K x ΣT + C + S_R + S_T + S_W, C = max(850, 1200 -
+    0.4 H), ΣT = the largest required TTL + skew + max_cycle + output latency + stopping time + perception delay."""
+    t = cfg.timing
+    ttl = max([t.ttl_ns] + [s.ttl_ns for s in cfg.sources if s.required])
+    sigma_t = (ttl + t.skew_ns + t.max_cycle_ns + t.output_latency_ns + t.stopping_time_ns
+               + t.perception_delay_ns) / 1e9
+    a = dict(cfg.approach)
+    return a["K_mm_s"] * sigma_t + max(850.0, 1200.0 - 0.4 * a["height_mm"]) + a["S_R_mm"] + a["S_T_mm"] + a["S_W_mm"]
+
+
+def z1_problems() -> tuple[list[str], int]:
+    from kernel.config import CellConfig, ConfigError
+    problems, cases = [], 0
+    for label, text, cfg in _zones_cells():
+        cases += 1
+        expected = iso13855_s_mm(cfg)
+        if abs(cfg.danger_distance_mm - expected) > 1e-6:
+            problems.append(f"{label}: S = {cfg.danger_distance_mm:.3f} mm, ISO 13855 gives {expected:.3f} mm")
+        if DANGER not in text or WARNING not in text or cfg.machine_position != (0.0, 0.0):
+            problems.append(f"{label}: the check expects the danger and warning circles around the origin")
+            continue
+        hazard_m = cfg.mask.radius if cfg.mask is not None else 0.0
+        needed = hazard_m + expected / 1000.0
+        for radius, accept in ((needed - 0.01, False), (needed + 0.01, True)):
+            cases += 1
+            changed = text.replace(DANGER, f'kind = "danger"\ncircle = [0.0, 0.0, {radius:.4f}]').replace(
+                WARNING, f'kind = "warning"\ncircle = [0.0, 0.0, {max(4.5, needed + 1.0):.4f}]')
+            try:
+                CellConfig.from_toml(changed)
+                accepted, why = True, ""
+            except ConfigError as exc:
+                accepted, why = False, str(exc)[:100]
+            if accepted != accept:
+                problems.append(f"{label}: a danger zone of {radius:.3f} m (S + hazard = {needed:.3f} m) "
+                                f"{'accepted' if accepted else 'refused: ' + why}")
+    if not cases:
+        problems.append("no bundled zones cell with a horizontal approach")
+    return problems, cases
+
+
+def check_z1() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = z1_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "Z1.danger_zone_sized_by_iso13855", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("Z1",), "reach": "bounded",
+            "detail": f"kernel.config on the bundled zones cells ({cases} configurations): S = K x ΣT + C + S_R + "
+                      f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, 1 cm "
+                      f"beyond accepted  (Z1)",
+            "failure": "\n".join(problems[:12])}
+
+
+def table_problems() -> tuple[list[str], int]:
+    """T1, E2 on ``kernel.tables.validate_tables``: each profile's default tables pass; every matrix with one entry
+    made less strict than the default is refused (one entry at a time, to every lower severity)."""
+    import dataclasses
+    from kernel.severity import Severity
+    from kernel.tables import Tables, default_matrix, validate_tables
+    problems, cases = [], 0
+    for profile, zones in (("blockade", ()), ("zones", ("interlock", "danger", "warning")), ("zones", ("danger",
+                                                                                                   "warning"))):
+        default = default_matrix(profile, zones)
+        cases += 1
+        try:
+            validate_tables(Tables(default), default)
+        except ValueError as exc:
+            problems.append(f"{profile} {zones}: the default tables are refused: {exc}")
+        for m, row in enumerate(default.rows):
+            for o, value in enumerate(row):
+                for lower in (s for s in Severity if s < value):
+                    rows = tuple(tuple(lower if (i, j) == (m, o) else v for j, v in enumerate(r))
+                                 for i, r in enumerate(default.rows))
+                    cases += 1
+                    try:
+                        validate_tables(Tables(dataclasses.replace(default, rows=rows)), default)
+                        problems.append(f"{profile} {zones}: [{m}][{o}] = {lower.name} (default {value.name}) accepted")
+                    except ValueError:
+                        pass
+    return problems, cases
+
+
+def check_tables() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = table_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "T1.laxer_matrix_refused", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("T1", "E2"), "reach": "code",
+            "detail": f"kernel.tables.validate_tables: {cases} matrices, every entry of every profile's default at "
+                      f"every lower severity: each refused, the defaults accepted  (T1, E2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_energy() -> dict:
+    from kernel.severity import Severity
+    t0 = time.perf_counter()
+    problems = [f"{s.name}.energy is {s.energy}" for s in Severity if s.energy != (s in (Severity.SAFE, Severity.WARN))]
+    return {"name": "E1.energy_only_in_safe_or_warn", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("E1",), "reach": "code",
+            "detail": "kernel.severity.Severity.energy on all four states: energy in SAFE and WARN only  (E1)",
+            "failure": "\n".join(problems)}
+
+
+def check() -> list[dict]:
+    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
+            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_config(), check_z1()]
+
+
+if __name__ == "__main__":
+    for line in check():
+        print(line["status"], line["name"], f"{line['seconds']:.1f}s", line["detail"], line["failure"])
