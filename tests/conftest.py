@@ -13,7 +13,6 @@ from __future__ import annotations
 import pytest
 
 KNOWN_MERGE_BREAKAGE = {
-    "tests/proofs/test_faults.py::test_every_requirement_has_a_fault_and_every_site_is_there",
 }
 
 
