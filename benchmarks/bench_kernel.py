@@ -29,6 +29,8 @@ from models.grid import format_mask  # noqa: E402
 MS = 1_000_000
 CYCLES = 400
 SOURCES = ("cam1", "cam2", "cam3", "cam4")
+# Every source hmac, as a real cell has them (crc32 / none need a withdrawn guarantee, DESIGN §3).
+BENCH_KEY = bytes(range(32))
 
 COMMON = """
 schema_version = 1
@@ -48,7 +50,8 @@ kind = "horizontal"
 S_R_mm = 540
 S_T_mm = 100
 S_W_mm = 50
-""" + "".join(f'[[sources]]\nid = "{s}"\nrole = "depth"\nintegrity = "crc32"\n' for s in SOURCES)
+""" + "".join(f'[[sources]]\nid = "{s}"\nrole = "depth"\nintegrity = "hmac"\nkey_hex = "{BENCH_KEY.hex()}"\n'
+              for s in SOURCES)
 
 ZONES = 'name = "bench-zones"\nprofile = "zones"\n' + COMMON + """
 [cell]
@@ -78,8 +81,9 @@ deceleration_mps2 = 1.0
 [[sources]]
 id = "agv"
 role = "machine"
-integrity = "crc32"
-"""
+integrity = "hmac"
+key_hex = "KEY"
+""".replace("KEY", BENCH_KEY.hex())
 
 
 def objects_for(n_total: int, source_index: int, t_ms: int):
@@ -111,11 +115,11 @@ def run(text: str, n_objects: int, blockade: bool) -> list[float]:
             objs = objects_for(n_objects, i, cycle)
             if blockade:
                 objs = shift(objs, 8.0, 6.5)
-            arb.submit(wire.seal(wire.objects_claim(src, 0, seqs[src], t, cover, objs), "crc32"), t)
+            arb.submit(wire.seal(wire.objects_claim(src, 0, seqs[src], t, cover, objs), "hmac", BENCH_KEY), t)
         if blockade:
             seqs["agv"] += 1
             claim = wire.machine_state_claim("agv", 0, seqs["agv"], t, 3.0, 3.0, 0.0, (0.5, 0.0))
-            arb.submit(wire.seal(claim, "crc32"), t)
+            arb.submit(wire.seal(claim, "hmac", BENCH_KEY), t)
         if cycle == 2:
             arb.set_reset_input(True, t)
         start = time.perf_counter_ns()
@@ -186,10 +190,12 @@ key_hex = "KEY"
 id = "cam_c"
 role = "depth"
 integrity = "crc32"
+masquerade_withdrawn_reason = "benchmark: the hostile set is also sent to a crc32 source"
 [[sources]]
 id = "cam_n"
 role = "depth"
 integrity = "none"
+masquerade_withdrawn_reason = "benchmark: the hostile set is also sent to a source without integrity"
 """.replace("KEY", HOSTILE_KEY)
 MODES = (("cam_h", "hmac"), ("cam_c", "crc32"), ("cam_n", "none"))
 
