@@ -121,25 +121,10 @@ def energy_while_inside(transitions, inside_ns) -> list[dict]:
 BUILT_RECORDINGS = ROOT / "build" / "recordings"
 
 
-def _without_keys(value):
-    if isinstance(value, dict):
-        return {k: _without_keys(v) for k, v in value.items() if k != "key_hex"}
-    if isinstance(value, list):
-        return [_without_keys(v) for v in value]
-    return value
-
-
 def recording_is_current(rec: Path, name: str = SCENARIO) -> bool:
-    """A recording's live cell is what this tree's ``record`` would write for the scenario today (keys aside, they
-    are drawn per recording). A recording made before the bundled cell changed (a new required key, say) is not."""
-    from workcell import scenario as scenario_mod
-    from workcell.adapters_live.livecell import live_cell
-    try:
-        have = tomllib.loads((rec / "cell.toml").read_text())
-    except (OSError, tomllib.TOMLDecodeError):
-        return False
-    want, _ = live_cell(scenario_mod.load(name).cell_dict)
-    return (rec / "recording.json").exists() and _without_keys(have) == _without_keys(want)
+    """``workcell.record.recording_is_current`` for the soak's scenario by default."""
+    from workcell.record import recording_is_current as current
+    return current(rec, name)
 
 
 def soak_recording(work: Path, name: str = SCENARIO) -> Path:

@@ -170,10 +170,11 @@ def record(scenario, out: Path | str, progress=None) -> Path:
     return out / INDEX
 
 
-def _write_live_cell(scen, out: Path) -> None:
-    """cell.toml: the scenario's cell (its overrides applied), every source hmac with fresh keys, and a [serve]
-    section; heartbeat.key: the watchdog's key. Serve and every adapter of the recording read the same cell file."""
-    from workcell.adapters_live.livecell import live_cell, toml_text
+def live_cell_of(scen) -> tuple[dict, str]:
+    """The live cell ``record`` writes for ``scen`` (a loaded scenario) and the watchdog's key, both with fresh keys:
+    the scenario's cell (its overrides applied), every source hmac, a [serve] section, and for an RTLS scenario the
+    bridge's [serve.rtls.<source>] settings."""
+    from workcell.adapters_live.livecell import live_cell
     cell, hb_key = live_cell(scen.cell_dict)
     if scen.rtls:
         # the RTLS bridge's settings for sim-rtls on this host (docs/SERVE.md [serve.rtls.<source>]); certificates
@@ -183,6 +184,40 @@ def _write_live_cell(scen, out: Path) -> None:
             "endpoint": "opc.tcp://127.0.0.1:4840", "latency_ms": 60, "publishing_ms": 20, "keepalive_count": 3,
             "rate_hz": 50, "dispersion_m": transform["dispersion_m"],
             "to_cell": [math.degrees(transform["yaw_rad"]), transform["tx"], transform["ty"]]}
+    return cell, hb_key
+
+
+def _without_keys(value):
+    if isinstance(value, dict):
+        return {k: _without_keys(v) for k, v in value.items() if k != "key_hex"}
+    if isinstance(value, list):
+        return [_without_keys(v) for v in value]
+    return value
+
+
+def recording_is_current(rec: Path | str, scenario) -> bool:
+    """True when ``rec`` is a finished recording (its index written last) whose live cell is what ``record`` would
+    write for ``scenario`` (a name or a path) today, keys aside (they are drawn per recording). A recording made
+    before the bundled cell or the live cell changed (a new required key, say) is not: serve would refuse its cell
+    with a ConfigError, or run another cell than this tree's. Only the cell is compared, never the frames."""
+    import tomllib
+    from workcell import scenario as scenario_mod
+    rec = Path(rec)
+    if not (rec / INDEX).exists():
+        return False
+    try:
+        have = tomllib.loads((rec / "cell.toml").read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+    want, _ = live_cell_of(scenario_mod.load(scenario))
+    return _without_keys(have) == _without_keys(want)
+
+
+def _write_live_cell(scen, out: Path) -> None:
+    """cell.toml: ``live_cell_of(scen)``; heartbeat.key: the watchdog's key. Serve and every adapter of the recording
+    read the same cell file."""
+    from workcell.adapters_live.livecell import toml_text
+    cell, hb_key = live_cell_of(scen)
     header = (f"Live cell for the recording of {scen.name} ({scen.title}), written by safeconfirm record.\n"
               f"The kernel part is {scen.cell_file.name} with the scenario's cell_overrides; every source is sealed\n"
               f"with hmac (fresh keys: keep this file private) and [serve] wires the live arbiter (docs/SERVE.md).")

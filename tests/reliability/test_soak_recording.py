@@ -1,5 +1,6 @@
-"""The soak runs on a recording of this tree's cell: a cached recording whose live cell differs from what `record`
-writes today (one made before the bundled cell gained a key, say) is not used. Cheap: no frames are rendered."""
+"""The soak runs on a recording of this tree's cell (workcell.record.recording_is_current): a cached recording whose
+live cell differs from what `record` writes today (one made before the bundled cell gained a key, say) is not used.
+Cheap: no frames are rendered."""
 from __future__ import annotations
 
 import copy
@@ -7,7 +8,8 @@ import json
 
 from benchmarks.soak import SCENARIO, recording_is_current
 from workcell import scenario as scenario_mod
-from workcell.adapters_live.livecell import live_cell, toml_text
+from workcell.adapters_live.livecell import toml_text
+from workcell.record import live_cell_of
 
 
 def _fake_recording(folder, cell: dict):
@@ -18,12 +20,12 @@ def _fake_recording(folder, cell: dict):
 
 
 def test_a_recording_of_todays_cell_is_current_whatever_its_keys(tmp_path):
-    cell, _ = live_cell(scenario_mod.load(SCENARIO).cell_dict)        # fresh keys, unlike any other recording's
+    cell, _ = live_cell_of(scenario_mod.load(SCENARIO))        # fresh keys, unlike any other recording's
     assert recording_is_current(_fake_recording(tmp_path / "rec", cell))
 
 
 def test_a_recording_of_an_older_cell_is_not_current(tmp_path):
-    cell, _ = live_cell(scenario_mod.load(SCENARIO).cell_dict)
+    cell, _ = live_cell_of(scenario_mod.load(SCENARIO))
     older = copy.deepcopy(cell)
     assert "shadow_reason" in older["exceptions"][0]
     del older["exceptions"][0]["shadow_reason"]                         # what a recording before H2/S3 holds
@@ -32,7 +34,7 @@ def test_a_recording_of_an_older_cell_is_not_current(tmp_path):
 
 
 def test_a_folder_without_its_index_is_not_a_recording(tmp_path):
-    cell, _ = live_cell(scenario_mod.load(SCENARIO).cell_dict)
+    cell, _ = live_cell_of(scenario_mod.load(SCENARIO))
     rec = _fake_recording(tmp_path / "rec", cell)
     (rec / "recording.json").unlink()
     assert not recording_is_current(rec)

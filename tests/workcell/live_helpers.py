@@ -23,15 +23,23 @@ _RECORDED: dict[str, Path] = {}        # this test session's recordings: each bu
 
 def recording(name: str, tmp_root: Path) -> Path:
     """The recording of bundled scenario ``name`` (e.g. "s001_2a_person_in_out"). Tests read recordings and never
-    change them (a test that needs a changed one copies it first), so one recording serves the whole session."""
-    from workcell.record import record
+    change them (a test that needs a changed one copies it first), so one recording serves the whole session. A
+    cached one (``make recordings``) is used only when it is current (``workcell.record.recording_is_current``: its
+    live cell is what ``record`` writes today); a stale one is recorded again into ``tmp_root``."""
+    from workcell.record import record, recording_is_current
     earlier = _RECORDED.get(name)
-    for base in (BUILT, tmp_root) + ((earlier.parent,) if earlier else ()):
-        if (base / name / "recording.json").exists():
+    if earlier is not None:
+        return earlier                                  # recorded by this tree in this session
+    for base in (BUILT, tmp_root):
+        if recording_is_current(base / name, name):
+            _RECORDED[name] = base / name
             return base / name
-    record(name, tmp_root / name)
-    _RECORDED[name] = tmp_root / name
-    return tmp_root / name
+    fresh = tmp_root / name
+    if fresh.exists():                                  # a stale one there: record never overwrites
+        fresh = tmp_root / f"{name}-{time.monotonic_ns()}"
+    record(name, fresh)
+    _RECORDED[name] = fresh
+    return fresh
 
 
 def free_udp_port() -> int:
