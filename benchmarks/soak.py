@@ -4,12 +4,14 @@ injected at random from a seeded schedule (issue 15 part 2).
 Processes: ``serve`` (the recording's cell), the reference ``watchdog``, the depth and HOG adapters on the
 recording of scenario s001_2a (a person walks in, stands in the danger zone, walks out), looped by starting them
 again when the recording ends, the gate adapter, ``sim-rtls`` and the RTLS bridge over OPC UA, and a UDP fault
-proxy between the depth adapter and serve.
+proxy between the depth adapter and serve. serve runs with ``--http``: its live view (a process of its own) on a
+free loopback port.
 
 Faults: adapter kills (depth, HOG, gate; restarted at the next loop), datagram loss, duplication, reordering,
 delay and corruption at the proxy, clock-step attempts (sealed claims stamped 2 s in the future or the past), a
-flood from one source, the disk filling (serve's RLIMIT_FSIZE lowered to the log's size, then raised again). The
-live view is not part of this tree's serve, so no viewer is connected.
+flood from one source, the disk filling (serve's RLIMIT_FSIZE lowered to the log's size, then raised again), a
+viewer connecting and dropping (a WebSocket client on serve's live view that reads a few updates, or one that never
+reads, then cuts the TCP connection without a close frame; the view must still answer afterwards).
 
 Figures: decisions; energy-on decisions without fresh valid evidence by the independent checker
 (tests/reliability/checker.py, from the log's arrival times; must be 0); energy on at the watchdog while the
@@ -40,11 +42,12 @@ if str(ROOT) not in sys.path:
 
 from tests.reliability.checker import check_records, load_cell, seal           # noqa: E402
 from tests.workcell.e2e_harness import FaultProxy, LiveCell, MS                # noqa: E402
+from tests.workcell.live_helpers import free_tcp_port                           # noqa: E402
 
 SCENARIO = "s001_2a_person_in_out"
 RTLS_SCENARIO = "s001_1a_trolley_exception"  # 2a has no tagged body: its tags are served, matching nothing here
 PROXY_FAULTS = ("drop", "duplicate", "reorder", "delay", "corrupt")
-OTHER_FAULTS = ("kill_depth", "kill_hog", "kill_gate", "future", "past", "flood", "disk_full")
+OTHER_FAULTS = ("kill_depth", "kill_hog", "kill_gate", "future", "past", "flood", "disk_full", "viewer")
 PERSON_RADIUS_M = 0.25                     # workcell/world.py: a person is a cylinder 0.5 m wide
 
 
@@ -230,6 +233,11 @@ class Injector:
                 self.sock.sendto(replay, ("127.0.0.1", port))
                 n += 1
             self.note(fault, datagrams=n)
+        elif fault == "viewer":
+            reads = self.rng.random() < 0.7
+            result = viewer_drop(self.lc.view_url, frames=self.rng.randint(3, 8) if reads else 0,
+                                 hold_s=self.rng.uniform(0.5, 1.5), reset=self.rng.random() < 0.5)
+            self.note(fault, **result)
         elif fault == "disk_full":
             pid = lc.procs["serve"].pid
             size = max(os.path.getsize(p) for p in glob.glob(str(lc.log_dir / "serve-*.audit.jsonl*"))
@@ -240,6 +248,54 @@ class Injector:
             time.sleep(span)
             resource.prlimit(pid, resource.RLIMIT_FSIZE, (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
         return False
+
+
+def viewer_drop(view_url: str, frames: int, hold_s: float, reset: bool) -> dict:
+    """A WebSocket viewer on serve's live view: it reads ``frames`` frame updates (0: it never reads; its transport
+    is paused, so the view's socket towards it fills) or waits ``hold_s``, then drops abruptly: the TCP connection
+    is cut without a WebSocket close frame (``reset``: an RST, else a FIN). Then the view must still answer a GET
+    of /api/state. Bounded in time; never raises into the soak (a failure is recorded as the fault's ``error``)."""
+    import asyncio
+    import struct
+
+    import aiohttp
+
+    async def go() -> dict:
+        out = {"mode": "reads" if frames else "never_reads", "drop": "rst" if reset else "fin", "frames": 0,
+               "messages": 0}
+        t0 = time.monotonic()
+        async with aiohttp.ClientSession(timeout=aiohttp.ClientTimeout(total=10)) as s:
+            ws = await s.ws_connect(view_url + "ws", max_msg_size=0, heartbeat=None, autoclose=False)
+            transport = ws._response.connection.transport          # the connection under the WebSocket
+            out["connect_ms"] = round((time.monotonic() - t0) * 1000, 1)
+            if frames:
+                deadline = time.monotonic() + 5.0
+                while out["frames"] < frames and time.monotonic() < deadline:
+                    try:
+                        msg = await ws.receive(timeout=max(0.01, deadline - time.monotonic()))
+                    except asyncio.TimeoutError:
+                        break
+                    if msg.type != aiohttp.WSMsgType.TEXT:
+                        break
+                    out["messages"] += 1
+                    out["frames"] += json.loads(msg.data).get("type") == "frame"
+            else:
+                transport.pause_reading()
+                await asyncio.sleep(hold_s)
+            if reset:
+                sock = ws.get_extra_info("socket")
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            transport.abort()                                      # no close frame
+            out["held_s"] = round(time.monotonic() - t0, 2)
+            await asyncio.sleep(0.1)
+            async with s.get(view_url + "api/state") as r:
+                out["view_answers_after"] = r.status == 200
+        return out
+
+    try:
+        return asyncio.run(asyncio.wait_for(go(), timeout=15))
+    except Exception as exc:                                        # recorded, and counted in the summary
+        return {"mode": "reads" if frames else "never_reads", "error": f"{type(exc).__name__}: {exc}"}
 
 
 class Deck:
@@ -291,7 +347,7 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
     t_start = time.monotonic_ns()
     t_end = t_start + int(minutes * 60e9)
     try:
-        lc.start_core()
+        lc.start_core(http_port=free_tcp_port())
         serve_pid = lc.procs["serve"].pid
         proxy = FaultProxy(lc.serve_port, delay_ms=300)
         inj = Injector(lc, proxy, cell, rng)
@@ -358,9 +414,14 @@ def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed
     counts = {}
     for f in faults:
         counts[f["fault"]] = counts.get(f["fault"], 0) + 1
+    viewers = [f for f in faults if f["fault"] == "viewer"]
     return {
         "seed": seed, "minutes_asked": minutes, "wall_s": round((t_stop - t_start) / 1e9, 1), "loops": len(loops),
         "faults_injected": counts, "faults": faults,
+        "viewers": {"connected": len(viewers), "never_read": sum(v["mode"] == "never_reads" for v in viewers),
+                    "frames_read": sum(v.get("frames", 0) for v in viewers),
+                    "view_answered_after_drop": sum(v.get("view_answers_after") is True for v in viewers),
+                    "errors": [v["error"] for v in viewers if "error" in v]},
         "decisions": verdict.decisions, "energised_decisions": verdict.energised,
         "checker_violations": len(verdict.violations), "checker_first_violations": verdict.violations[:5],
         "checker_accepted_claims": verdict.accepted, "checker_rejected_claims": verdict.rejected,
@@ -379,6 +440,7 @@ def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed
 def text_summary(s: dict) -> str:
     lines = [f"soak: {s['wall_s']} s, seed {s['seed']}, {s['loops']} loops of {SCENARIO}",
              f"faults injected: {s['faults_injected']}",
+             f"viewers dropped: {s['viewers']}",
              f"decisions: {s['decisions']} ({s['energised_decisions']} with energy)",
              f"energy-on decisions without fresh valid evidence (independent checker): {s['checker_violations']}",
              f"energy on at the watchdog while the person is inside S ({s['s_radius_m']} m): "

@@ -82,8 +82,9 @@ class LiveCell:
         self.cell = self.tmp / "cell.toml"
 
     # -- processes ----------------------------------------------------------------------------------------------
-    def start_core(self, serve_port: int = 0) -> None:
-        """The watchdog, then serve (heartbeats to the watchdog), on free ports."""
+    def start_core(self, serve_port: int = 0, http_port: int | None = None) -> None:
+        """The watchdog, then serve (heartbeats to the watchdog), on free ports; with ``http_port``, serve also
+        serves its live view there (``--http``, its own process) at ``self.view_url``."""
         rt = ["--realtime-priority", str(REALTIME_PRIORITY)] if self.prioritised else []
         dog, dog_port = live.start_watchdog(self.cfg.hash, self.key_file, "--out", str(self.out),
                                             "--arrivals", str(self.arrivals), *rt)
@@ -97,7 +98,9 @@ class LiveCell:
         if self.prioritised:
             d["serve"]["realtime_priority"] = REALTIME_PRIORITY
         self.cell.write_text(toml_text(d))
-        serve, port = live.start_serve(self.cell, self.log_dir)
+        http = ["--http", f"127.0.0.1:{http_port}"] if http_port is not None else []
+        self.view_url = f"http://127.0.0.1:{http_port}/" if http_port is not None else None
+        serve, port = live.start_serve(self.cell, self.log_dir, *http)
         self.procs["serve"], self.serve_port = serve, port
         self.reset_key = bytes.fromhex(d["serve"]["reset"]["key_hex"])
         self.reset_source = d["serve"]["reset"]["source"]
