@@ -327,7 +327,8 @@ def certificates(folder: Path) -> dict:
 
 
 def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bool = True,
-        faults_per_loop: int = 2, fault_kinds: tuple = PROXY_FAULTS + OTHER_FAULTS) -> dict:
+        faults_per_loop: int = 2, fault_kinds: tuple = PROXY_FAULTS + OTHER_FAULTS, view: bool = True) -> dict:
+    """``view=False``: serve without ``--http`` and no viewer fault (to measure what the live view costs)."""
     if (work / "cell").exists():
         # the live cell appends to its heartbeat, watchdog and log files: an old run's would enter the figures
         raise SystemExit(f"{work / 'cell'} holds an earlier run: give a new --work folder")
@@ -347,7 +348,9 @@ def run(minutes: float, seed: int, work: Path, rec: Path | None = None, rtls: bo
     t_start = time.monotonic_ns()
     t_end = t_start + int(minutes * 60e9)
     try:
-        lc.start_core(http_port=free_tcp_port())
+        lc.start_core(http_port=free_tcp_port() if view else None)
+        if not view:
+            fault_kinds = tuple(k for k in fault_kinds if k != "viewer")
         serve_pid = lc.procs["serve"].pid
         proxy = FaultProxy(lc.serve_port, delay_ms=300)
         inj = Injector(lc, proxy, cell, rng)
@@ -415,6 +418,11 @@ def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed
     for f in faults:
         counts[f["fault"]] = counts.get(f["fault"], 0) + 1
     viewers = [f for f in faults if f["fault"] == "viewer"]
+    serve_reasons: dict[str, int] = {}              # decisions on which serve itself withheld energy, by reason
+    for r in records:
+        if r.get("type") == "decision":
+            for reason in r["output"].get("serve_reasons", []):
+                serve_reasons[reason] = serve_reasons.get(reason, 0) + 1
     return {
         "seed": seed, "minutes_asked": minutes, "wall_s": round((t_stop - t_start) / 1e9, 1), "loops": len(loops),
         "faults_injected": counts, "faults": faults,
@@ -432,6 +440,7 @@ def summarise(lc, loops, faults, inside_ns, rss, t_start, t_stop, s_radius, seed
         "rss_growth_kb_per_hour": round((rss_end - rss_start) / span_h) if span_h and rss_start and rss_end else None,
         "jitter": jitter_p99_ms(lc.arrivals, lc.cfg.timing.cycle_ns or lc.cfg.timing.max_cycle_ns // 2),
         "log_bytes": log_bytes, "log_bytes_per_hour": round(log_bytes / hours) if hours else None,
+        "serve_reason_decisions": serve_reasons,
         "state_changes": state_changes(records, t_start),
         "stderr_tails": {k: v[-400:] for k, v in errs.items()},
     }
@@ -448,6 +457,7 @@ def text_summary(s: dict) -> str:
              f"serve RSS: {s['rss_kb_start']} kB -> {s['rss_kb_end']} kB ({s['rss_growth_kb_per_hour']} kB/h)",
              f"heartbeat jitter at the watchdog: {s['jitter']}",
              f"log: {s['log_bytes']} bytes ({s['log_bytes_per_hour']} bytes/h)",
+             f"decisions with serve's own reasons: {s['serve_reason_decisions']}",
              f"state changes: {len(s['state_changes'])}"]
     lines += [f"  {c['t_s']:>9.3f} s {c['state']:<9} kernel {c['kernel_state']:<9} {','.join(c['reasons'])}"
               f"{' serve:' + ','.join(c['serve_reasons']) if c['serve_reasons'] else ''}" for c in s["state_changes"]]
@@ -466,6 +476,7 @@ def main(argv=None) -> int:
     p.add_argument("--faults", default=",".join(PROXY_FAULTS + OTHER_FAULTS),
                    help="comma-separated fault kinds to draw from (default: all)")
     p.add_argument("--faults-per-loop", type=int, default=2)
+    p.add_argument("--no-view", action="store_true", help="serve without its live view (and no viewer fault)")
     a = p.parse_args(argv)
     kinds = tuple(a.faults.split(","))
     unknown = set(kinds) - set(PROXY_FAULTS + OTHER_FAULTS)
@@ -474,7 +485,7 @@ def main(argv=None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     work = a.work or a.out / "soak-work" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     s = run(a.minutes, a.seed, work, a.recording, rtls=not a.no_rtls,
-            faults_per_loop=a.faults_per_loop, fault_kinds=kinds)
+            faults_per_loop=a.faults_per_loop, fault_kinds=kinds, view=not a.no_view)
     (a.out / "soak.json").write_text(json.dumps(s, indent=1))
     text = text_summary(s)
     (a.out / "soak.txt").write_text(text + "\n")
