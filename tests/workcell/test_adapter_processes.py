@@ -1,7 +1,9 @@
 """Adapters as real processes sending real UDP datagrams on 127.0.0.1, validated by a real kernel Arbiter.
 
 Oracles: the in-process simulator's own depth claims for the same frames (the recording must reproduce them), the
-kernel's validation (every claim accepted: integrity, sequence, freshness), and the script's gate events.
+kernel's validation (every claim accepted: integrity, sequence, freshness), and the script's gate events. Where
+a test judges validity only, the kernel is asked at each claim's own sampling time (said in that test's docstring):
+age on arrival under host load is the end-to-end tests' subject.
 """
 from __future__ import annotations
 
@@ -28,6 +30,9 @@ def cfg():
     return CellConfig.from_toml(CELL.read_text())
 
 
+JUDGED_AFTER_SAMPLING_NS = 1_000_000     # validity, not arrival age: each claim is judged 1 ms after it was sampled
+
+
 def _simulator_depth_bodies(n_frames: int):
     """The simulator's depth claims (bodies only) for the first n frames of scenario 2a, rendered in process."""
     from workcell import scenario, sensors as S
@@ -46,7 +51,13 @@ def _simulator_depth_bodies(n_frames: int):
 
 def test_depth_and_hog_processes_send_valid_claims_the_kernel_accepts(rec2a, cfg):
     """Depth and gated HOG as two processes (the snapshot channel between them), native rate: every datagram is one
-    claim with a fresh epoch, seq from 0, t on this host's monotonic clock, and the kernel accepts every one."""
+    claim with a fresh epoch, seq from 0, t on this host's monotonic clock, and the kernel accepts every one.
+
+    This test judges the claims' validity (format, seals, sequence, sampling times), not their timing on arrival:
+    the kernel is asked about each claim at ``now`` = its own sampling time + 1 ms, one Arbiter per source in
+    arrival order (so a sampling time that went backwards is still refused, as CLOCK_BACKWARDS). Arrival age is
+    judged on a loaded host by the end-to-end tests (tests/workcell/test_end_to_end_live.py), where a late claim
+    must turn into STOP; a HOG claim that waited behind other work here says nothing about its validity."""
     sink, side = UdpSink(), free_udp_port()
     n = 60                                                  # 6 s of scenario 2a: the worker walks in from 2.5 s
     hog = start(adapter_cmd("hog", "hog1", sink.url, "--input", str(rec2a), "--snapshots-from",
@@ -61,8 +72,9 @@ def test_depth_and_hog_processes_send_valid_claims_the_kernel_accepts(rec2a, cfg
         _, depth_err = stop(depth)
         _, hog_err = stop(hog)
     assert len(got) == 2 * n, (depth_err, hog_err)
-    arb = Arbiter(cfg)
-    verdicts = [arb.submit(claim, arrival) for arrival, claim in got]
+    arbiters = {source: Arbiter(cfg) for source in ("cam1", "hog1")}
+    verdicts = [arbiters[claim["source"]].submit(claim, int(claim["t_ns"]) + JUDGED_AFTER_SAMPLING_NS)
+                for _, claim in got]
     assert all(v.accepted for v in verdicts), [v.to_json() for v in verdicts if not v.accepted][:3]
     for source in ("cam1", "hog1"):
         mine = [c for _, c in got if c["source"] == source]
