@@ -101,6 +101,27 @@ def _by_tag(claim) -> dict:
     return {t["tag"]: t["position"] for t in claim["body"]["tags"]}
 
 
+MOVING_NEEDED = 60    # claims with the mover on the floor that the stall test judges (3 s at the bridge's 20 Hz)
+
+
+class _MoverCounter:
+    """How many of the datagrams collected so far are claims with the MOVER tag; each datagram is parsed once
+    (``collect`` asks after every datagram). Given the whole list so far each time."""
+
+    def __init__(self):
+        self.parsed = 0
+        self.moving = 0
+
+    def __call__(self, datagrams) -> int:
+        for _, data in datagrams[self.parsed:]:
+            try:
+                self.moving += "MOVER" in _by_tag(json.loads(data))
+            except (ValueError, KeyError, TypeError):
+                pass                                   # not a claim: the assertions below fail on it
+        self.parsed = len(datagrams)
+        return self.moving
+
+
 def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_stall(certs):
     """The bridge process is frozen (SIGSTOP) for 1.2 s while the server keeps publishing: the queued responses arrive
     as a burst. No claim may say a position is newer than the moment the server wrote it; the bridge reports the
@@ -108,21 +129,27 @@ def test_bridge_never_stamps_a_reading_newer_than_it_was_sampled_even_after_a_st
     server = TrajectoryServer(certs, free_tcp_port())
     sink = UdpSink()
     p = start(bridge_cmd(server.endpoint, sink.url, certs, "--to-cell", TO_CELL))
+    # Enough data is a condition waited for (bounded), not a datagram count: on a loaded host the bridge may connect
+    # late or send fewer claims while the mover is on the floor (2.3 s to 11.5 s), and the checks below need claims
+    # that carry it: some before the stall (so the stall freezes a moving tag) and MOVING_NEEDED in all.
+    moving_seen = _MoverCounter()
     try:
-        got = sink.collect(lambda g: len(g) >= 30, timeout_s=90)
+        got = sink.collect(lambda g: len(g) >= 30 and moving_seen(g) >= 10, timeout_s=90)
         frozen_at = time.monotonic_ns()
         p.send_signal(signal.SIGSTOP)
         time.sleep(1.2)
         resumed_at = time.monotonic_ns()
         p.send_signal(signal.SIGCONT)
-        got += sink.collect(lambda g: len(g) >= 40, timeout_s=30)
+        before_stall = len(got)
+        got += sink.collect(lambda g: len(g) >= 40 and moving_seen(got + g) >= MOVING_NEEDED, timeout_s=30)
     finally:
         _, err = stop(p)
         server.close()
     claims = claims_of(got)
     assert len(claims) >= 70, err
     moving = [c for _, c in claims if "MOVER" in _by_tag(c)]       # (off the floor: not reported)
-    assert len(moving) >= 60
+    assert len(moving) >= MOVING_NEEDED, (f"only {len(moving)} claims with the mover on the floor in 30 s after the "
+                                          f"stall ({before_stall} datagrams before it): too few to judge", err)
     for c in moving:
         x = _by_tag(c)["MOVER"][0] - TX         # back to the RTLS frame
         assert int(c["t_ns"]) <= server.sampled_at_ns(x) + (WRITE_MS + 5) * 1_000_000, (c["t_ns"], x)
