@@ -102,6 +102,51 @@ def _wait_until(t_ns: int) -> None:
         time.sleep(min(0.005, max(0.0, (t_ns - time.monotonic_ns()) / 1e9)))
 
 
+def _watchdog_level_at(transitions: list[dict], t_ns: int) -> bool:
+    """The watchdog's output at t_ns from its own transition record (it starts off: the first line is "start")."""
+    level = False
+    for tr in transitions:
+        if tr["t_ns"] > t_ns:
+            break
+        level = tr["energy"]
+    return level
+
+
+def _wait_for_watchdog_energy(lc: LiveCell, deadline_ns: int) -> bool:
+    """Poll the watchdog's transition record (every 10 ms, until deadline_ns) until its output is on."""
+    while True:
+        try:
+            transitions = lc.transitions()
+        except ValueError:                      # a line being written as it was read: read again
+            transitions = []
+        if transitions and transitions[-1]["energy"]:
+            return True
+        if time.monotonic_ns() >= deadline_ns:
+            return False
+        time.sleep(0.01)
+
+
+def _watchdog_drops_energy_after_kill_9_of_serve(transitions: list[dict], killed_ns: int, bound_ns: int,
+                                                 watchdog_err: str) -> None:
+    """After serve is killed no heartbeat can renew energy: from killed + bound on the output is off at every moment
+    (off at that instant and never on again until the watchdog stopped, which it did only after that instant), and
+    if it was on at the kill its on->off transition came within the bound. On at the kill is what the test waited
+    for; a drop in the few ms between that wait and the kill leaves nothing to time and is reported."""
+    settled = killed_ns + bound_ns
+    assert transitions and transitions[-1]["why"] == "watchdog stopped" and transitions[-1]["t_ns"] > settled, \
+        ("the watchdog's record does not cover the time after the kill", transitions[-3:], watchdog_err)
+    assert not _watchdog_level_at(transitions, settled), \
+        (f"energy still on {bound_ns / MS:.0f} ms after kill -9 of serve", transitions[-3:], watchdog_err)
+    assert not any(tr["energy"] for tr in transitions if tr["t_ns"] > settled), \
+        ("energy came back after kill -9 of serve", [tr for tr in transitions if tr["t_ns"] > killed_ns])
+    if _watchdog_level_at(transitions, killed_ns):
+        off = next(tr for tr in transitions if tr["t_ns"] > killed_ns and not tr["energy"])
+        assert off["t_ns"] - killed_ns <= bound_ns, ((off["t_ns"] - killed_ns) / MS, off, watchdog_err)
+    else:
+        warnings.warn("kill -9 of serve: the watchdog's energy dropped between the wait for it and the kill, so the "
+                      "drop's delay after the kill was not measured (off afterwards was checked)")
+
+
 def _state_at(series, t) -> str | None:
     state = None
     for u, s, *_ in series:
@@ -357,7 +402,17 @@ def test_adapter_kill_restart_fault_proxy_and_kill_9_of_serve(recordings, tmp_pa
             time.sleep(0.8)
             proxy.set("pass")
             time.sleep(1.5)
-        # 4. kill -9 serve
+        # 4. kill -9 serve, once the watchdog holds energy (a loaded host may have left the cell in STOP or
+        # INTERLOCK after the last fault): else there is no energy for the kill to remove and nothing to time
+        energised_before_kill = _wait_for_watchdog_energy(lc, time.monotonic_ns() + 2_000 * MS)
+        if not energised_before_kill:
+            lc.press_reset()                                    # the operator's reset after an INTERLOCK
+            energised_before_kill = _wait_for_watchdog_energy(
+                lc, time.monotonic_ns() + cfg.timing.hold_ns + 4_000 * MS)
+        assert energised_before_kill, (
+            "the watchdog never held energy after the fault phases (reset pressed once, waited hold + 4 s), so kill -9 "
+            f"of serve could not be timed; serve's states since the corrupt phase: "
+            f"{state_changes((n, d['state']) for n, d, _ in lc.decisions() if n >= phase_times['corrupt'])}")
         serve_killed = lc.kill("serve")
         time.sleep(0.6)
         proxy.close()
@@ -395,9 +450,10 @@ def test_adapter_kill_restart_fault_proxy_and_kill_9_of_serve(recordings, tmp_pa
     assert "HMAC_MISMATCH" in reasons_in("corrupt")[0]
     # energy never on without a fresh valid claim (independent check on the log)
     _energy_only_with_fresh_valid_claims(lc)
-    # kill -9 serve: the watchdog dropped energy within valid_for_ms (<= max_cycle) + one cycle
-    off = [t for t in lc.transitions() if not t["energy"] and t["t_ns"] > serve_killed - 100 * MS]
-    assert off and off[0]["t_ns"] - serve_killed <= cfg.timing.max_cycle_ns + cycle, (off, errs["watchdog"])
+    # kill -9 serve: the watchdog's output is off at every moment from the kill + valid_for_ms (<= max_cycle) + one
+    # cycle on, and, energised at the kill (waited for above), it dropped within that bound
+    _watchdog_drops_energy_after_kill_9_of_serve(lc.transitions(), serve_killed, cfg.timing.max_cycle_ns + cycle,
+                                                 errs["watchdog"])
     # the committed prefix replays; the head file detects a missing tail
     log = lc.log_path()
     r = subprocess.run([sys.executable, "-m", "workcell", "replay", str(log), "--cell", str(lc.cell)], cwd=ROOT,
