@@ -234,33 +234,56 @@ def test_keypoint_records_are_display_only_and_bounded(cells_stop_log):
     assert at[2200 * MS] == []                         # 210 ms old: past the 200 ms TTL
 
 
-def test_blockade_machine_and_its_stretched_layers(tmp_path):
-    """Seed 000 §2.3: the AGV's stop layer is its body dilated by the stop margin and stretched along the heading by
-    the braking distance at max(reported, permitted) speed; the drawing carries the kernel's layers and says so."""
+# The AGV cell with a yaw-rate bound near zero, as the kernel's Table 1 tests use it (tests/kernel/seed_cells.py
+# STRAIGHT): over the 1.5 s stop horizon its layers turn by +-0.0015 rad, so seed 000's straight layers apply to
+# within that sweep (a corner 0.47 m from the centre moves 0.7 mm).
+STRAIGHT_YAW_RPS = 0.001
+
+
+def _agv_cell_judged(max_yaw_rate_rps=None):
+    """seed000_agv.toml (its default yaw-rate bound, or ``max_yaw_rate_rps``), the AGV at (2, 2) heading +x reporting
+    0.3 m/s and a person ahead; the view's drawing of the kernel's judgement at 10 ms."""
     from kernel import Arbiter, CellConfig
     from workcell.scenario import CELLS
     from workcell.view.drawing import drawing
     from workcell.view.kernel_adapter import judge
-    cfg = CellConfig.from_toml((CELLS / "seed000_agv.toml").read_text())
-    key = bytes.fromhex(cfg.source("agvc").key.hex())
+    text = (CELLS / "seed000_agv.toml").read_text()
+    if max_yaw_rate_rps is not None:
+        assert "\n[machine]\n" in text
+        text = text.replace("\n[machine]\n", f"\n[machine]\nmax_yaw_rate_rps = {max_yaw_rate_rps}\n")
+    cfg = CellConfig.from_toml(text)
     arb = Arbiter(cfg)
-    machine = wire.seal(wire.machine_state_claim("agvc", 0, 1, 0, 2.0, 2.0, 0.0, (0.3, 0.0)), "hmac", key)
+    machine = wire.seal(wire.machine_state_claim("agvc", 0, 1, 0, 2.0, 2.0, 0.0, (0.3, 0.0)), "hmac",
+                        cfg.source("agvc").key)
     person = wire.object_entry("p", [[5.0, 1.8], [5.4, 1.8], [5.4, 2.2], [5.0, 2.2]], "human")
     camera = wire.seal(wire.objects_claim("ceiling", 0, 1, 0, format_mask(cfg.grid.full_mask), [person]), "hmac",
                        cfg.source("ceiling").key)
     assert arb.submit(machine, 5 * MS).accepted and arb.submit(camera, 5 * MS).accepted
     judged = judge(arb, 10 * MS)
-    model = drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+    return cfg, drawing(cfg, judged.geometry, judged.decision, judged.exceptions)
+
+
+def _braking(cfg):
+    """Seed 000 §2.3 at the permitted speed max(reported 0.3, SAFE's 1.0 m/s): d = v t_r + v^2 / 2a, T = t_r + v / a."""
+    speed = max(0.3, cfg.safe_speed * cfg.machine.max_speed_mps)
+    return speed * 0.5 + speed ** 2 / (2 * 1.0), 0.5 + speed / 1.0          # 1.0 m, 1.5 s
+
+
+def test_blockade_machine_and_its_stretched_layers():
+    """Seed 000 §2.3: the AGV's stop layer is its body dilated by the stop margin and stretched along the heading by
+    the braking distance at max(reported, permitted) speed; the drawing carries the kernel's layers and says so.
+    The AGV barely turns here (STRAIGHT_YAW_RPS), so the straight braking distance is the oracle."""
+    cfg, model = _agv_cell_judged(STRAIGHT_YAW_RPS)
+    brake, horizon = _braking(cfg)
+    sweep = STRAIGHT_YAW_RPS * horizon * math.hypot(0.4, 0.25)              # a body corner's arc over the horizon
     m = model["machine"]
-    speed = max(0.3, cfg.safe_speed * cfg.machine.max_speed_mps)            # permitted speed at SAFE: 1.0 m/s
-    brake = speed * 0.5 + speed ** 2 / (2 * 1.0)                            # v t_r + v^2 / 2a = 1.0 m
-    assert m["stop_stretch_m"] == pytest.approx(brake)                      # read off the kernel's own layers
+    assert m["stop_stretch_m"] == pytest.approx(brake, abs=sweep + 1e-4)    # read off the kernel's own layers
     body_front = max(x for x, _ in m["body"]["core"])
     assert body_front == pytest.approx(2.0 + 0.4)
     stop = next(l for l in model["layers"] if l["name"] == "stop")
-    assert max(x for x, _ in stop["shape"]["core"]) == pytest.approx(body_front + brake)
-    assert stop["shape"]["radius"] == pytest.approx(0.2)                    # the stop margin
-    assert min(x for x, _ in stop["shape"]["core"]) == pytest.approx(2.0 - 0.4)   # not stretched backwards
+    assert max(x for x, _ in stop["shape"]["core"]) == pytest.approx(body_front + brake, abs=sweep + 1e-4)
+    assert stop["shape"]["radius"] == pytest.approx(0.2, abs=1e-6)         # the stop margin
+    assert min(x for x, _ in stop["shape"]["core"]) == pytest.approx(2.0 - 0.4, abs=sweep)   # not stretched backwards
     assert [l["label"] for l in model["layers"]] == ["machine body (STOP)", "machine stop layer (STOP)",
                                                      "machine warning layer (STOP)"]
     p = next(o for o in model["objects"] if o["id"] == "ceiling/p")
@@ -268,6 +291,39 @@ def test_blockade_machine_and_its_stretched_layers(tmp_path):
     assert [l["name"] for l in p["layers"]] == ["stop", "warning"]
     assert p["margins_m"][1] == pytest.approx(k_t)
     assert p["layers"][0]["shape"]["radius"] == pytest.approx(k_t)
+
+
+def _swept_reach(half_length, half_width, turn, brake, samples=3001):
+    """Brute force, independent of models.motion: how far ahead (+) and behind (-) of the AGV's centre, along its
+    reported heading, the stop layer's swept body reaches without the margin: the body turned by any angle in
+    [-turn, turn] about its centre, moved by any path of length <= brake whose direction stays within turn of the
+    heading (a path's displacement is a point of that sector, apex included). Sampled: a lower bound of the truth."""
+    corners = [(sx * half_length, sy * half_width) for sx in (-1, 1) for sy in (-1, 1)]
+    angles = [-turn + 2 * turn * i / (samples - 1) for i in range(samples)]
+    body_ahead = max(cx * math.cos(a) - cy * math.sin(a) for a in angles for cx, cy in corners)
+    path_ahead = max(max(brake * math.cos(a) for a in angles), 0.0)
+    return body_ahead + path_ahead, -body_ahead           # the path's apex (no displacement) reaches behind
+
+
+def test_blockade_machine_turning_stop_layer_against_a_brute_force_sweep():
+    """T2 with the cell's default yaw-rate bound (1 rad/s): the kernel sweeps the stop layer for the turn the AGV can
+    make while it stops, so it reaches past the straight braking distance. The view's reach figure is read off the
+    kernel's layer; the oracle is a sampled sweep of the body and of its paths. The kernel's core may fall short of
+    the true sweep only by its chord allowance, the part of the layer's radius beyond the stop margin."""
+    cfg, model = _agv_cell_judged()
+    assert cfg.machine.max_yaw_rate_rps == 1.0                              # the default bound (kernel/config.py)
+    brake, horizon = _braking(cfg)
+    ahead, behind = _swept_reach(0.4, 0.25, min(math.pi, 1.0 * horizon), brake)
+    m = model["machine"]
+    stop = next(l for l in model["layers"] if l["name"] == "stop")
+    allowance = stop["shape"]["radius"] - 0.2                               # beyond the stop margin
+    assert 0.0 <= allowance <= 0.05                                         # the kernel's chord target is 0.02 m
+    stretch_true = ahead - 0.4                                              # beyond the body's front (0.4 m)
+    assert stretch_true > brake + 0.05                                      # the turn matters here
+    assert stretch_true - allowance - 1e-3 <= m["stop_stretch_m"] <= stretch_true + 1e-3
+    core_xs = [x for x, _ in stop["shape"]["core"]]
+    assert 2.0 + ahead - allowance - 1e-3 <= max(core_xs) <= 2.0 + ahead + 1e-3
+    assert 2.0 + behind - 1e-3 <= min(core_xs) <= 2.0 + behind + allowance + 1e-3   # the turning body, behind
 
 
 def test_geometry_is_withheld_when_the_views_step_differs_from_the_decision(monkeypatch):
