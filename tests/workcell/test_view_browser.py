@@ -257,10 +257,16 @@ def test_3d_panel_draws_the_keypoint_adapters_3d_keypoints(live_2a):
     with_points = [d for d in drawn if d["spheres"]]
     assert with_points, "no sampled frame of the 3D panel held keypoints"
     # the panel kept drawing (at most 5 times a second) while the worker was in the cell: every draw with
-    # keypoints holds them beside the objects, none while the cell was empty
+    # keypoints holds them beside the objects, and every keypoint frame it drew was rendered while the worker was
+    # in the cell. A draw's decision may be up to the TTL younger than its keypoints' frame (docs/VIEW.md: they are
+    # shown while younger than the TTL), so the frame's own time is the oracle's time, never ahead of the decision.
+    ttl_ns = 200 * 1_000_000                                        # seed001.toml [timing] ttl_ms
     history = live_2a["history3d"]
     assert len([h for h in history if h[1]]) >= 5, history
-    assert all(h[1] == 0 for h in history if not worker.present(h[0] / 1e6)), history
+    assert all(h[3] is not None and worker.present(h[3] / 1e6) and 0 <= h[0] - h[3] < ttl_ns
+               for h in history if h[1]), history
+    assert all(h[1] == 0 for h in history if not any(worker.present((h[0] - dt) / 1e6) for dt in (0, ttl_ns - 1))), \
+        history                                                     # the cell empty for a whole TTL: nothing drawn
     assert all(h[2] >= h[1] for h in history)
     for d in drawn:
         sent = [p for person in d["drawn"]["keypoints3d"] for p in person["points"]]
@@ -268,11 +274,13 @@ def test_3d_panel_draws_the_keypoint_adapters_3d_keypoints(live_2a):
         assert d["children"] == len(sent) + d["objects"]
         for sphere, point in zip(d["spheres"], sent):
             assert max(abs(a - b) for a, b in zip(sphere, point)) < 1e-6, (sphere, point)
-        t_ms = d["drawn"]["t_ns"] / 1e6
-        if not worker.present(t_ms):
-            assert sent == [], f"keypoints at {t_ms} ms while nobody is in the cell"
+        for person in d["drawn"]["keypoints3d"]:
+            assert 0 <= d["drawn"]["t_ns"] - person["t_ns"] < ttl_ns, (d["drawn"]["t_ns"], person["t_ns"])
+            assert worker.present(person["t_ns"] / 1e6), f"keypoints of a frame at {person['t_ns']} ns: nobody in"
     for d in with_points:
-        pose = worker.pose(d["drawn"]["t_ns"] / 1e6)
+        frame_ns = {person["t_ns"] for person in d["drawn"]["keypoints3d"]}
+        assert len(frame_ns) == 1                                     # one keypoint source: one frame per draw
+        pose = worker.pose(frame_ns.pop() / 1e6)                      # where the worker was in that frame
         xs, ys, zs = zip(*d["spheres"])
         centre = (sorted(xs)[len(xs) // 2], sorted(ys)[len(ys) // 2])
         assert math.hypot(centre[0] - pose.x, centre[1] - pose.y) < 0.3, (centre, pose)

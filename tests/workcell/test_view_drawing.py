@@ -229,8 +229,9 @@ def test_keypoint_records_are_display_only_and_bounded(cells_stop_log):
             frames.append(frame)
     assert not follower.out_of_step
     at = {f["t_ns"]: f["keypoints3d"] for f in frames}
-    assert at[2000 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
-    assert at[2150 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]]}]
+    # each drawn person says which frame its points come from (1990 ms), not only the decision it rides with
+    assert at[2000 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]], "t_ns": 1990 * MS}]
+    assert at[2150 * MS] == [{"person": "a", "points": [[1.0, 2.0, 1.6]], "t_ns": 1990 * MS}]
     assert at[2200 * MS] == []                         # 210 ms old: past the 200 ms TTL
 
 

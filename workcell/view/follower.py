@@ -219,7 +219,9 @@ class Follower:
             model["output"] = {"energy": out.get("energy") is True, "state": str(out.get("state", "")),
                                "serve_reasons": [str(r) for r in out.get("serve_reasons", [])][:16]}
         near = nearest_distance(self.cfg, model) if model["geometry_ok"] else None
-        keypoints = [p for k in self.keypoints.values() for p in k["persons"]
+        # each person's keypoints carry the time of the frame they come from (held while younger than the TTL, so
+        # up to a TTL older than this decision): the page says which frame it draws, not only which decision
+        keypoints = [{**p, "t_ns": k["now"]} for k in self.keypoints.values() for p in k["persons"]
                      if isinstance(k["now"], int) and 0 <= now - k["now"] < self.cfg.timing.ttl_ns]
         return {"t_ns": now, "record": record.get("i"), "drawing": model, "nearest_m": near, "keypoints3d": keypoints,
                 "sources": self.source_table(now, None if self.out_of_step else health), "point": {"t_ns": now, "state": recorded["state"],

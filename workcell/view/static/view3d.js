@@ -77,7 +77,10 @@ export function update(frame) {
   renderer.render(scene, camera);
   window.__view3d.drawn = { t_ns: frame.t_ns, keypoints3d: frame.keypoints3d || [], objects: (model.objects || []).length };
   window.__view3d.draws += 1;
-  const h = window.__view3d.history;        // every draw: its decision time, keypoints received, scene objects
-  h.push([frame.t_ns, (frame.keypoints3d || []).reduce((n, p) => n + p.points.length, 0), dynamic.children.length]);
+  // every draw: its decision time, keypoints received, scene objects, the oldest keypoint frame's time (or null)
+  const h = window.__view3d.history;
+  const frames = (frame.keypoints3d || []).map(p => p.t_ns);
+  h.push([frame.t_ns, (frame.keypoints3d || []).reduce((n, p) => n + p.points.length, 0), dynamic.children.length,
+          frames.length ? Math.min(...frames) : null]);
   if (h.length > 500) h.splice(0, 100);
 }
