@@ -445,9 +445,11 @@ def test_banner_follows_serves_live_decisions(browser, tmp_path):
         drive(3.9, "WARN", 5)                   # the warning zone is 4.5 m, the danger zone 3.2 m (design7.toml)
         drive(3.0, "STOP", 5)
         drive(None, "SAFE", 8)
-        shown_now, shown_state = page.evaluate(
-            "() => [document.getElementById('map').dataset.now, document.getElementById('map').dataset.state]")
-        states = page.evaluate("window.__states")
+        # one read: the map's decision and the banner's states up to it (a frame arriving between two reads would
+        # add a state after the decision the comparison is clipped to; a loaded machine's late cycle can do that)
+        shown_now, shown_state, states = page.evaluate(
+            "() => [document.getElementById('map').dataset.now, document.getElementById('map').dataset.state,"
+            " [...window.__states]]")
         console = list(problems)
     finally:
         camera["stop"].set()
