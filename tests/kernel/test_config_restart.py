@@ -111,10 +111,10 @@ def test_a_point_or_segment_holds_no_disc_wider_than_its_radius():
     assert region_holds_disc(Shape.capsule(0, 0, 5, 0, 0.1), 0.2)
 
 
-@pytest.mark.skipif(shutil.which("crosshair", path=str(Path(sys.executable).parent)) is None,
-                    reason="crosshair is not installed")
 def test_crosshair_finds_no_counterexample_to_the_contract():
     exe = str(Path(sys.executable).parent / "crosshair")
+    # crosshair-tool comes with the test extra: its absence is a broken set-up, never a skip
+    assert shutil.which("crosshair", path=str(Path(sys.executable).parent)), "crosshair is not installed"
     out = subprocess.run([exe, "check", "--analysis_kind=asserts", "--per_condition_timeout=8",
                           "tests.kernel.test_config_restart.contract_no_disc_means_no_disc_anywhere"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300)

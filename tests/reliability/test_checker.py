@@ -315,7 +315,7 @@ def test_a_seal_that_is_not_ascii_is_a_mismatch_not_a_crash():
 # --- the checker's RFC 8785 writer against an independent one (the rfc8785 package) ----------------------------------
 from hypothesis import given, settings, strategies as st      # noqa: E402
 
-rfc8785 = pytest.importorskip("rfc8785")
+import rfc8785  # noqa: E402  (in the test extra: missing is a failure, not a skip)
 _json = st.recursive(
     st.none() | st.booleans() | st.floats(allow_nan=False, allow_infinity=False)
     | st.integers(-(2 ** 53 - 1), 2 ** 53 - 1) | st.text(max_size=12),

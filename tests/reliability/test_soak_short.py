@@ -8,9 +8,8 @@ from __future__ import annotations
 import json
 import os
 
-import pytest
 
-pytest.importorskip("asyncua")
+import asyncua  # noqa: F401,E402  (the live extra, in the test extra: missing is a failure, not a skip)
 
 from benchmarks.soak import run, text_summary       # noqa: E402
 

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-pytest.importorskip("aiohttp")
+import aiohttp  # noqa: F401,E402  (the live extra, in the test extra: missing is a failure, not a skip)
 
 from benchmarks.soak import viewer_drop                                 # noqa: E402
 from tests.workcell.view_logs import design7, write_log                # noqa: E402
