@@ -7,14 +7,20 @@ from proofs import properties as P
 from proofs.enumerate import PROFILES, tables_for
 
 
-@pytest.mark.parametrize("profile", sorted(PROFILES))
-@pytest.mark.parametrize("prop", P.ALL_PROPS, ids=lambda p: p.name)
+def applicable_cases():
+    """Every (property, profile) the proofs runner proves: the freshness proofs once (they do not depend on the
+    profile), the rest on every profile whose restart mode they speak of (S3). Chosen at collection, so a case that
+    does not apply is not generated rather than skipped."""
+    for profile in sorted(PROFILES):
+        tables, _ = tables_for(profile)
+        for prop in P.ALL_PROPS:
+            if (prop.kind != "fresh" or profile == "zones-3") and P.applies(prop, tables):
+                yield pytest.param(prop, profile, id=f"{prop.name}-{profile}")
+
+
+@pytest.mark.parametrize("prop,profile", list(applicable_cases()))
 def test_property_proved_and_negative_controls_caught(prop, profile):
-    if prop.kind == "fresh" and profile != "zones-3":
-        pytest.skip("the freshness proofs do not depend on the profile")
     tables, sm = tables_for(profile)
-    if not P.applies(prop, tables):
-        pytest.skip("the property speaks of the other restart mode (S3)")
     out = P.prove(prop, tables, sm)
     assert out.status == "proved", (out.status, out.counterexample, out.detail)
     assert prop.breaks, "every proof needs a negative control"
