@@ -488,7 +488,7 @@ def machine_shadow_cells(cfg: CellConfig, ctx: Context, layers: MachineLayers) -
     return hidden, accounted
 
 
-def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: MachineLayers, observed: int = 0):
+def unknown_regions(cfg: CellConfig, ctx: Context, seen: list[Seen], layers: MachineLayers):
     """V1: watched cells no source observes, and a tagged vehicle's shadow beyond its allowance that no other
     source observes, each count as occupied by an unknown object. (Coverage of every age counts here: every depth
     source is required, so one without a fresh claim demands STOP in the step whatever its coverage shows.)

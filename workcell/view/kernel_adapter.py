@@ -165,7 +165,7 @@ def _measure(cfg, geo, ctx):
         if s.tag:
             K.attribute_shadow(s, cfg)
     observed = K.observed_cells(cfg, ctx)
-    regions = K.unknown_regions(cfg, ctx, seen, layers, observed)
+    regions = K.unknown_regions(cfg, ctx, seen, layers)
     return layers, seen, tags, observed, regions
 
 
