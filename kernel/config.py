@@ -23,6 +23,7 @@ from kernel.tables import (ZONE_KIND_SEVERITY, Matrix, Rule, RULES, Tables, defa
                            validate_tables)
 from models.geometry import Shape, contains
 from models.grid import Grid
+from models.motion import MAX_SAGITTA_M, ROUNDING_M
 from models import iso13855
 
 SCHEMA_VERSION = 1
@@ -347,12 +348,30 @@ def band_holds_disc(width_m: float, diameter_m: float) -> bool:
     return diameter_m <= width_m + FIT_TOL_M
 
 
+def pose_lag_reach_m(cfg: CellConfig) -> float:
+    """S3, H4 (DESIGN §3 "pose lag"): how far beyond the reported body the machine's own area can reach while every
+    source is fresh. A detection is compared with the body moved to the detection's sampling time
+    (``MachineLayers.own_area``, ``models.motion.pose_region``); both sampling times lie in (now - TTL, now + skew]
+    of their sources, so they differ by less than the largest TTL among the machine and object sources plus the
+    skew. Over that lag no point of the body moves further than the speed bound (the machine's maximum speed, which
+    is at least the permitted one the kernel uses) times the lag, plus its half diagonal times the turn at the yaw
+    rate bound, plus the region's arc and rounding allowances. An upper bound: it may list a hiding place the
+    region cannot quite hold, never miss one (a wider band only asks for a reason or a manual restart)."""
+    spec = cfg.machine
+    involved = [s.ttl_ns for s in cfg.sources if s.id == spec.source or s.role in ("depth", "person_detector")]
+    lag_s = (max(involved, default=cfg.timing.ttl_ns) + cfg.timing.skew_ns) / 1e9
+    speed = max(spec.max_speed_mps, cfg.safe_speed * spec.max_speed_mps, spec.standstill_tolerance_mps)
+    turn = min(spec.max_yaw_rate_rps * lag_s, math.pi)
+    return speed * lag_s + math.hypot(spec.length_m, spec.width_m) / 2 * turn + MAX_SAGITTA_M + ROUNDING_M
+
+
 def person_hiding_places(cfg: CellConfig) -> list[str]:
     """S3: the unwatched regions inside the watched area that can hold a person (a disc of min_person_diameter_m).
 
     * the masked envelope with its self band (zones profile): a detection wholly inside mask + self_tolerance_m is
       the robot itself, and the cells inside the mask are not watched at all;
-    * the self band around a mobile machine's body (blockade profile), of width self_tolerance_m;
+    * the self band around a mobile machine's body (blockade profile), of width self_tolerance_m plus the pose lag
+      (``pose_lag_reach_m``): a detection without human evidence wholly inside it is the machine itself (H4);
     * each exception's shadow allowance: the band of width shadow_allowance_m beyond the vehicle's envelope, blind
       while the exception holds.
     """
@@ -360,8 +379,11 @@ def person_hiding_places(cfg: CellConfig) -> list[str]:
     places = []
     if cfg.mask is not None and region_holds_disc(cfg.mask.dilate(cfg.self_tolerance_m), d):
         places.append(f"the masked envelope with its {cfg.self_tolerance_m} m self band")
-    if cfg.machine is not None and band_holds_disc(cfg.self_tolerance_m, d):
-        places.append(f"the machine's {cfg.self_tolerance_m} m self band")
+    if cfg.machine is not None:
+        lag = pose_lag_reach_m(cfg)
+        if band_holds_disc(cfg.self_tolerance_m + lag, d):
+            places.append(f"the machine's {cfg.self_tolerance_m} m self band, widened by up to {lag:.3f} m of pose "
+                          f"lag")
     for e in cfg.exceptions:
         if band_holds_disc(e.shadow_allowance_m, d):
             places.append(f"exception {e.tag}'s {e.shadow_allowance_m} m shadow allowance")

@@ -252,15 +252,17 @@ def test_a_person_sized_shadow_allowance_is_an_s3_hiding_place():
     assert err.key == "restart.mode" and "T-1's 0.5 m shadow allowance" in err.rule
 
 
-def test_the_machine_self_band_at_its_bound_holds_no_person():
-    """Blockade profile: the self band is at most 0.10 m (H4), narrower than the smallest person (0.2 m)."""
+def test_the_machine_self_band_at_its_bound_holds_no_person_without_pose_lag():
+    """Blockade profile: the self band is at most 0.10 m (H4), narrower than the smallest person (0.2 m); what
+    widens it is the pose lag (tests/kernel/test_motion_kernel.py): with TTL and skew of 1 ms the lag adds 2 mm of
+    travel and the arc allowance, and no place is listed; at the test cell's TTL 200 ms it is listed."""
     from tests.kernel.seed_cells import blockade_text
-    data = tomllib.loads(blockade_text())
-    data["restart"] = {"mode": "automatic"}
+    data = tomllib.loads(blockade_text(max_yaw_rate_rps=0.001))
     data["cell"]["self_tolerance_m"] = 0.1
     data["people"]["min_person_diameter_m"] = 0.2
-    cfg = CellConfig.from_dict(data)
-    assert cfg.person_hiding_places() == []
+    assert [p for p in CellConfig.from_dict(data).person_hiding_places() if "self band" in p]
+    data["timing"].update(ttl_ms=1, skew_ms=1, max_source_ttl_ms=1)
+    assert CellConfig.from_dict(data).person_hiding_places() == []
 
 
 def test_seed_001_keeps_automatic_restart_with_its_reason():

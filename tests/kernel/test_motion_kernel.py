@@ -7,6 +7,7 @@ are changed and abstract()'s output compared (DESIGN §4: abstract() measures, s
 """
 from __future__ import annotations
 
+import copy
 import math
 import random
 import re
@@ -268,3 +269,72 @@ def test_a_person_on_a_turning_machines_path_stops_it_where_the_straight_layers_
         cell.objects["cam1"] = [disc("p", 1.35, 2.65, 0.1, "human")]
         d = cell.step()
         assert d.state == state, (yaw_bound, d.reasons)
+
+
+# --- S3: the pose-lag band is a hiding place when it can hold a person (check-config) -------------------------
+def lag_probe(cell: Cell, blob: dict, lag_ms: int, camera_late: bool = True):
+    """One decision on a copy of ``cell`` (standing still, SAFE): the camera's frame sampled ``lag_ms`` before the
+    machine's report, or the machine's report ``lag_ms`` before the frame (``camera_late=False``). The host decides
+    every 50 ms; until the lagging source's sampling time has passed its previous one (item 4) only the other
+    source reports."""
+    probe = copy.deepcopy(cell)
+    lagging, current = ("cam1", "agv") if camera_late else ("agv", "cam1")
+    for _ in range(lag_ms // 50):
+        probe.now += 50 * MS
+        assert probe.arb.submit(probe.claim(current), probe.now).accepted
+        assert probe.arb.decide(probe.now).state == Severity.SAFE
+    probe.now += 50 * MS
+    probe.objects["cam1"] = [blob]
+    assert probe.arb.submit(probe.claim(current), probe.now).accepted
+    assert probe.arb.submit(probe.claim(lagging, probe.now - lag_ms * MS), probe.now).accepted
+    return probe.arb.decide(probe.now)
+
+
+def positions_beside_the_body(diameter: float, gaps: list[float]):
+    """Disc centres beside the AGV's body (x -0.5..0.5, y -0.3..0.3) on each side and at each corner, the disc's
+    edge ``gap`` from the body."""
+    r = diameter / 2
+    for g in gaps:
+        k = (r + g) / math.sqrt(2)
+        yield from ((0.0, 0.3 + r + g), (0.0, -0.3 - r - g), (0.5 + r + g, 0.0), (-0.5 - r - g, 0.0),
+                    (0.5 + k, 0.3 + k))
+
+
+def hiding_text(ttl_ms: int, diameter: float) -> str:
+    text = blockade_text(max_yaw_rate_rps=STRAIGHT).replace("ttl_ms = 200", f"ttl_ms = {ttl_ms}")
+    return text.replace("warning_margin_m = 1.0", f"warning_margin_m = 1.0\nmin_person_diameter_m = {diameter}", 1)
+
+
+def test_a_person_sized_pose_lag_band_is_an_s3_hiding_place():
+    """The kernel hides an unlabelled 0.24 m blob 1 cm beside the AGV's side when the camera's frame is 150 ms
+    older than the machine's report: the machine could have been there (1 m/s permitted x 0.15 s + the 0.10 m band
+    = 0.25 m). check-config must then list the machine's band as a place a person can stand unseen (S3); it listed
+    only the 0.10 m band, which no 0.24 m person fits."""
+    cfg = CellConfig.from_toml(hiding_text(200, 0.24))
+    cell = started(cfg)
+    hidden = lag_probe(cell, disc("p", 0.0, 0.3 + 0.12 + 0.01, 0.12), 150)
+    assert hidden.state == Severity.SAFE, hidden.reasons            # the kernel takes the blob for the machine
+    control = lag_probe(cell, disc("p", 0.0, 0.3 + 0.12 + 0.01, 0.12), 0)
+    assert control.state == Severity.STOP, control.reasons           # without lag it is a merge beside the machine
+    places = cfg.person_hiding_places()
+    assert any("self band" in p and "pose lag" in p for p in places), places
+
+
+def test_where_check_config_lists_no_hiding_place_no_disc_beside_the_machine_is_taken_for_it():
+    """Brute force over the bound: TTL 50 ms, skew 10 ms, a barely turning AGV: the band is at most 0.10 + 1 m/s x
+    0.06 s + the arc allowance < 0.2 m, so check-config lists nothing for a 0.2 m person. Then no 0.2 m disc placed
+    around the body, at any gap, with the frame up to 49 ms older or younger than the report, is the machine: each
+    gives STOP (a merge or the stop layer), never SAFE."""
+    cfg = CellConfig.from_toml(hiding_text(50, 0.2))
+    assert cfg.person_hiding_places() == []
+    cell = started(cfg)
+    gaps = [g / 100 for g in range(0, 21, 2)]
+    for n, (x, y) in enumerate(positions_beside_the_body(0.2, gaps)):
+        for lag, camera_late in ((0, True), (49, True), (49, False)):
+            d = lag_probe(cell, disc(f"p{n}", x, y, 0.1), lag, camera_late)
+            assert d.state != Severity.SAFE, (x, y, lag, camera_late)
+    # control: the same probes find the hiding place where TTL 200 ms lets the band reach 0.315 m
+    wide = started(CellConfig.from_toml(hiding_text(200, 0.2)))
+    assert wide.cfg.person_hiding_places()
+    assert any(lag_probe(wide, disc(f"p{n}", x, y, 0.1), 150).state == Severity.SAFE
+               for n, (x, y) in enumerate(positions_beside_the_body(0.2, gaps)))
