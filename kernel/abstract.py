@@ -21,7 +21,7 @@ from kernel.claims import Claim, DetectedObject, MachineReport, ObjectSnapshot, 
 from kernel.config import CellConfig
 from kernel.facts import NO_ZONE, AbstractInput, ExceptionLimit, Limits, ObjectFacts, SourceFacts, SourceLimit
 from models.blockade import Blockade, person_blockade
-from models.geometry import EPS, Shape, contains, distance, point_distance
+from models.geometry import EPS, Shape, contains, distance, farthest_core_point_distance, point_distance
 from models.motion import body_rectangle, floor_shadow, motion_blockade, pose_region
 from models.geometry import overlaps as exact_overlaps
 from models.tagmatch import camera_error_m, match_radius, match_tags
@@ -292,8 +292,7 @@ def farthest_from(outer: Shape, inner: Shape) -> float:
     outer (distance to a convex set is convex, so its maximum over inner's core is at a vertex). With
     outer = Co + D(ro) and inner = Ci + D(ri): max over Ci's vertices of dist(v, Co) - ro + ri, and 0.0 when that
     is negative (inner lies inside outer). Exact when outer's core is a point or segment or inner's radius is 0."""
-    core = Shape(outer.core)
-    reach = max(point_distance(core, x, y) for x, y in inner.core) - outer.radius + inner.radius
+    reach = farthest_core_point_distance(outer, inner.core) - outer.radius + inner.radius
     return max(reach, 0.0)
 
 

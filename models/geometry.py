@@ -210,41 +210,56 @@ def _edges(core: tuple[Point, ...]) -> list[tuple[Point, Point]]:
 
 def _inside_polygon(core: tuple[Point, ...], p: Point) -> bool:
     """Is p inside or on a CCW convex polygon (>= 3 vertices)? Closed: a point on an edge is inside."""
-    return all(_cross(a, b, p) > 0 for a, b in _edges(core))
+    px, py = p
+    for (ax, ay), (bx, by) in _edges(core):
+        if not (bx - ax) * (py - ay) - (by - ay) * (px - ax) > 0:   # _cross(a, b, p) > 0, written out (hot loop)
+            return False
+    return True
 
 
-def _point_segment_distance(p: Point, a: Point, b: Point) -> float:
-    ex, ey = b[0] - a[0], b[1] - a[1]
-    px, py = p[0] - a[0], p[1] - a[1]
-    length2 = ex * ex + ey * ey
-    if length2 == 0.0:
-        return math.hypot(px, py)
-    t = max(0.0, min(1.0, (px * ex + py * ey) / length2))
-    return math.hypot(px - t * ex, py - t * ey)
+def _points_to_edges(points, edges) -> float:
+    """The least distance from any of ``points`` to any of the segments ``edges``: the projection of each point on
+    each segment, clamped to its ends. Written as one loop because it is the kernel's innermost work (every
+    detection against the machine's own area and layers); one hypot per pair, so the value does not depend on the
+    order of the pairs."""
+    best = math.inf
+    hypot = math.hypot
+    for px, py in points:
+        for (ax, ay), (bx, by) in edges:
+            ex, ey = bx - ax, by - ay
+            qx, qy = px - ax, py - ay
+            length2 = ex * ex + ey * ey
+            if length2 == 0.0:
+                d = hypot(qx, qy)
+            else:
+                t = (qx * ex + qy * ey) / length2
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                d = hypot(qx - t * ex, qy - t * ey)
+            if d < best:
+                best = d
+    return best
 
 
-def _segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool:
-    """Proper crossing of a-b and c-d (each strictly separates the other's endpoints).
-
-    Touching and collinear overlaps are not reported here: they show as a zero endpoint distance instead.
-    """
-    d1, d2 = _cross(a, b, c), _cross(a, b, d)
-    d3, d4 = _cross(c, d, a), _cross(c, d, b)
-    return ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4))
-
-
-def _segment_segment_distance(a: Point, b: Point, c: Point, d: Point) -> float:
-    if _segments_cross(a, b, c, d):
-        return 0.0
-    # Not crossing: the closest pair has an endpoint of one segment on it.
-    return min(_point_segment_distance(a, c, d), _point_segment_distance(b, c, d),
-               _point_segment_distance(c, a, b), _point_segment_distance(d, a, b))
+def _any_edges_cross(ea, eb) -> bool:
+    """Does a segment of ``ea`` properly cross one of ``eb`` (each strictly separates the other's endpoints)?
+    Touching and collinear overlaps are not reported here: they show as a zero endpoint distance instead."""
+    for (ax, ay), (bx, by) in ea:
+        for (cx, cy), (dx, dy) in eb:
+            d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+            if not ((d1 > 0 > d2) or (d1 < 0 < d2)):
+                continue
+            d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+            d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+            if (d3 > 0 > d4) or (d3 < 0 < d4):
+                return True
+    return False
 
 
 def _core_point_distance(core: tuple[Point, ...], p: Point) -> float:
     if len(core) >= 3 and _inside_polygon(core, p):
         return 0.0
-    return min(_point_segment_distance(p, a, b) for a, b in _edges(core))
+    return _points_to_edges((p,), _edges(core))
 
 
 def _edge_normals(core: tuple[Point, ...]) -> list[Point]:
@@ -280,9 +295,13 @@ def _core_distance(ca: tuple[Point, ...], cb: tuple[Point, ...]) -> float:
     """Exact Euclidean distance between two convex cores (0.0 when they meet)."""
     if not _separated(ca, cb):
         return 0.0
-    # Disjoint convex sets: the closest pair lies on their boundaries. The crossing check inside the segment
-    # distance is a second line of defence should rounding ever make the axis test call crossing cores separated.
-    return min(_segment_segment_distance(a, b, c, d) for a, b in _edges(ca) for c, d in _edges(cb))
+    # Disjoint convex sets: the closest pair lies on their boundaries, and one of its points can be taken at a
+    # vertex (of either core), so the least vertex-to-edge distance both ways is the distance. The crossing check
+    # is a second line of defence should rounding ever make the axis test call crossing cores separated.
+    ea, eb = _edges(ca), _edges(cb)
+    if _any_edges_cross(ea, eb):
+        return 0.0
+    return min(_points_to_edges(ca, eb), _points_to_edges(cb, ea))
 
 
 def _snap(gap: float) -> float:
@@ -302,6 +321,19 @@ def distance(a: Shape, b: Shape) -> float:
 def overlaps(a: Shape, b: Shape) -> bool:
     """Do the closed shapes meet? Touching counts as overlap; a gap of at most EPS also does (over-approximate)."""
     return distance(a, b) == 0.0
+
+
+def farthest_core_point_distance(shape: Shape, points) -> float:
+    """The largest distance from any of ``points`` to the shape's core, its radius left out: the maximum of
+    ``point_distance(Shape(shape.core), x, y)`` over the points, without building (and checking) a second shape
+    and with the core's edges listed once."""
+    core, edges, worst = shape.core, _edges(shape.core), 0.0
+    for x, y in points:
+        p = (_finite(x, "point x"), _finite(y, "point y"))
+        if len(core) >= 3 and _inside_polygon(core, p):
+            continue
+        worst = max(worst, _snap(_points_to_edges((p,), edges)))
+    return worst
 
 
 def point_distance(shape: Shape, x: float, y: float) -> float:

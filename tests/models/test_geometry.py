@@ -200,12 +200,15 @@ def test_hull_is_order_independent(points, rnd):
     assert Shape.hull(points) == Shape.hull(shuffled)
 
 
-def test_segment_distance_helper_sees_a_crossing_on_its_own():
-    # The axis test normally catches an X first; the segment-level check must also stand alone.
-    from models.geometry import _segment_segment_distance
-    assert _segment_segment_distance((-1, -1), (1, 1), (-1, 1), (1, -1)) == 0.0
-    assert _segment_segment_distance((0, 0), (1, 0), (0, 1), (1, 1)) == 1.0
-    assert _segment_segment_distance((0, 0), (2, 0), (1, 0), (1, 3)) == 0.0   # T junction
+def test_the_crossing_check_sees_a_crossing_on_its_own():
+    # The axis test normally catches an X first; the edge-level check must also stand alone.
+    from models.geometry import _any_edges_cross, _core_distance
+    x1, x2 = [((-1, -1), (1, 1))], [((-1, 1), (1, -1))]
+    assert _any_edges_cross(x1, x2) and _any_edges_cross(x2, x1)
+    assert not _any_edges_cross([((0, 0), (1, 0))], [((0, 1), (1, 1))])
+    assert not _any_edges_cross([((0, 0), (2, 0))], [((1, 0), (1, 3))])        # a T junction touches: no crossing
+    assert _core_distance(((0, 0), (2, 0)), ((1, 0), (1, 3))) == 0.0
+    assert _core_distance(((0, 0), (1, 0)), ((0, 1), (1, 1))) == 1.0
 
 
 def test_nearly_collinear_points_give_a_clean_core():
