@@ -130,6 +130,94 @@ def test_a_decide_with_a_non_integer_now_is_stamped_with_the_largest_now_seen(se
     assert "CLOCK_NOT_INTEGER" in names(d)   # DESIGN §3: a now that is no int is its own typed fault
 
 
+def complete_interlock(arb: Arbiter, d) -> None:
+    """What every fault decision says (DESIGN §3 "Outputs"): INTERLOCK demanded and decided, no energy, speed 0,
+    its one reason at INTERLOCK, the configuration's hash and its withdrawn guarantees (the auditor's lamp)."""
+    assert (d.state, d.demand, d.energy, d.speed) == (Severity.INTERLOCK, Severity.INTERLOCK, False, 0.0), d
+    assert d.speed.__class__ is float
+    (reason,) = d.reasons
+    assert reason.severity == Severity.INTERLOCK, reason
+    assert d.config_hash == arb.config.hash
+    assert d.withdrawn == arb.withdrawn and d.withdrawn, d.withdrawn   # design7's cam1 is crc32: one withdrawn
+
+
+def faulted_by_a_non_integer_now():
+    """design7 taken to SAFE, a reset pressed while SAFE (an edge nobody needs), then a decide with now = 1.5."""
+    cfg = design7()
+    cam = FakeCamera(cfg=cfg)
+    arb, now = started_arbiter(cfg, cam)
+    arb.submit(cam.claim(now), now)
+    assert arb.decide(now).state == Severity.SAFE
+    arb.set_reset_input(True, now + MS)
+    complete_interlock(arb, arb.decide(1.5))
+    arb.set_reset_input(False, now + 2 * MS)
+    return cfg, cam, arb, now
+
+
+def test_a_non_integer_now_gives_a_complete_interlock_decision_and_the_arbiter_recovers_with_one_reset():
+    """M1, S2: a decide with a non-int now latches INTERLOCK like any clock fault. A reset pressed before the fault
+    is not carried over (the next decides stay latched, awaiting a reset: the arbiter had been reset before, so it
+    is not start-up), and the fault leaves no demand behind: one fresh reset edge and the hold lead back to SAFE."""
+    cfg, cam, arb, t = faulted_by_a_non_integer_now()
+    for _ in range(4):
+        t += 20 * MS
+        arb.submit(cam.claim(t), t)
+        d = arb.decide(t)
+        assert d.state == Severity.INTERLOCK and "AWAITING_RESET" in names(d) and "STARTUP" not in names(d), d
+    arb.set_reset_input(True, t + MS)                         # one edge, past every now seen
+    t += 20 * MS
+    arb.submit(cam.claim(t), t)
+    assert arb.decide(t).state == Severity.STOP               # accepted: the hold runs
+    arb.set_reset_input(False, t + MS)
+    end = t + cfg.timing.hold_ns + 100 * MS
+    while t < end:
+        t += 20 * MS
+        arb.submit(cam.claim(t), t)
+        d = arb.decide(t)
+    assert d.state == Severity.SAFE, d.reasons
+
+
+def test_after_a_non_integer_now_the_last_valid_decide_dates_the_next_cycle_gap():
+    """W1: the decide with a bad now is no host cycle; a late first valid decide after it shows the gap from the
+    last valid one, and no clock fault of its own (the fault was that one decide's)."""
+    _, cam, arb, t = faulted_by_a_non_integer_now()
+    t += 3 * CYCLE_NS
+    arb.submit(cam.claim(t), t)
+    d = arb.decide(t)
+    assert "CYCLE_GAP" in names(d), d.reasons
+    assert not [r for r in d.reasons if r.subject == "clock"], d.reasons
+
+
+def test_an_internal_error_decision_carries_the_withdrawn_guarantees_and_200_characters_of_the_error(monkeypatch):
+    """E2: the interlock after an internal error is a complete decision (withdrawn guarantees included), and its
+    detail is the first 200 characters of the error, so that a log line stays bounded (DESIGN §3 "Outputs")."""
+    cfg = design7()
+    cam = FakeCamera(cfg=cfg)
+    arb, now = started_arbiter(cfg, cam)
+    arb.decide(now)
+    broken = Broken(monkeypatch, message="".join(f"{k % 10}" for k in range(300)))
+    d = arb.decide(now + 10 * MS)
+    complete_interlock(arb, d)
+    assert d.reasons[0].detail == broken.message[:200] and len(d.reasons[0].detail) == 200
+
+
+@pytest.mark.parametrize("seen", [None, 7 * MS])
+def test_an_internal_error_at_a_non_integer_now_is_stamped_with_the_largest_now_seen(monkeypatch, seen):
+    """E2 / M1: should the clock-fault path itself fail, the interlock is still dated by the clock's largest value
+    (0 if no valid now was ever given), never by the value that is no time."""
+    arb = Arbiter(design7())
+    if seen is not None:
+        arb.decide(seen)
+
+    def broken(self, now):
+        raise RuntimeError("clock path failed")
+    monkeypatch.setattr(Arbiter, "_clock_not_integer", broken)
+    d = arb.decide("soon")
+    complete_interlock(arb, d)
+    assert d.reasons[0].reason == Reason.INTERNAL_ERROR
+    assert d.now == (seen or 0) and d.valid_until == d.now + CYCLE_NS
+
+
 # --- C2 on a mobile machine: never heard is lost, not an internal error ----------------------------------------
 
 def test_a_machine_never_heard_is_a_lost_source_not_an_internal_error():
