@@ -29,6 +29,7 @@ Every point compares state, demand, exempt set, the next memory and the reason c
 """
 from __future__ import annotations
 
+import builtins
 import dataclasses
 import itertools
 import multiprocessing
@@ -377,16 +378,22 @@ class PartResult:
 
 
 def _run_chunk(args):
-    part, profile, index, stride, limit, tables = args
+    part, profile, index, stride, limit, tables, blocks = args
     base, sm = tables_for(profile)
     tables = tables or base
+    # The fault campaign's probe (proofs/faults/reach.py) records which block of points executed each statement.
+    probing = hasattr(builtins, "__fault_probe__")
     n, failures, reason_failures = 0, [], []
     for i, point in enumerate(PARTS[part](profile)):
-        if i % stride != index:
+        if i % stride != index or (blocks is not None and i // BLOCK not in blocks):
             continue
         n += 1
         machine, facts, timing, *limits = point
+        if probing:
+            builtins.__fault_block__ = i // BLOCK
         problems, reasons = compare(machine, facts, timing, tables, sm, *limits)
+        if probing:
+            builtins.__fault_block__ = None
         if problems and len(failures) < limit:
             failures.append((problems, machine, facts, timing))
         if reasons and len(reason_failures) < limit:
@@ -394,10 +401,15 @@ def _run_chunk(args):
     return n, failures, reason_failures
 
 
-def run_part(part: str, profile: str, workers: int | None = None, limit: int = 5, tables=None) -> PartResult:
-    """Enumerate one part; ``tables`` replaces the profile's default tables (the negative controls use it)."""
+BLOCK = 4096   # points per block of the fault campaign's statement reach (``run_part(blocks=...)``)
+
+
+def run_part(part: str, profile: str, workers: int | None = None, limit: int = 5, tables=None,
+             blocks: frozenset[int] | None = None) -> PartResult:
+    """Enumerate one part; ``tables`` replaces the profile's default tables (the negative controls use it);
+    ``blocks`` keeps only the points i with i // BLOCK in it."""
     workers = workers or min(2, os.cpu_count() or 1)
-    jobs = [(part, profile, i, workers, limit, tables) for i in range(workers)]
+    jobs = [(part, profile, i, workers, limit, tables, blocks) for i in range(workers)]
     if workers == 1:
         results = [_run_chunk(jobs[0])]
     else:

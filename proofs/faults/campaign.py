@@ -108,6 +108,30 @@ def ordered(names: dict, reached: str, catches: dict | None = None) -> list[str]
                   key=lambda n: (-catches.get(n, 0), names[n]["seconds"], n))
 
 
+def narrowed(units: list[str], names: dict, stmt_keys: set[str] | None) -> list[str]:
+    """The units (already chosen by function) narrowed to those that executed a statement the fault changes; a
+    drift-check unit that executed them only inside some blocks of its points runs those blocks alone
+    (``enum:<part>:<profile>@3,17``). Without statement keys, or for a unit measured by function only, the unit runs
+    whole. Sound because the kernel keeps no state between calls: a point whose decision never executed a changed
+    statement decides the same with the fault (docs/FAULTS.md, "Statement reach")."""
+    if stmt_keys is None:
+        return units
+    out = []
+    for unit in units:
+        stmts = names[unit].get("stmts")
+        if stmts is None:
+            out.append(unit)
+            continue
+        blocks = set().union(*(stmts.get(k, ()) for k in stmt_keys))
+        if not blocks:
+            continue
+        if "-" in blocks or not unit.startswith("enum:"):
+            out.append(unit)
+        else:
+            out.append(unit + "@" + ",".join(sorted(blocks, key=int)))
+    return out
+
+
 def catch_history(journal: str) -> dict[str, int]:
     """unit -> how many faults it caught in the runs recorded in ``journal`` (a JSON line per fault)."""
     counts: dict[str, int] = {}
@@ -155,7 +179,8 @@ def run_fault(fault: Fault, root: str, project: dict, reach: dict, timeouts: tup
         with open(path, "w", encoding="utf-8") as f:
             f.write(changed)
         env = R.environment(copy)
-        units = ordered(reach["units"], key, catches)
+        units = narrowed(ordered(reach["units"], key, catches), reach["units"],
+                         R.changed_statements(fault.module, source, changed, fault.function))
         if "tests_by_module" in reach:          # static: every test file that can import the faulted module
             files = list(reach["tests_by_module"].get(fault.module, ()))
         else:

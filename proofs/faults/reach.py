@@ -46,10 +46,12 @@ def _write(lines):
 
 
 def _probe(key):
-    if key in _seen:
+    block = getattr(builtins, "__fault_block__", None)   # set by the drift check around each point's block
+    seen = (key, block)
+    if seen in _seen:
         return
-    _seen.add(key)
-    line = _label + "\\t" + key + "\\n"
+    _seen.add(seen)
+    line = _label + "\\t" + key + "\\t" + ("-" if block is None else str(block)) + "\\n"
     if _buffer:
         _pending.append(line)
     else:
@@ -115,6 +117,143 @@ def instrument(source: str, module: str, keys: set[str]) -> str:
     for line, indent, key in sorted(inserts, reverse=True):
         lines.insert(line - 1, " " * indent + f"__fault_probe__({key!r})\n")
     return "".join(lines)
+
+
+REACH_FORMAT = "statements+blocks 1"   # what a reach map holds; a map of another format is measured again
+
+# --- statement reach ---------------------------------------------------------------------------------------------
+# Besides its function, each statement of a faulted function has a probe of its own, keyed by the statement's first
+# line in the unfaulted source ("kernel/step.py@107"). A fault changes the code inside some statements only
+# (``changed_statements``); a unit that never executed any of them runs the same code with the fault as without,
+# and in the drift check only the blocks of points that executed one of them can differ.
+
+
+def statement_key(module: str, stmt: ast.stmt) -> str:
+    return f"{module}@{stmt.lineno}"
+
+
+def _statement_lists(node: ast.AST):
+    """The statement lists a node owns directly: its bodies, its handlers' and its match cases' bodies."""
+    for name in ("body", "orelse", "finalbody"):
+        value = getattr(node, name, None)
+        if isinstance(value, list) and value and isinstance(value[0], ast.stmt):
+            yield node, name
+    for owner in list(getattr(node, "handlers", None) or []) + list(getattr(node, "cases", None) or []):
+        yield owner, "body"
+
+
+def _probe_call(key: str) -> ast.stmt:
+    return ast.Expr(ast.Call(ast.Name("__fault_probe__", ast.Load()), [ast.Constant(key)], []))
+
+
+def _probe_statements(node: ast.AST, module: str, function_node: ast.AST) -> None:
+    for owner, name in list(_statement_lists(node)):
+        out = []
+        for i, stmt in enumerate(getattr(owner, name)):
+            docstring = (owner is function_node and name == "body" and i == 0 and isinstance(stmt, ast.Expr)
+                         and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str))
+            if not docstring:
+                out.append(_probe_call(statement_key(module, stmt)))
+            out.append(stmt)
+            _probe_statements(stmt, module, function_node)
+        setattr(owner, name, out)
+
+
+def instrument_statements(source: str, module: str, keys: set[str]) -> str:
+    """The module with a probe before every statement of each function whose key is in ``keys`` (nested defs
+    included), keyed by the statement's line in ``source``. The functions are rewritten from their syntax tree."""
+    from proofs.faults.sites import replace_function, span
+    tree = ast.parse(source)
+    nodes = []
+    for key in keys:
+        mod, _, function = key.partition(":")
+        if mod == module and function:
+            node = find_node(tree, function)
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                nodes.append(node)
+    spans = {id(n): span(n) for n in nodes}
+    outermost = [n for n in nodes if not any(m is not n and spans[id(m)][0] <= spans[id(n)][0]
+                                             and spans[id(n)][1] <= spans[id(m)][1] for m in nodes)]
+    for node in sorted(outermost, key=lambda n: spans[id(n)][0], reverse=True):
+        import copy as _copy
+        probed = _copy.deepcopy(node)
+        _probe_statements(probed, module, probed)
+        ast.fix_missing_locations(probed)
+        source = replace_function(source, node, probed)
+    return source
+
+
+def _same(a, b) -> bool:
+    return ast.dump(a) == ast.dump(b)
+
+
+def _differing(a_list: list, b_list: list) -> list | None:
+    """The innermost statements of ``a_list`` that differ from ``b_list``; None if the lists differ in length (a
+    statement added or removed: the owner changed)."""
+    if len(a_list) != len(b_list):
+        return None
+    out = []
+    for a, b in zip(a_list, b_list):
+        if _same(a, b):
+            continue
+        inner = _inside(a, b)
+        out += [a] if inner is None else inner
+    return out
+
+
+def _inside(a: ast.AST, b: ast.AST) -> list | None:
+    """Where two differing statements differ: the innermost differing statements of their bodies, or None when
+    the statement's own parts differ (its kind, test, targets, value, handlers' types)."""
+    if type(a) is not type(b):
+        return None
+    lists_a, lists_b = list(_statement_lists(a)), list(_statement_lists(b))
+    if len(lists_a) != len(lists_b):
+        return None
+    for field in a._fields:
+        if field not in ("body", "orelse", "finalbody", "handlers", "cases") \
+                and not _same_field(getattr(a, field), getattr(b, field)):
+            return None
+    out = []
+    for (oa, na), (ob, nb) in zip(lists_a, lists_b):
+        if oa is not a and not _same_header(oa, ob):
+            return None                      # an except clause's type or name, a case's pattern or guard
+        inner = _differing(getattr(oa, na), getattr(ob, nb))
+        if inner is None:
+            return None
+        out += inner
+    return out
+
+
+def _same_field(x, y) -> bool:
+    if isinstance(x, list) and isinstance(y, list):
+        return len(x) == len(y) and all(_same_field(p, q) for p, q in zip(x, y))
+    if isinstance(x, ast.AST) and isinstance(y, ast.AST):
+        return _same(x, y)
+    return x == y
+
+
+def _same_header(a: ast.AST, b: ast.AST) -> bool:
+    return all(_same_field(getattr(a, f), getattr(b, f)) for f in a._fields if f != "body")
+
+
+def changed_statements(module: str, source: str, changed: str, function: str) -> set[str] | None:
+    """The statement keys of the innermost statements of ``function`` that the fault changes (comparing the two
+    syntax trees, so that a function written anew by a rewrite compares by its code, not its layout), or None when
+    the change is not inside the function's body (its signature or decorators: the function's reach is used)."""
+    if not function:
+        return None
+    try:
+        before, after = find_node(ast.parse(source), function), find_node(ast.parse(changed), function)
+    except Exception:
+        return None
+    if not isinstance(before, (ast.FunctionDef, ast.AsyncFunctionDef)) or type(before) is not type(after):
+        return None
+    if not all(_same_field(getattr(before, f), getattr(after, f)) for f in before._fields if f != "body"):
+        return None
+    inner = _differing(before.body, after.body)
+    if not inner:
+        return None
+    return {statement_key(module, stmt) for stmt in inner}
 
 
 # The campaign's own files: what they change cannot change what the proofs and the tests execute.
@@ -201,8 +340,10 @@ def _run_labelled(copy: str, label: str, cmd: list[str], out: str, timeout: floa
 
 
 def measure(root: str, project: dict, keys: set[str], modules: set[str], workers: int = 2,
-            timeout: float = 1800, log=print, tests: bool = True) -> dict:
-    """Run every proof unit and every candidate test file once on an instrumented copy; return the reach map."""
+            timeout: float = 1800, log=print, tests: bool = True, only_units: list[str] | None = None) -> dict:
+    """Run every proof unit (or ``only_units``) and every candidate test file once on an instrumented copy; return
+    the reach map: per unit and file, the probed functions it executed ("reached") and the probed statements with
+    the blocks of drift-check points they ran in ("stmts")."""
     import tempfile
     with tempfile.TemporaryDirectory(prefix="faults-reach-") as tmp:
         copy = os.path.join(tmp, "project")
@@ -213,11 +354,11 @@ def measure(root: str, project: dict, keys: set[str], modules: set[str], workers
             with open(path, encoding="utf-8") as f:
                 text = f.read()
             with open(path, "w", encoding="utf-8") as f:
-                f.write(instrument(text, module, keys))
+                f.write(instrument(instrument_statements(text, module, keys), module, keys))
         with open(os.path.join(copy, "sitecustomize.py"), "w", encoding="utf-8") as f:
             f.write(PROBE)
         out = os.path.join(tmp, "reached.tsv")
-        units = list_units(copy, project)
+        units = list_units(copy, project) if only_units is None else list(only_units)
         files = test_files(copy, project) if tests else []
         jobs = [("unit", u, command(project["proof_units"]) + [u]) for u in units]
         jobs += [("test", f, pytest_command([f], stop_first=False)) for f in files]
@@ -231,23 +372,32 @@ def measure(root: str, project: dict, keys: set[str], modules: set[str], workers
             return kind, label, r
         with ThreadPoolExecutor(max_workers=workers) as pool:
             for kind, label, r in pool.map(run, jobs):
-                results[kind][label] = dict(r, reached=[])
+                results[kind][label] = dict(r, reached=[], stmts={})
         if os.path.exists(out):
             with open(out, encoding="utf-8") as f:
                 for line in f:
-                    label, _, key = line.rstrip("\n").partition("\t")
+                    label, key, block = (line.rstrip("\n").split("\t") + ["-"])[:3]
                     for kind in ("unit", "test"):
-                        if label in results[kind] and key not in results[kind][label]["reached"]:
-                            results[kind][label]["reached"].append(key)
+                        if label not in results[kind]:
+                            continue
+                        entry = results[kind][label]
+                        if "@" in key:       # a statement, with the drift check's block of points ("-": outside)
+                            entry["stmts"].setdefault(key, set()).add(block)
+                        elif key not in entry["reached"]:
+                            entry["reached"].append(key)
         # crosshair analyses in a process that ends without running atexit handlers, so its probe records
         # nothing: credit the unit with every probed function of every module the contracts import (a superset).
         if "CROSSHAIR" in results["unit"]:
             users = {m for m in modules if "proofs.contracts" in importers(module_graph(copy, project["copy"]), m)}
             results["unit"]["CROSSHAIR"]["reached"] = sorted(k for k in keys if k.partition(":")[0] in users)
             results["unit"]["CROSSHAIR"]["static"] = True
+            results["unit"]["CROSSHAIR"]["stmts"] = None     # unknown: the function's reach decides
         for kind in ("unit", "test"):
             for r in results[kind].values():
                 r["reached"].sort()
+                if r["stmts"] is not None:
+                    r["stmts"] = {k: sorted(v, key=lambda b: (b != "-", int(b) if b != "-" else 0))
+                                  for k, v in sorted(r["stmts"].items())}
         return {"units": results["unit"], "tests": results["test"] if tests else None, "unit_order": units}
 
 
@@ -255,7 +405,7 @@ def load_or_measure(root: str, project: dict, keys: set[str], modules: set[str],
                     log=print, tests: bool = True) -> dict:
     """The reach map kept for this tree and these probes, or a new measurement (without the test files when
     ``tests`` is False; a map with them serves that case too)."""
-    digest = tree_hash(root, project["copy"], "\n".join(sorted(keys)))
+    digest = tree_hash(root, project["copy"], REACH_FORMAT + "\n" + "\n".join(sorted(keys)))
     path = os.path.join(cache_dir, f"reach-{digest}.json")
     if not tests and not os.path.exists(path) and os.path.exists(path[:-5] + "-proofs.json"):
         path = path[:-5] + "-proofs.json"

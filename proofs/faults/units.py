@@ -5,7 +5,8 @@ The units are exactly the lines of ``python -m proofs``, computed by the same fu
 * ``prop:<name>``: one z3 property on every profile it is run on, with its non-vacuity check and its negative
   controls on the first profile (as ``proofs.__main__.run_properties`` does);
 * ``enum:<part>:<profile>``: one part of the drift check (``DRIFT.step_matches_spec_everywhere`` and
-  ``A1.reasons_explain_every_decision`` over that part);
+  ``A1.reasons_explain_every_decision`` over that part); ``enum:<part>:<profile>@3,17`` runs only those blocks
+  of ``proofs.enumerate.BLOCK`` points (the fault campaign's statement reach);
 * ``S1.startup``: a real Arbiter's start memory and loaded tables (``proofs.startup.check``);
 * ``BOUNDED``: kernel functions over every class of their input (``proofs.bounded.check``);
 * ``D1.replay``: the replay under four PYTHONHASHSEED values (``proofs.replay.check``);
@@ -50,9 +51,9 @@ def run_prop(name: str) -> tuple[bool, str]:
     return True, ""
 
 
-def run_enum(part: str, profile: str) -> tuple[bool, str]:
+def run_enum(part: str, profile: str, blocks: frozenset[int] | None = None) -> tuple[bool, str]:
     from proofs import enumerate as en
-    r = en.run_part(part, profile, workers=1)
+    r = en.run_part(part, profile, workers=1, blocks=blocks)
     if r.failures:
         return False, f"{r.points:,} points; drift: {r.failures[0][0]}"
     if r.reason_failures:
@@ -68,8 +69,9 @@ def run_unit(name: str) -> tuple[bool, str]:
     if name.startswith("prop:"):
         return run_prop(name[5:])
     if name.startswith("enum:"):
+        name, _, listed = name.partition("@")     # "enum:joint:zones-3@3,17": those blocks of points only
         _, part, profile = name.split(":")
-        return run_enum(part, profile)
+        return run_enum(part, profile, frozenset(int(b) for b in listed.split(",")) if listed else None)
     if name == "S1.startup":
         from proofs import startup
         return run_line(startup.check())

@@ -154,3 +154,30 @@ def test_an_argued_equivalent_fault_is_reported_as_such_and_only_when_nothing_ca
 def test_every_argued_equivalent_fault_says_why(catalogue):
     for fault in catalogue.hand:
         assert fault.equivalent == "" or len(fault.equivalent) > 40, fault.id
+
+
+# --- statement reach: the units, and the blocks of drift-check points, that execute a changed statement ----------
+def test_statement_reach_narrows_a_drift_part_to_the_blocks_that_execute_the_fault_and_still_catches_it(catalogue):
+    """The campaign's statement reach (docs/FAULTS.md): measured for real on two drift parts with the self band's
+    judgement probed. ``enum:own:blockade`` runs T3's "self" line in some blocks of its points only; a fault there
+    ("self" becomes a merge) runs those blocks alone and is caught; ``enum:single:zones-2`` (no machine-own
+    measurements) never runs that line, so it is not run at all, though it executes the function."""
+    from proofs.faults.sites import Fault
+    project = dict(catalogue.project)
+    key = "kernel/step.py:own_judgement"
+    reach = R.measure(REPO, project, {key}, {"kernel/step.py"}, workers=1, tests=False, log=lambda *_: None,
+                      only_units=["enum:own:blockade", "enum:single:zones-2"])
+    own, single = reach["units"]["enum:own:blockade"], reach["units"]["enum:single:zones-2"]
+    assert own["rc"] == 0 and single["rc"] == 0
+    assert key in own["reached"] and key in single["reached"]
+    with open(os.path.join(REPO, "kernel/step.py"), encoding="utf-8") as f:
+        source = f.read()
+    line = next(i for i, text in enumerate(source.splitlines(), 1) if text.strip() == 'return "self"')
+    stmt = f"kernel/step.py@{line}"
+    assert stmt in own["stmts"] and "-" not in own["stmts"][stmt] and stmt not in single["stmts"]
+    fault = Fault("T3-self-is-merged", "kernel/step.py", "own_judgement", "branch-forced", "self is a merge",
+                  ("T3",), old='return "self"', new='return "merged"')
+    assert R.changed_statements("kernel/step.py", source, fault.apply(source), "own_judgement") == {stmt}
+    result = C.run_fault(fault, REPO, project, reach, (600, 600), tests_always=False)
+    assert result.proofs == "caught" and result.units == 1, (result.proofs, result.note)
+    assert result.proofs_by.startswith("enum:own:blockade@"), result.proofs_by
