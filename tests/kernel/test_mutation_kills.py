@@ -5,6 +5,7 @@ at the kernel's interface or against an independent oracle; none of them restate
 """
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import fields
@@ -216,6 +217,27 @@ def test_an_internal_error_at_a_non_integer_now_is_stamped_with_the_largest_now_
     complete_interlock(arb, d)
     assert d.reasons[0].reason == Reason.INTERNAL_ERROR
     assert d.now == (seen or 0) and d.valid_until == d.now + CYCLE_NS
+
+
+def test_a_decisions_canonical_text_is_its_json_with_sorted_keys_no_spaces_and_ascii_only():
+    """D1: replay, the audit log and the live view compare decisions by ``canonical()``; it must be the decision
+    itself (parsed back it gives ``to_json()``, so two different decisions never compare equal) in one byte-stable
+    spelling: keys sorted at every level, no whitespace, non-ASCII escaped."""
+    cfg = design7()
+    arb = Arbiter(cfg)
+    d = arb.decide(0)
+    text = d.canonical()
+    assert json.loads(text) == d.to_json() and text != arb.decide(50 * MS).canonical()
+
+    def sorted_everywhere(pairs):
+        keys = [k for k, _ in pairs]
+        assert keys == sorted(keys), keys
+        return dict(pairs)
+    json.loads(text, object_pairs_hook=sorted_everywhere)
+    outside_strings = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    assert text.isascii() and not re.search(r"\s", outside_strings), outside_strings
+    odd = _replace(d, reasons=(_replace(d.reasons[0], detail="caf\u00e9 \u2192 stop"),))
+    assert "\\u00e9" in odd.canonical() and odd.canonical().isascii()
 
 
 # --- C2 on a mobile machine: never heard is lost, not an internal error ----------------------------------------
