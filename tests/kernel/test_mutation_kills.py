@@ -11,6 +11,7 @@ import re
 from dataclasses import fields
 from dataclasses import replace as _replace
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
@@ -26,7 +27,9 @@ from tests.kernel.cells import MS, FakeCamera, design7, design7_text, person_at,
 from tests.kernel.seed_cells import (AGV_KEY, GATE_KEY_HEX, HOG_KEY_HEX, RTLS_KEY, RTLS_KEY_HEX, hmac_source, TROLLEY_TAG, Cell, ExceptionSpec, alg1_cell, alg2_cell,
                                      blockade_cell, blockade_text, box, disc, layer_pairs_of, started, trolley,
                                      zones_cell, zones_text)
+from tests.kernel.seed_cells import person as seed_person
 
+ROOT = Path(__file__).resolve().parents[2]
 CYCLE_NS = 50 * MS   # max_cycle of every test cell
 
 
@@ -238,6 +241,46 @@ def test_a_decisions_canonical_text_is_its_json_with_sorted_keys_no_spaces_and_a
     assert text.isascii() and not re.search(r"\s", outside_strings), outside_strings
     odd = _replace(d, reasons=(_replace(d.reasons[0], detail="caf\u00e9 \u2192 stop"),))
     assert "\\u00e9" in odd.canonical() and odd.canonical().isascii()
+
+
+JSON_TYPES = {"string": str, "number": float, "boolean": bool, "integer": int, "array of objects": list,
+              "array of strings": list}
+
+
+def documented_fields(marker: str) -> dict[str, str]:
+    """field -> JSON type, from the table after ``<!-- marker -->`` in docs/AUDIT_LOG.md (the auditor's reference)."""
+    text = (ROOT / "docs" / "AUDIT_LOG.md").read_text(encoding="utf-8")
+    table = text.split(f"<!-- {marker} -->", 1)[1].strip().split("\n\n", 1)[0]
+    rows = [line.split("|")[1:3] for line in table.splitlines()[2:]]
+    return {name.strip().strip("`"): kind.strip() for name, kind in rows}
+
+
+def check_documented(obj: dict, marker: str) -> None:
+    fields = documented_fields(marker)
+    assert set(obj) == set(fields), (sorted(obj), sorted(fields))
+    for name, kind in fields.items():
+        assert type(obj[name]) is JSON_TYPES[kind], (name, obj[name], kind)
+
+
+def test_every_decision_is_the_documented_json_object():
+    """docs/AUDIT_LOG.md "The decision's JSON" is what an auditor and a host read: every key of a decision, of
+    each reason and of each active exception is documented with its JSON type, and nothing else is there. The
+    decisions: start-up, reset, SAFE, a person in the danger zone (WARN or STOP), the exempt trolley of seed 001."""
+    cell = started(alg1_cell())
+    cell.objects["cam1"] = [trolley("trolley", 3.9, 0.0)]      # seed 001's tagged trolley in the warning zone
+    cell.tags = [(TROLLEY_TAG, 3.9, 0.0, 0.15)]
+    decisions = list(cell.decisions) + [cell.step(), cell.step()]
+    cell.objects["cam1"] = [seed_person("p1", 1.0, 0.5)]
+    decisions += [cell.step(), Arbiter(cell.cfg).decide(0)]   # ... and a start-up INTERLOCK
+    assert any(d.exceptions for d in decisions) and len({d.state for d in decisions}) >= 3
+    for d in decisions:
+        out = json.loads(d.canonical())
+        check_documented(out, "decision-fields")
+        assert out["state"] in {s.name for s in Severity} and out["demand"] in {s.name for s in Severity}
+        for r in out["reasons"]:
+            check_documented(r, "reason-fields")
+        for e in out["exceptions"]:
+            check_documented(e, "exception-fields")
 
 
 # --- C2 on a mobile machine: never heard is lost, not an internal error ----------------------------------------
