@@ -90,6 +90,7 @@ def all_faults(cat: Catalogue, root: str, operators=DEFAULT_OPERATORS, origin: s
                 out += generate(module, source, function, reqs, operators)
             except SiteNotFound as exc:
                 raise SiteNotFound(f"registry: {module}:{function}: {exc}") from None
+        out = cat.argue(out)
     return out
 
 

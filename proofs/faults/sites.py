@@ -17,6 +17,7 @@ raises ``SiteNotFound`` naming the fault, its function and what is missing: a fa
 from __future__ import annotations
 
 import ast
+import dataclasses
 import copy
 import difflib
 import textwrap
@@ -427,6 +428,28 @@ class Catalogue:
     project: dict
     requirements: dict[str, list[str]]
     hand: list[Fault] = field(default_factory=list)
+    # generated fault id -> (the node's text when it was argued, why it is equivalent): [[equivalent]] entries
+    equivalent: dict[str, tuple[str, str]] = field(default_factory=dict)
+
+    def argue(self, faults: list[Fault]) -> list[Fault]:
+        """The generated faults with their [[equivalent]] argument attached. An argument whose fault is gone or
+        whose node has changed since it was argued is an error: it must be argued again, never applied to another
+        fault."""
+        by_id = {f.id: f for f in faults if f.origin == "generated"}
+        made = {(f.module, f.function, f.op) for f in by_id.values()}
+        out = list(faults)
+        for fid, (target, why) in sorted(self.equivalent.items()):
+            fault = by_id.get(fid)
+            if fault is None and not any(fid.endswith(f".{function}:{op}#{fid.rsplit('#', 1)[1]}")
+                                         for _, function, op in made):
+                continue          # that operator or function is not in this run
+            if fault is None:
+                raise SiteNotFound(f"[[equivalent]] {fid}: no such generated fault (the function changed: argue again)")
+            if fault.target != target:
+                raise SiteNotFound(f"[[equivalent]] {fid}: argued for `{target[:80]}`, the node is now "
+                                   f"`{fault.target[:80]}` (argue again)")
+            out[out.index(fault)] = dataclasses.replace(fault, equivalent=why)
+        return out
 
     def functions_of(self, req: str) -> list[tuple[str, str]]:
         return [tuple(entry.split(":", 1)) for entry in self.requirements.get(req, [])]
@@ -466,4 +489,12 @@ def load_catalogue(path: str) -> Catalogue:
         for entry in entries:
             if ":" not in entry:
                 raise ValueError(f"{path}: requirement entry {entry!r} must be 'module.py:function'")
-    return Catalogue(data.get("project", {}), data.get("requirements", {}), hand)
+    equivalent = {}
+    for i, raw in enumerate(data.get("equivalent", [])):
+        missing = {"id", "target", "why"} - set(raw)
+        if missing or not str(raw.get("why", "")).strip():
+            raise ValueError(f"{path}: [[equivalent]] #{i} lacks {sorted(missing) or ['why']}")
+        if raw["id"] in equivalent:
+            raise ValueError(f"{path}: [[equivalent]] {raw['id']!r} repeated")
+        equivalent[raw["id"]] = (raw["target"], raw["why"].strip())
+    return Catalogue(data.get("project", {}), data.get("requirements", {}), hand, equivalent)

@@ -251,3 +251,22 @@ def test_probe_lines_are_inserted_not_changed():
                                 "__fault_probe__('a.py:')", "class A:", "    def m(self):",
                                 '        """m\'s doc"""', "        __fault_probe__('a.py:A.m')",
                                 "        return 1"]
+
+
+def test_a_generated_fault_argued_equivalent_carries_its_argument_until_its_node_changes():
+    """[[equivalent]] in the catalogue: the argument is attached to the generated fault it names while that fault's
+    node is the one argued; a changed node or a vanished fault is an error (argue again), never silently reused."""
+    source = "def f(x):\n    if x < 1:\n        return 0\n    return x\n"
+    faults = sites.generate("m.py", source, "f", ("R1",))
+    shift = next(g for g in faults if g.kind == "compare-shift")
+    cat = sites.Catalogue({}, {}, [], {shift.id: ("x < 1", "x is an integer count: x < 1 and x <= 0 agree")})
+    argued = {g.id: g.equivalent for g in cat.argue(faults)}
+    assert argued[shift.id].startswith("x is an integer") and sum(bool(v) for v in argued.values()) == 1
+    moved = sites.generate("m.py", source.replace("x < 1", "x < 2"), "f", ("R1",))
+    with pytest.raises(sites.SiteNotFound, match="argue again"):
+        cat.argue(moved)
+    gone = sites.generate("m.py", "def f(x):\n    return x\n", "f", ("R1",))
+    with pytest.raises(sites.SiteNotFound, match="no such generated fault"):
+        sites.Catalogue({}, {}, [], {"m.f:compare-shift#0": ("x < 1", "why")}).argue(gone + [
+            sites.Fault("m.f:compare-shift#9", "m.py", "f", "compare-shift", "", ("R1",), origin="generated",
+                        op="compare-shift")])
