@@ -188,16 +188,28 @@ def _same(a, b) -> bool:
 
 
 def _differing(a_list: list, b_list: list) -> list | None:
-    """The innermost statements of ``a_list`` that differ from ``b_list``; None if the lists differ in length (a
-    statement added or removed: the owner changed)."""
-    if len(a_list) != len(b_list):
-        return None
+    """The innermost statements of ``a_list`` (the unfaulted code) whose probes fire whenever the fault's code
+    runs: a statement changed in place (or the differing statements inside it), a statement removed or replaced
+    (control reaches the fault exactly where it reached that statement), or for code inserted, the statement it
+    was inserted before. None when code is appended at the end of the list: no statement of the list marks it, so
+    the owner's probe has to."""
+    import difflib
+    matcher = difflib.SequenceMatcher(a=[ast.dump(x) for x in a_list], b=[ast.dump(x) for x in b_list],
+                                      autojunk=False)
     out = []
-    for a, b in zip(a_list, b_list):
-        if _same(a, b):
+    for op, i1, i2, j1, j2 in matcher.get_opcodes():
+        if op == "equal":
             continue
-        inner = _inside(a, b)
-        out += [a] if inner is None else inner
+        if op == "replace" and i2 - i1 == j2 - j1:
+            for a, b in zip(a_list[i1:i2], b_list[j1:j2]):
+                inner = _inside(a, b)
+                out += [a] if inner is None else inner
+        elif op in ("replace", "delete"):
+            out += a_list[i1:i2]
+        elif i1 < len(a_list):        # insert before a_list[i1]
+            out.append(a_list[i1])
+        else:
+            return None
     return out
 
 

@@ -270,3 +270,18 @@ def test_a_generated_fault_argued_equivalent_carries_its_argument_until_its_node
         sites.Catalogue({}, {}, [], {"m.f:compare-shift#0": ("x < 1", "why")}).argue(gone + [
             sites.Fault("m.f:compare-shift#9", "m.py", "f", "compare-shift", "", ("R1",), origin="generated",
                         op="compare-shift")])
+
+
+def test_changed_statements_names_where_control_reaches_the_fault():
+    """Statement reach (docs/FAULTS.md): a changed test names its statement, a removed statement itself, code
+    inserted the statement it precedes; code appended at the end of the body, or a changed signature, falls back
+    to the function's reach (None)."""
+    source = "def f(x):\n    a = 1\n    if x:\n        a = 2\n    return a\n"
+    def keys(changed):
+        return R.changed_statements("m.py", source, changed, "f")
+    assert keys(source.replace("if x:", "if not x:")) == {"m.py@3"}
+    assert keys(source.replace("        a = 2\n", "        a = 3\n")) == {"m.py@4"}
+    assert keys(source.replace("    a = 1\n", "")) == {"m.py@2"}
+    assert keys(source.replace("    return a\n", "    a += 1\n    return a\n")) == {"m.py@5"}
+    assert keys(source + "    x = 0\n") is None
+    assert keys(source.replace("def f(x):", "def f(x=1):")) is None
