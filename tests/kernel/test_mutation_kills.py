@@ -572,6 +572,17 @@ def test_a_state_without_rows_is_refused():
     assert "WARN: the last row must be 'otherwise'" in msg and "WARN is unreachable" in msg
 
 
+def test_the_refusal_says_what_it_is_and_lists_every_problem_once_in_order():
+    """E2: a table the kernel refuses names itself ("invalid decision tables") and then every problem found, in
+    the validator's order, separated by '; ', so that an integrator sees all of them at once."""
+    i = TRANSITIONS.index(Transition(P_, "restart_and_reset", "demand", "S3"))
+    j = TRANSITIONS.index(Transition(W_, "demand_stop", P_, "E1"))
+    rows = list(rows_with(i, Transition(P_, "hold_done", "demand", "S2")))
+    rows[j] = Transition(W_, "demand_stop", "stop", "E1")
+    msg = problems_of(transitions=tuple(rows))
+    assert msg == "invalid decision tables: STOP: unknown guard 'hold_done'; WARN: bad target 'stop'", msg
+
+
 def test_an_unreachable_state_is_refused():
     """WARN keeps its rows but nothing leads to it: every 'follow the demand' target elsewhere is SAFE."""
     rows = tuple(_replace(t, target=S_) if t.target == "demand" and t.source != W_ else t for t in TRANSITIONS)
