@@ -342,6 +342,24 @@ def _clip_half_plane(points: list[tuple[float, float]], nx: float, ny: float,
     return out
 
 
+def region_holds_visible_half(region: Shape, diameter_m: float) -> bool:
+    """S3, H4: can the part of a person a depth camera sees lie wholly inside the closed convex ``region``? The
+    kernel judges "the machine itself" on a detection's visible part (``kernel.abstract.own_measurement``); of a
+    person of diameter d a camera sees at least the half facing it, a half-disc of width d and depth d / 2. Two
+    necessary conditions for it to fit, so that False means it never fits (an upper bound: it may say True where it
+    does not quite fit): the region holds the half-disc's inscribed disc (diameter d / 2), and its diameter (the
+    largest distance between two of its points) reaches the half-disc's width d."""
+    core = region.core
+    span = max((math.hypot(p[0] - q[0], p[1] - q[1]) for p in core for q in core), default=0.0) + 2 * region.radius
+    return region_holds_disc(region, diameter_m / 2) and span + FIT_TOL_M >= diameter_m
+
+
+def band_holds_visible_half(width_m: float, diameter_m: float) -> bool:
+    """S3, H4: the visible half of a person (depth d / 2) fits a band of constant width beside the machine's body
+    iff the band is at least d / 2 wide (the band runs along the whole perimeter, longer than any person's width)."""
+    return diameter_m / 2 <= width_m + FIT_TOL_M
+
+
 def band_holds_disc(width_m: float, diameter_m: float) -> bool:
     """S3: a band of constant width around a convex shape (the self band, a shadow allowance beyond an envelope)
     holds a disc iff the disc is no wider than the band."""
@@ -368,8 +386,8 @@ def pose_lag_reach_m(cfg: CellConfig) -> float:
 def person_hiding_places(cfg: CellConfig) -> list[str]:
     """S3: the unwatched regions inside the watched area that can hold a person (a disc of min_person_diameter_m).
 
-    * the masked envelope with its self band (zones profile): a detection wholly inside mask + self_tolerance_m is
-      the robot itself, and the cells inside the mask are not watched at all;
+    * the masked envelope with its self band (zones profile): a detection whose visible part lies inside mask +
+      self_tolerance_m is the robot itself, and the cells inside the mask are not watched at all;
     * the self band around a mobile machine's body (blockade profile), of width self_tolerance_m plus the pose lag
       (``pose_lag_reach_m``): a detection without human evidence wholly inside it is the machine itself (H4);
     * each exception's shadow allowance: the band of width shadow_allowance_m beyond the vehicle's envelope, blind
@@ -377,11 +395,12 @@ def person_hiding_places(cfg: CellConfig) -> list[str]:
     """
     d = cfg.min_person_diameter_m
     places = []
-    if cfg.mask is not None and region_holds_disc(cfg.mask.dilate(cfg.self_tolerance_m), d):
+    # The self judgement reads a detection's visible part (H4): what must fit is the half of a person a camera sees.
+    if cfg.mask is not None and region_holds_visible_half(cfg.mask.dilate(cfg.self_tolerance_m), d):
         places.append(f"the masked envelope with its {cfg.self_tolerance_m} m self band")
     if cfg.machine is not None:
         lag = pose_lag_reach_m(cfg)
-        if band_holds_disc(cfg.self_tolerance_m + lag, d):
+        if band_holds_visible_half(cfg.self_tolerance_m + lag, d):
             places.append(f"the machine's {cfg.self_tolerance_m} m self band, widened by up to {lag:.3f} m of pose "
                           f"lag")
     for e in cfg.exceptions:

@@ -253,16 +253,44 @@ def test_a_person_sized_shadow_allowance_is_an_s3_hiding_place():
 
 
 def test_the_machine_self_band_at_its_bound_holds_no_person_without_pose_lag():
-    """Blockade profile: the self band is at most 0.10 m (H4), narrower than the smallest person (0.2 m); what
-    widens it is the pose lag (tests/kernel/test_motion_kernel.py): with TTL and skew of 1 ms the lag adds 2 mm of
-    travel and the arc allowance, and no place is listed; at the test cell's TTL 200 ms it is listed."""
+    """Blockade profile: the self band is at most 0.10 m (H4), and what must fit it is the visible half of a person
+    (H4 judges a detection's visible part): 0.15 m for the default 0.3 m person, more than the band plus the 7 mm
+    that TTL and skew of 1 ms add. A 0.2 m person's visible half (0.1 m) fits, and so does a 0.3 m person's at the
+    test cell's TTL of 200 ms (tests/kernel/test_motion_kernel.py shows the kernel hiding both)."""
     from tests.kernel.seed_cells import blockade_text
     data = tomllib.loads(blockade_text(max_yaw_rate_rps=0.001))
     data["cell"]["self_tolerance_m"] = 0.1
+    data["timing"].update(ttl_ms=1, skew_ms=1, max_source_ttl_ms=1)
+    data["people"]["min_person_diameter_m"] = 0.3
+    assert CellConfig.from_dict(data).person_hiding_places() == []
     data["people"]["min_person_diameter_m"] = 0.2
     assert [p for p in CellConfig.from_dict(data).person_hiding_places() if "self band" in p]
-    data["timing"].update(ttl_ms=1, skew_ms=1, max_source_ttl_ms=1)
-    assert CellConfig.from_dict(data).person_hiding_places() == []
+    data = tomllib.loads(blockade_text(max_yaw_rate_rps=0.001))
+    assert [p for p in CellConfig.from_dict(data).person_hiding_places() if "self band" in p]
+
+
+@pytest.mark.parametrize("shape,holds", [
+    ({"circle": [0.0, 0.0, 0.14]}, False),              # a circle holds a half-disc iff it holds the disc
+    ({"circle": [0.0, 0.0, 0.15]}, True),
+    ({"polygon": [[0, 0], [2, 0], [2, 0.16], [0, 0.16]]}, True),    # 0.16 m wide, long: the half (0.15 deep) fits
+    ({"polygon": [[0, 0], [2, 0], [2, 0.14], [0, 0.14]]}, False),
+])
+def test_the_masked_envelope_holds_a_person_when_their_visible_half_fits(shape, holds):
+    """S3, H4: a 0.3 m person, of whom a camera sees at least the half facing it (0.3 m wide, 0.15 m deep). Oracle:
+    brute force over positions and directions of that half-disc inside the region (``contains``)."""
+    from kernel.config import _Parser, region_holds_visible_half
+    region = _Parser({}).shape(shape, "mask")
+    assert region_holds_visible_half(region, 0.3) == holds
+    if not holds:      # the bound is sound: no half-disc fits anywhere (a fine grid of centres and directions)
+        x0, y0, x1, y1 = region.bbox()
+        for i in range(41):
+            for j in range(41):
+                cx, cy = x0 + (x1 - x0) * i / 40, y0 + (y1 - y0) * j / 40
+                for k in range(24):
+                    a = math.pi * k / 12
+                    arc = [(cx + 0.15 * math.cos(a + math.radians(t)), cy + 0.15 * math.sin(a + math.radians(t)))
+                           for t in range(-90, 91, 10)]
+                    assert not contains(region, Shape.hull(arc)), (cx, cy, a)
 
 
 def test_seed_001_keeps_automatic_restart_with_its_reason():

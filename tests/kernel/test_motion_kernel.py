@@ -305,6 +305,18 @@ def hiding_text(ttl_ms: int, diameter: float) -> str:
     return text.replace("warning_margin_m = 1.0", f"warning_margin_m = 1.0\nmin_person_diameter_m = {diameter}", 1)
 
 
+def person_blob(ident: str, x: float, y: float, diameter: float, visible_half: bool) -> dict:
+    """An unlabelled blob of a person's size; with ``visible_half`` the adapter reports as seen directly only the
+    half facing the machine (a camera on the machine's side), the rest being hidden depth (H4)."""
+    r = diameter / 2
+    if not visible_half:
+        return disc(ident, x, y, r)
+    toward = math.atan2(-y, -x)
+    arc = [(x + r * math.cos(toward + math.radians(a)), y + r * math.sin(toward + math.radians(a)))
+           for a in range(-90, 91, 15)]
+    return disc(ident, x, y, r, visible=arc)
+
+
 def test_a_person_sized_pose_lag_band_is_an_s3_hiding_place():
     """The kernel hides an unlabelled 0.24 m blob 1 cm beside the AGV's side when the camera's frame is 150 ms
     older than the machine's report: the machine could have been there (1 m/s permitted x 0.15 s + the 0.10 m band
@@ -320,21 +332,36 @@ def test_a_person_sized_pose_lag_band_is_an_s3_hiding_place():
     assert any("self band" in p and "pose lag" in p for p in places), places
 
 
-def test_where_check_config_lists_no_hiding_place_no_disc_beside_the_machine_is_taken_for_it():
-    """Brute force over the bound: TTL 50 ms, skew 10 ms, a barely turning AGV: the band is at most 0.10 + 1 m/s x
-    0.06 s + the arc allowance < 0.2 m, so check-config lists nothing for a 0.2 m person. Then no 0.2 m disc placed
-    around the body, at any gap, with the frame up to 49 ms older or younger than the report, is the machine: each
-    gives STOP (a merge or the stop layer), never SAFE."""
+def test_the_visible_half_of_a_person_is_what_must_fit_the_band():
+    """H4 judges "the machine itself" on the part a camera saw directly. A 0.2 m person 1 cm beside the AGV, its
+    machine-facing half visible, the frame 49 ms older than the report (TTL 50 ms): the visible half (0.1 m deep)
+    lies within the 0.10 m band plus 0.049 m of lag, so the kernel takes it for the machine, though the whole disc
+    (0.2 m) would not fit. check-config must list the band for that person, and did not."""
     cfg = CellConfig.from_toml(hiding_text(50, 0.2))
+    cell = started(cfg)
+    y = 0.3 + 0.1 + 0.01
+    assert lag_probe(cell, person_blob("p", 0.0, y, 0.2, visible_half=True), 49).state == Severity.SAFE
+    assert lag_probe(cell, person_blob("p", 0.0, y, 0.2, visible_half=False), 49).state == Severity.STOP
+    assert any("self band" in p for p in cfg.person_hiding_places()), cfg.person_hiding_places()
+
+
+def test_where_check_config_lists_no_hiding_place_no_person_beside_the_machine_is_taken_for_it():
+    """Brute force over the bound: TTL 20 ms, skew 10 ms, a barely turning AGV, persons of 0.3 m: the band is at
+    most 0.10 + 1 m/s x 0.03 s + the arc allowance = 0.135 m, less than the visible half of a person (0.15 m), so
+    check-config lists nothing. Then no 0.3 m blob placed around the body, at any gap, wholly visible or with only
+    its machine-facing half visible, with the frame up to 19 ms older or younger than the report, is the machine:
+    each gives STOP (a merge or the stop layer), never SAFE."""
+    cfg = CellConfig.from_toml(hiding_text(20, 0.3))
     assert cfg.person_hiding_places() == []
     cell = started(cfg)
     gaps = [g / 100 for g in range(0, 21, 2)]
-    for n, (x, y) in enumerate(positions_beside_the_body(0.2, gaps)):
-        for lag, camera_late in ((0, True), (49, True), (49, False)):
-            d = lag_probe(cell, disc(f"p{n}", x, y, 0.1), lag, camera_late)
-            assert d.state != Severity.SAFE, (x, y, lag, camera_late)
+    for n, (x, y) in enumerate(positions_beside_the_body(0.3, gaps)):
+        for lag, camera_late in ((0, True), (19, True), (19, False)):
+            for half in (False, True):
+                d = lag_probe(cell, person_blob(f"p{n}", x, y, 0.3, half), lag, camera_late)
+                assert d.state != Severity.SAFE, (x, y, lag, camera_late, half)
     # control: the same probes find the hiding place where TTL 200 ms lets the band reach 0.315 m
-    wide = started(CellConfig.from_toml(hiding_text(200, 0.2)))
+    wide = started(CellConfig.from_toml(hiding_text(200, 0.3)))
     assert wide.cfg.person_hiding_places()
-    assert any(lag_probe(wide, disc(f"p{n}", x, y, 0.1), 150).state == Severity.SAFE
-               for n, (x, y) in enumerate(positions_beside_the_body(0.2, gaps)))
+    assert any(lag_probe(wide, person_blob(f"p{n}", x, y, 0.3, True), 150).state == Severity.SAFE
+               for n, (x, y) in enumerate(positions_beside_the_body(0.3, gaps)))
