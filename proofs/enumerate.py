@@ -365,6 +365,11 @@ def reason_problems(res, out, facts) -> list[str]:
     if res.state == Severity.STOP and res.demand < Severity.STOP and not names & {Reason.HOLD_RUNNING,
                                                                                    Reason.AWAITING_RESET}:
         problems.append("STOP with a clear demand without HOLD_RUNNING or AWAITING_RESET")
+    # ... and no false explanation: a restart reason only where a restart is what the machine waits for
+    restart = sorted(r.name for r, s in got if s == "restart")
+    if restart and not (out.state == Severity.STOP and out.demand < Severity.STOP):
+        problems.append(f"{'/'.join(restart)} for the restart in {Severity(out.state).name} with demand "
+                        f"{Severity(out.demand).name}")
     return problems
 
 
