@@ -396,9 +396,11 @@ def _run_chunk(args):
         machine, facts, timing, *limits = point
         if probing:
             builtins.__fault_block__ = i // BLOCK
-        problems, reasons = compare(machine, facts, timing, tables, sm, *limits)
-        if probing:
-            builtins.__fault_block__ = None
+        try:
+            problems, reasons = compare(machine, facts, timing, tables, sm, *limits)
+        finally:
+            if probing:
+                builtins.__fault_block__ = None
         if problems and len(failures) < limit:
             failures.append((problems, machine, facts, timing))
         if reasons and len(reason_failures) < limit:

@@ -82,15 +82,16 @@ def all_faults(cat: Catalogue, root: str, operators=DEFAULT_OPERATORS, origin: s
     """The hand-written faults, then the generated ones of every registered function (once per function, naming
     every requirement the registry lists it under). A registered function that is not there raises."""
     out = list(cat.hand) if origin in ("all", "hand") else []
+    sources: dict[str, str] = {}
     if origin in ("all", "generated"):
         for (module, function), reqs in cat.reqs_of().items():
             with open(os.path.join(root, module), encoding="utf-8") as f:
-                source = f.read()
+                source = sources[module] = f.read()
             try:
                 out += generate(module, source, function, reqs, operators)
             except SiteNotFound as exc:
                 raise SiteNotFound(f"registry: {module}:{function}: {exc}") from None
-        out = cat.argue(out)
+        out = cat.argue(out, sources)
     return out
 
 

@@ -213,27 +213,70 @@ def _differing(a_list: list, b_list: list) -> list | None:
     return out
 
 
+def _lists_of(node: ast.AST) -> dict:
+    """Every statement list a statement owns, keyed by what it is (empty ones included, so that a try's ``else``
+    is never paired with another try's ``finally``): (field, -1) for bodies, (field, i) for handlers and cases."""
+    out = {}
+    for name in ("body", "orelse", "finalbody"):
+        value = getattr(node, name, None)
+        if isinstance(value, list) and (not value or isinstance(value[0], ast.stmt)):
+            out[(name, -1)] = (node, name)
+    for field in ("handlers", "cases"):
+        for i, owner in enumerate(getattr(node, field, None) or []):
+            out[(field, i)] = (owner, "body")
+    return out
+
+
 def _inside(a: ast.AST, b: ast.AST) -> list | None:
     """Where two differing statements differ: the innermost differing statements of their bodies, or None when
-    the statement's own parts differ (its kind, test, targets, value, handlers' types)."""
+    the statement's own parts differ (its kind, test, targets, value, an except clause's type, a case's pattern)."""
     if type(a) is not type(b):
         return None
-    lists_a, lists_b = list(_statement_lists(a)), list(_statement_lists(b))
-    if len(lists_a) != len(lists_b):
+    lists_a, lists_b = _lists_of(a), _lists_of(b)
+    if lists_a.keys() != lists_b.keys():
         return None
     for field in a._fields:
         if field not in ("body", "orelse", "finalbody", "handlers", "cases") \
                 and not _same_field(getattr(a, field), getattr(b, field)):
             return None
     out = []
-    for (oa, na), (ob, nb) in zip(lists_a, lists_b):
+    for key in lists_a:
+        (oa, na), (ob, nb) = lists_a[key], lists_b[key]
         if oa is not a and not _same_header(oa, ob):
-            return None                      # an except clause's type or name, a case's pattern or guard
+            return None
         inner = _differing(getattr(oa, na), getattr(ob, nb))
         if inner is None:
             return None
         out += inner
     return out
+
+
+def _scope(fn: ast.AST) -> tuple:
+    """What the compiler decides for the whole function from its body: the names it binds or declares global or
+    nonlocal, and whether it is a generator. A fault that changes these acts before any statement runs (a deleted
+    ``yield`` makes a generator an ordinary function), so statement reach must not be used for it."""
+    bound, declared, generator = set(), set(), False
+    stack = list(ast.iter_child_nodes(fn))
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            bound.add(node.name)
+            stack.extend(node.decorator_list)
+            continue
+        if isinstance(node, ast.Lambda):
+            continue
+        if isinstance(node, ast.Name) and isinstance(node.ctx, (ast.Store, ast.Del)):
+            bound.add(node.id)
+        elif isinstance(node, (ast.Global, ast.Nonlocal)):
+            declared |= {(type(node).__name__, name) for name in node.names}
+        elif isinstance(node, (ast.Yield, ast.YieldFrom)):
+            generator = True
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            bound |= {alias.asname or alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ExceptHandler) and node.name:
+            bound.add(node.name)
+        stack.extend(ast.iter_child_nodes(node))
+    return frozenset(bound), frozenset(declared), generator
 
 
 def _same_field(x, y) -> bool:
@@ -261,6 +304,8 @@ def changed_statements(module: str, source: str, changed: str, function: str) ->
     if not isinstance(before, (ast.FunctionDef, ast.AsyncFunctionDef)) or type(before) is not type(after):
         return None
     if not all(_same_field(getattr(before, f), getattr(after, f)) for f in before._fields if f != "body"):
+        return None
+    if _scope(before) != _scope(after):
         return None
     inner = _differing(before.body, after.body)
     if not inner:

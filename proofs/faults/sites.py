@@ -410,12 +410,11 @@ def generate(module: str, source: str, function: str, reqs: tuple[str, ...],
     tree = ast.parse(source)
     fn = find_node(tree, function)
     out = []
-    stem = module.removesuffix(".py").replace("/", ".")
     for op in OPERATORS:
         for index, (node, _, detail) in enumerate(candidates(fn, op)):
             if not _wanted(op, node, detail, operators):
                 continue
-            out.append(Fault(id=f"{stem}.{function}:{op}#{index}", module=module, function=function, kind=op,
+            out.append(Fault(id=generated_id(module, function, op, index), module=module, function=function, kind=op,
                              what=describe(node, op, detail), reqs=reqs, origin="generated", op=op, index=index,
                              target=ast.unparse(node), detail=detail))
     return out
@@ -428,26 +427,31 @@ class Catalogue:
     project: dict
     requirements: dict[str, list[str]]
     hand: list[Fault] = field(default_factory=list)
-    # generated fault id -> (the node's text when it was argued, why it is equivalent): [[equivalent]] entries
-    equivalent: dict[str, tuple[str, str]] = field(default_factory=dict)
+    # generated fault id -> (the node's text and the function's code hash when it was argued, why it is equivalent)
+    equivalent: dict[str, tuple[str, str, str]] = field(default_factory=dict)
 
-    def argue(self, faults: list[Fault]) -> list[Fault]:
-        """The generated faults with their [[equivalent]] argument attached. An argument whose fault is gone or
-        whose node has changed since it was argued is an error: it must be argued again, never applied to another
-        fault."""
+    def argue(self, faults: list[Fault], sources: dict[str, str]) -> list[Fault]:
+        """The generated faults with their [[equivalent]] argument attached. An argument holds for the code it was
+        made on: the fault's node (``target``) and its whole function (``function_sha256``, ``function_hash`` of
+        the function's syntax tree; an argument that also rests on other code names it in ``why``). A fault that
+        is gone, or whose node or function has changed since, is an error: argue again."""
         by_id = {f.id: f for f in faults if f.origin == "generated"}
         made = {(f.module, f.function, f.op) for f in by_id.values()}
         out = list(faults)
-        for fid, (target, why) in sorted(self.equivalent.items()):
+        for fid, (target, digest, why) in sorted(self.equivalent.items()):
             fault = by_id.get(fid)
-            if fault is None and not any(fid.endswith(f".{function}:{op}#{fid.rsplit('#', 1)[1]}")
-                                         for _, function, op in made):
+            if fault is None and not any(fid == generated_id(module, function, op, fid.rpartition("#")[2])
+                                         for module, function, op in made):
                 continue          # that operator or function is not in this run
             if fault is None:
                 raise SiteNotFound(f"[[equivalent]] {fid}: no such generated fault (the function changed: argue again)")
             if fault.target != target:
                 raise SiteNotFound(f"[[equivalent]] {fid}: argued for `{target[:80]}`, the node is now "
                                    f"`{fault.target[:80]}` (argue again)")
+            now = function_hash(sources[fault.module], fault.function)
+            if now != digest:
+                raise SiteNotFound(f"[[equivalent]] {fid}: the function changed since it was argued (function_sha256 "
+                                   f"{digest}, now {now}): argue again")
             out[out.index(fault)] = dataclasses.replace(fault, equivalent=why)
         return out
 
@@ -464,6 +468,16 @@ class Catalogue:
                 if req not in out[(module, function)]:
                     out[(module, function)].append(req)
         return {k: tuple(v) for k, v in out.items()}
+
+
+def generated_id(module: str, function: str, op: str, index) -> str:
+    return f"{module.removesuffix('.py').replace('/', '.')}.{function}:{op}#{index}"
+
+
+def function_hash(source: str, function: str) -> str:
+    """16 hex digits of the SHA-256 of the function's syntax tree (layout and comments left out)."""
+    import hashlib
+    return hashlib.sha256(ast.dump(find_node(ast.parse(source), function)).encode()).hexdigest()[:16]
 
 
 def load_catalogue(path: str) -> Catalogue:
@@ -491,10 +505,10 @@ def load_catalogue(path: str) -> Catalogue:
                 raise ValueError(f"{path}: requirement entry {entry!r} must be 'module.py:function'")
     equivalent = {}
     for i, raw in enumerate(data.get("equivalent", [])):
-        missing = {"id", "target", "why"} - set(raw)
+        missing = {"id", "target", "function_sha256", "why"} - set(raw)
         if missing or not str(raw.get("why", "")).strip():
             raise ValueError(f"{path}: [[equivalent]] #{i} lacks {sorted(missing) or ['why']}")
         if raw["id"] in equivalent:
             raise ValueError(f"{path}: [[equivalent]] {raw['id']!r} repeated")
-        equivalent[raw["id"]] = (raw["target"], raw["why"].strip())
+        equivalent[raw["id"]] = (raw["target"], raw["function_sha256"], raw["why"].strip())
     return Catalogue(data.get("project", {}), data.get("requirements", {}), hand, equivalent)

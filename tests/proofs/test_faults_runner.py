@@ -253,23 +253,28 @@ def test_probe_lines_are_inserted_not_changed():
                                 "        return 1"]
 
 
-def test_a_generated_fault_argued_equivalent_carries_its_argument_until_its_node_changes():
+def test_a_generated_fault_argued_equivalent_carries_its_argument_until_its_code_changes():
     """[[equivalent]] in the catalogue: the argument is attached to the generated fault it names while that fault's
-    node is the one argued; a changed node or a vanished fault is an error (argue again), never silently reused."""
+    node and its whole function are the code argued; a changed node, a changed function or a vanished fault is an
+    error (argue again), never silently reused."""
     source = "def f(x):\n    if x < 1:\n        return 0\n    return x\n"
     faults = sites.generate("m.py", source, "f", ("R1",))
     shift = next(g for g in faults if g.kind == "compare-shift")
-    cat = sites.Catalogue({}, {}, [], {shift.id: ("x < 1", "x is an integer count: x < 1 and x <= 0 agree")})
-    argued = {g.id: g.equivalent for g in cat.argue(faults)}
+    digest = sites.function_hash(source, "f")
+    cat = sites.Catalogue({}, {}, [], {shift.id: ("x < 1", digest, "x is an integer count: x < 1 and x <= 0 agree")})
+    argued = {g.id: g.equivalent for g in cat.argue(faults, {"m.py": source})}
     assert argued[shift.id].startswith("x is an integer") and sum(bool(v) for v in argued.values()) == 1
-    moved = sites.generate("m.py", source.replace("x < 1", "x < 2"), "f", ("R1",))
+    moved = source.replace("x < 1", "x < 2")
     with pytest.raises(sites.SiteNotFound, match="argue again"):
-        cat.argue(moved)
-    gone = sites.generate("m.py", "def f(x):\n    return x\n", "f", ("R1",))
+        cat.argue(sites.generate("m.py", moved, "f", ("R1",)), {"m.py": moved})
+    elsewhere = source.replace("return x\n", "return x + 1\n")          # same node, the function changed
+    with pytest.raises(sites.SiteNotFound, match="function changed"):
+        cat.argue(sites.generate("m.py", elsewhere, "f", ("R1",)), {"m.py": elsewhere})
+    gone = "def f(x):\n    return x == 1\n"                               # compare-flip#0 exists, compare-shift not
+    flips = sites.generate("m.py", gone, "f", ("R1",))
+    stale = sites.Catalogue({}, {}, [], {"m.f:compare-flip#3": ("x == 1", digest, "why")})
     with pytest.raises(sites.SiteNotFound, match="no such generated fault"):
-        sites.Catalogue({}, {}, [], {"m.f:compare-shift#0": ("x < 1", "why")}).argue(gone + [
-            sites.Fault("m.f:compare-shift#9", "m.py", "f", "compare-shift", "", ("R1",), origin="generated",
-                        op="compare-shift")])
+        stale.argue(flips, {"m.py": gone})
 
 
 def test_changed_statements_names_where_control_reaches_the_fault():
@@ -285,3 +290,21 @@ def test_changed_statements_names_where_control_reaches_the_fault():
     assert keys(source.replace("    return a\n", "    a += 1\n    return a\n")) == {"m.py@5"}
     assert keys(source + "    x = 0\n") is None
     assert keys(source.replace("def f(x):", "def f(x=1):")) is None
+
+
+def test_changed_statements_falls_back_where_the_compiler_acts_before_any_statement_runs():
+    """A deleted ``yield`` or a new local binding changes the function before its statements run (a generator no
+    more, a name now local): statement reach falls back to the function's. A try's ``else`` and another's
+    ``finally`` are never paired, and an except clause is compared as such (no crash)."""
+    gen = "def f(xs):\n    while xs:\n        yield xs.pop()\n    return\n"
+    assert R.changed_statements("m.py", gen, gen.replace("        yield xs.pop()\n", "        xs.pop()\n"),
+                                "f") is None
+    loop = "def f(xs):\n    for x in xs:\n        if x:\n            pass\n    return len(xs)\n"
+    assert R.changed_statements("m.py", loop, loop.replace("            pass\n", "            len = 0\n"),
+                                "f") is None
+    tries = ("def f(x):\n    try:\n        x = 1\n    except ValueError:\n        x = 2\n    else:\n        x = 3\n"
+             "    return x\n")
+    moved = tries.replace("    else:\n        x = 3\n", "    finally:\n        x = 3\n")
+    assert R.changed_statements("m.py", tries, moved, "f") == {"m.py@2"}
+    other = tries.replace("except ValueError", "except KeyError")
+    assert R.changed_statements("m.py", tries, other, "f") == {"m.py@2"}
