@@ -32,6 +32,7 @@ from __future__ import annotations
 import builtins
 import dataclasses
 import itertools
+import math
 import multiprocessing
 import os
 from dataclasses import dataclass
@@ -161,6 +162,13 @@ EVIDENCE_AGES = {"cam": (None, TTL - 1, TTL, LOSS - 1, LOSS), "hog": (None, TTL 
                  "rtls": (None, TTL - 1, TTL), "gate": (None, TTL - 1, TTL, LOSS), "agv": (None, TTL - 1, TTL)}
 
 
+# (reported speed, allowed speed): below and above the standstill tolerance while stopped, and while moving below,
+# exactly at the bound (allowed + the rounding allowance: not overspeed) and at the next float above it (overspeed)
+OVERSPEED_BOUND = 0.5 + spec.SPEED_ROUNDING
+OVERSPEED_CASES = ((0.01, 0.0), (0.03, 0.0), (0.5, 0.5), (OVERSPEED_BOUND, 0.5),
+                   (math.nextafter(OVERSPEED_BOUND, 1.0), 0.5), (0.6, 0.5))
+
+
 def evidence_points(profile: str):
     """C2, H1-H3, F2, overspeed at the freshness boundaries of every source role."""
     tables, sm = tables_for(profile)
@@ -173,7 +181,7 @@ def evidence_points(profile: str):
             obj = make_object("a", "cam", outer, (False, candidate, det, False, False, counts))
             if human_from:
                 obj = ObjectFacts(**{**obj.__dict__, "human_from": frozenset({"hog"})})
-            for speed, allowed in ((0.01, 0.0), (0.03, 0.0), (0.5, 0.5), (0.6, 0.5)):
+            for speed, allowed in OVERSPEED_CASES:
                 facts = AbstractInput((obj,), sources(age, count=1, speed=speed, machine=True), False, True)
                 yield SAFE_MACHINE, facts, TimingInput(NOW, hold_ns=1_000, max_cycle_ns=50, allowed_speed_mps=allowed)
 
