@@ -1,0 +1,213 @@
+"""The wire's parser and the claim validator, pinned where mutation testing found them loosely tested
+(docs/mutation/kernel.wire.md, docs/mutation/kernel.validate.md).
+
+Each test states a rule of docs/WIRE_FORMAT.md, docs/CONFIG.md or DESIGN §3-5 and checks it at the kernel's
+interface (``kernel.wire.parse_datagram``, ``kernel.wire``'s builders, ``Arbiter.submit``, ``check_claim``).
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from kernel import Arbiter, Reason
+from kernel import wire
+from kernel.claims import Claim, PeopleCount
+from kernel.validate import check_claim
+from tests.kernel.cells import design7, sealed_cam1_claim
+from tests.kernel.seed_cells import AGV_KEY, GATE_KEY_HEX, RTLS_KEY, blockade_cell, zones_cell
+
+GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
+DATAGRAM_LIMIT = 65_507          # the largest UDP payload over IPv4
+
+
+def refusal(data: bytes) -> wire.WireError:
+    with pytest.raises(wire.WireError) as info:
+        wire.parse_datagram(data, DATAGRAM_LIMIT)
+    return info.value
+
+
+def field_datagram(number_text: str) -> bytes:
+    return b'{"value": ' + number_text.encode() + b"}"
+
+
+# --- numbers in a datagram (WIRE_FORMAT "Datagrams" and "64-bit integers travel as decimal strings") ---------------
+
+@pytest.mark.parametrize("text", ["1" + "0" * 16, "-" + "9" * 17])
+def test_a_17_digit_integer_parses_exactly_and_validation_then_bounds_it(text):
+    """WIRE_FORMAT: the parser refuses integers of *more* than 17 digits. 2^53 - 1 has 16 digits, so every
+    integer beyond the I-JSON range with 17 digits still reaches validation, exact, and is refused there with the
+    typed reason BOUNDS naming its field (C4), rather than as a syntax problem."""
+    assert wire.parse_datagram(field_datagram(text), DATAGRAM_LIMIT) == {"value": int(text)}
+    claim = json.loads(json.dumps(sealed_cam1_claim()))
+    datagram = json.dumps(claim).replace('"epoch": 0', f'"epoch": {text}').encode()
+    v = Arbiter(design7()).submit(wire.parse_datagram(datagram, DATAGRAM_LIMIT), 0)
+    assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
+    assert v.detail.startswith("epoch: integer beyond"), v.detail
+
+
+@pytest.mark.parametrize("text", ["1" * 18, "-" + "1" * 18, "1" * 400])
+def test_an_integer_of_18_digits_is_refused_as_a_bound_before_it_is_converted(text):
+    """WIRE_FORMAT "Datagrams": integers of more than 17 digits are refused; ``bounds`` is true for a size (C4:
+    the class the kernel reports as BOUNDS), and the text tells the adapter what to send instead."""
+    error = refusal(field_datagram(text))
+    assert error.bounds is True
+    assert str(error) == "integer of more than 17 digits; 64-bit values travel as decimal strings"
+
+
+def test_a_number_written_in_64_characters_is_a_number():
+    """WIRE_FORMAT "Datagrams": a number's text is bounded at 64 characters before it is converted; 64 are
+    accepted and mean the double they write."""
+    for text in ("1." + "0" * 62, "-0." + "0" * 60 + "5", "2.5e-" + "0" * 58 + "1"):
+        assert len(text) == 64
+        assert wire.parse_datagram(field_datagram(text), DATAGRAM_LIMIT) == {"value": float(text)}
+
+
+@pytest.mark.parametrize("text", ["1." + "0" * 63, "-0." + "0" * 61 + "5", "1." + "0" * 4000])
+def test_a_number_written_in_more_than_64_characters_is_refused_as_a_bound(text):
+    """C4: the 65th character is refused before any conversion, as a bound (``bounds`` true, the BOUNDS class),
+    with a text that says what the bound is."""
+    assert len(text) > 64
+    error = refusal(field_datagram(text))
+    assert error.bounds is True
+    assert str(error) == "number of more than 64 characters"
+
+
+# --- duplicate names, syntax and the top level (WIRE_FORMAT "Datagrams") -------------------------------------------
+
+@pytest.mark.parametrize("data,name", [
+    (b'{"a": 1, "b": 2, "b": 3}', "b"),
+    (b'{"schema": "x", "version": 1, "kind": "objects", "version": 2}', "version"),
+    (b'{"body": {"coverage": "0", "objects": [], "objects": []}}', "objects"),
+])
+def test_a_repeated_field_name_is_named_in_the_refusal(data, name):
+    """A duplicate lets two readers see two claims, so it is refused; the refusal names the field that is
+    repeated, not merely the object's first field."""
+    error = refusal(data)
+    assert error.bounds is False
+    assert str(error) == f"field {name!r} appears twice"
+
+
+@pytest.mark.parametrize("data,where", [
+    (b'{"a": "\xff"}', "position 7"),          # the offending byte
+    (b'{"a": 1', "char 7"),                     # where the text stops being JSON
+    (b'{"a": 1,, "b": 2}', "char 8"),
+])
+def test_text_that_is_not_utf8_json_is_refused_saying_where(data, where):
+    """A bad datagram gets a clear error naming what is wrong (and where), never just "not JSON"."""
+    error = refusal(data)
+    assert error.bounds is False
+    assert str(error).startswith("not UTF-8 JSON: ") and where in str(error), error
+
+
+@pytest.mark.parametrize("data", [b"[1, 2]", b'"a claim"', b"7", b"null", b"true"])
+def test_a_top_level_that_is_not_an_object_is_refused_saying_what_a_claim_is(data):
+    """WIRE_FORMAT: a claim is a JSON object. The datagram parser and the canonical form refuse anything else
+    with the same words, so the live log and the kernel's own refusal read alike."""
+    error = refusal(data)
+    assert error.bounds is False
+    assert str(error) == "a claim must be a JSON object"
+    with pytest.raises(wire.WireError) as canonical:
+        wire.canonical_bytes(json.loads(data))
+    assert str(canonical.value) == str(error)
+
+
+# --- the tags builder carries meta (WIRE_FORMAT envelope) -----------------------------------------------------------
+
+def test_a_tags_claim_carries_the_adapters_meta_to_the_kernel():
+    """`meta` is optional and informational, but what an RTLS adapter gives is sent and bounded like every other
+    field: the kernel keeps its processing time."""
+    meta = {"processing_ns": 4321, "adapter": "uwb-1", "frame": 9}
+    claim = wire.seal(wire.tags_claim("rtls", 0, 1, 0, [("T-17", 1.0, 2.0, 0.15)], meta=meta), "hmac", RTLS_KEY)
+    assert claim["meta"] == meta
+    accepted = check_claim(claim, 0, zones_cell(rtls=True), None)
+    assert isinstance(accepted, Claim) and accepted.processing_ns == 4321, accepted
+    plain = wire.tags_claim("rtls", 0, 1, 0, [("T-17", 1.0, 2.0, 0.15)])
+    assert "meta" not in plain
+
+
+# --- validation details name JSON types (C1) ------------------------------------------------------------------------
+
+def test_a_null_source_or_kind_is_named_null_as_json_names_it():
+    """Claims are JSON: a field that is `null` is named "null" in the refusal, the name the adapter's author
+    wrote, not the kernel's internal type name."""
+    v = Arbiter(design7()).submit(sealed_cam1_claim(source=None), 0)
+    assert (v.accepted, v.reason, v.detail) == (False, Reason.UNKNOWN_SOURCE, "source of type null is not configured")
+    v = Arbiter(design7()).submit(sealed_cam1_claim(kind=None), 0)
+    assert (v.accepted, v.reason, v.detail) == (False, Reason.WRONG_KIND, "source cam1 sends 'objects', not a null")
+
+
+# --- people_count: rezero is optional and defaults to false (WIRE_FORMAT people_count) ------------------------------
+
+def test_a_people_count_without_rezero_is_a_plain_count():
+    """`rezero` is optional: a count without it is accepted, and it is not a re-zero request (which the kernel
+    would refuse in a cell never observed empty, F2)."""
+    claim = wire.seal(wire.envelope("people_count", "gate", 0, 1, 0, {"count": 2}), "hmac", GATE_KEY)
+    cfg = zones_cell(gate=True)
+    accepted = check_claim(claim, 0, cfg, None)
+    assert isinstance(accepted, Claim) and accepted.body == PeopleCount(2, False), accepted
+    v = Arbiter(cfg).submit(claim, 0)
+    assert (v.accepted, v.reason, v.detail) == (True, Reason.ACCEPTED, ""), v
+
+
+# --- machine_state (WIRE_FORMAT machine_state, docs/CONFIG.md [machine]) --------------------------------------------
+
+def agv_claim(heading: float, velocity) -> dict:
+    claim = wire.machine_state_claim("agv", 0, 1, 0, 0.0, 0.0, heading, (0.0, 0.0))
+    claim["body"]["velocity"] = velocity
+    return wire.seal(claim, "hmac", AGV_KEY)
+
+
+@pytest.mark.parametrize("velocity", [[], [0.1], [0.1, 0.0, 0.0]])
+def test_a_machine_velocity_of_the_wrong_length_is_refused_naming_body_velocity(velocity):
+    """velocity is [vx, vy]: any other length is refused (BOUNDS) naming the field by its wire path."""
+    v = Arbiter(blockade_cell()).submit(agv_claim(0.0, velocity), 0)
+    assert (v.accepted, v.reason, v.detail) == (
+        False, Reason.BOUNDS, f"body.velocity has {len(velocity)} entries, allowed 2..2"), v
+
+
+STANDSTILL_MPS = 0.02    # the blockade test cell's [machine] standstill_tolerance_mps (the default)
+
+
+def test_the_test_cell_has_the_default_standstill_tolerance_and_is_not_holonomic():
+    spec = blockade_cell().machine
+    assert (spec.standstill_tolerance_mps, spec.holonomic) == (STANDSTILL_MPS, False)
+
+
+@pytest.mark.parametrize("heading,velocity", [
+    (0.0, [0.0, STANDSTILL_MPS]),          # sideways at exactly the tolerance
+    (0.0, [0.0, -STANDSTILL_MPS]),
+    (math.pi / 2, [STANDSTILL_MPS, 0.0]),
+])
+def test_a_machine_reporting_no_more_than_the_standstill_tolerance_may_move_in_any_direction(heading, velocity):
+    """docs/CONFIG.md [machine]: a machine reporting no more than `standstill_tolerance_mps` may leave in any
+    direction; its direction is noise and is not judged (WIRE_FORMAT machine_state)."""
+    assert math.hypot(*velocity) == STANDSTILL_MPS
+    v = Arbiter(blockade_cell()).submit(agv_claim(heading, velocity), 0)
+    assert v.accepted, v
+
+
+@pytest.mark.parametrize("velocity", [[0.1, 0.01], [-0.1, 0.01], [0.1, -0.015]])
+def test_a_slow_sideways_drift_above_standstill_is_judged_by_its_direction(velocity):
+    """The standstill exemption is for the speed, not for the sideways part alone: at 0.1 m/s along the heading
+    and 0.01 m/s across (5.7 degrees off, more than 0.05 rad) a non-holonomic machine's report is refused, though
+    the sideways part is below the standstill tolerance."""
+    assert abs(velocity[1]) < STANDSTILL_MPS < math.hypot(*velocity)
+    assert math.atan2(abs(velocity[1]), abs(velocity[0])) > 0.05
+    v = Arbiter(blockade_cell()).submit(agv_claim(0.0, velocity), 0)
+    assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
+    assert v.detail.startswith("body.velocity points ") and "not holonomic" in v.detail, v.detail
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_velocity_exactly_at_the_angle_tolerance_is_within_it(sign):
+    """WIRE_FORMAT machine_state: the velocity must point along +-heading *within* 0.05 rad: the boundary,
+    tan(0.05) across per metre along, is accepted, forwards and backwards."""
+    velocity = [sign * 1.0, sign * math.tan(0.05)]
+    assert math.isclose(math.atan2(abs(velocity[1]), abs(velocity[0])), 0.05, rel_tol=1e-15)
+    v = Arbiter(blockade_cell()).submit(agv_claim(0.0, velocity), 0)
+    assert v.accepted, v
+    beyond = [velocity[0], math.nextafter(velocity[1], sign * math.inf)]
+    v = Arbiter(blockade_cell()).submit(agv_claim(0.0, beyond), 0)
+    assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
