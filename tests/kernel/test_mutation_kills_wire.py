@@ -11,12 +11,13 @@ import math
 
 import pytest
 
-from kernel import Arbiter, Reason
+from kernel import Arbiter, CellConfig, Reason
 from kernel import wire
 from kernel.claims import Claim, PeopleCount
 from kernel.validate import check_claim
 from tests.kernel.cells import design7, sealed_cam1_claim
-from tests.kernel.seed_cells import AGV_KEY, GATE_KEY_HEX, RTLS_KEY, blockade_cell, zones_cell
+from tests.kernel.seed_cells import (AGV_KEY, AGV_KEY_HEX, GATE_KEY_HEX, RTLS_KEY, blockade_cell, hmac_source,
+                                     zones_cell, zones_text)
 
 GATE_KEY = bytes.fromhex(GATE_KEY_HEX)
 DATAGRAM_LIMIT = 65_507          # the largest UDP payload over IPv4
@@ -211,3 +212,56 @@ def test_a_velocity_exactly_at_the_angle_tolerance_is_within_it(sign):
     beyond = [velocity[0], math.nextafter(velocity[1], sign * math.inf)]
     v = Arbiter(blockade_cell()).submit(agv_claim(0.0, beyond), 0)
     assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
+
+
+@pytest.mark.parametrize("velocity,reason,detail", [
+    ([0.0, 10.5], Reason.BOUNDS, "body.velocity[1] = 10.5 outside -10.0..10.0"),
+    ([0.0, -10.5], Reason.BOUNDS, "body.velocity[1] = -10.5 outside -10.0..10.0"),
+    ([0.0, "fast"], Reason.SCHEMA, "body.velocity[1] must be a number"),
+])
+def test_a_machine_velocitys_second_component_is_named_when_refused(velocity, reason, detail):
+    """Each component is bounded by `[limits] max_object_speed_mps` (10 m/s by default) and named by its path."""
+    v = Arbiter(blockade_cell()).submit(agv_claim(math.pi / 2, velocity), 0)
+    assert (v.accepted, v.reason, v.detail) == (False, reason, detail), v
+
+
+SPEED_LIMIT_MPS = 10.0   # [limits] max_object_speed_mps, default
+
+
+@pytest.mark.parametrize("heading,velocity", [
+    (0.0, [SPEED_LIMIT_MPS, 0.0]), (0.0, [-SPEED_LIMIT_MPS, 0.0]), (math.atan2(6.0, 8.0), [8.0, 6.0]),
+])
+def test_a_machine_may_report_exactly_the_speed_limit(heading, velocity):
+    """WIRE_FORMAT machine_state: the velocity's magnitude is at most `max_object_speed_mps`: the limit itself is
+    a valid report (whether it is too fast for the state is the overspeed rule's judgement, not validation's)."""
+    assert math.hypot(*velocity) == SPEED_LIMIT_MPS
+    v = Arbiter(blockade_cell()).submit(agv_claim(heading, velocity), 0)
+    assert v.accepted, v
+
+
+def test_a_machine_speed_above_the_limit_is_refused_naming_the_velocity():
+    velocity = [8.0, 6.000001]
+    assert math.hypot(*velocity) > SPEED_LIMIT_MPS
+    v = Arbiter(blockade_cell()).submit(agv_claim(math.atan2(6.0, 8.0), velocity), 0)
+    assert (v.accepted, v.reason, v.detail) == (False, Reason.BOUNDS, "body.velocity exceeds 10.0 m/s"), v
+
+
+def zones_cell_with_a_machine_source():
+    """A zones cell whose machine-state source has no [machine] table (the configuration accepts it): validation
+    must still hold, with its own yaw-rate bound and no kinematic model to judge the direction by."""
+    cfg = CellConfig.from_toml(zones_text() + hmac_source("agv", "machine", AGV_KEY_HEX))
+    assert cfg.machine is None
+    return cfg
+
+
+@pytest.mark.parametrize("yaw,accepted", [(10.0, True), (-10.0, True), (10.5, False), (-10.01, False)])
+def test_without_a_machine_table_a_machine_report_is_bounded_by_the_kernels_own_yaw_rate_limit(yaw, accepted):
+    """C1: every claim is validated whatever the configuration holds; with no [machine] the yaw rate is bounded
+    by 10 rad/s (the largest `max_yaw_rate_rps` docs/CONFIG.md allows), and the report is refused or accepted, never
+    an internal error."""
+    cfg = zones_cell_with_a_machine_source()
+    claim = wire.seal(wire.machine_state_claim("agv", 0, 1, 0, 1.0, 1.0, 0.3, (0.5, -0.2), yaw), "hmac", AGV_KEY)
+    v = Arbiter(cfg).submit(claim, 0)
+    assert v.accepted is accepted, v
+    if not accepted:
+        assert (v.reason, v.detail) == (Reason.BOUNDS, f"body.yaw_rate_rps = {yaw} outside -10.0..10.0"), v
