@@ -41,8 +41,7 @@ def test_a_17_digit_integer_parses_exactly_and_validation_then_bounds_it(text):
     integer beyond the I-JSON range with 17 digits still reaches validation, exact, and is refused there with the
     typed reason BOUNDS naming its field (C4), rather than as a syntax problem."""
     assert wire.parse_datagram(field_datagram(text), DATAGRAM_LIMIT) == {"value": int(text)}
-    claim = json.loads(json.dumps(sealed_cam1_claim()))
-    datagram = json.dumps(claim).replace('"epoch": 0', f'"epoch": {text}').encode()
+    datagram = json.dumps(sealed_cam1_claim()).replace('"epoch": 0', f'"epoch": {text}').encode()
     v = Arbiter(design7()).submit(wire.parse_datagram(datagram, DATAGRAM_LIMIT), 0)
     assert (v.accepted, v.reason) == (False, Reason.BOUNDS), v
     assert v.detail.startswith("epoch: integer beyond"), v.detail
