@@ -6,10 +6,14 @@ interface (``kernel.wire.parse_datagram``, ``kernel.wire``'s builders, ``Arbiter
 """
 from __future__ import annotations
 
+import hashlib
+import hmac
 import json
 import math
+import zlib
 
 import pytest
+import rfc8785
 
 from kernel import Arbiter, CellConfig, Reason
 from kernel import wire
@@ -264,3 +268,33 @@ def test_without_a_machine_table_a_machine_report_is_bounded_by_the_kernels_own_
     assert v.accepted is accepted, v
     if not accepted:
         assert (v.reason, v.detail) == (Reason.BOUNDS, f"body.yaw_rate_rps = {yaw} outside -10.0..10.0"), v
+
+
+# --- seals are computed only over bounded bytes (WIRE_FORMAT "Bounded work" and "Integrity") -----------------------
+
+def test_a_seal_under_given_bounds_refuses_a_claim_beyond_them_and_otherwise_is_the_documented_seal():
+    """C4: the seal is computed only over bounded bytes: under bounds the claim exceeds, `crc32_of` and `hmac_of`
+    refuse it as a bound instead of sealing it; within them the seal is CRC-32 / HMAC-SHA256 of the RFC 8785 bytes
+    (oracle: the ``rfc8785`` package and the standard library)."""
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o" * 40, [[1.0, 1.0]])])
+    key = b"k" * 32
+    tight = wire.WireBounds(max_bytes=4096, max_list=8, max_string=16)
+    for seal_of in (lambda b: wire.crc32_of(claim, b), lambda b: wire.hmac_of(claim, key, b)):
+        with pytest.raises(wire.WireError) as info:
+            seal_of(tight)
+        assert info.value.bounds is True and info.value.path == ".body.objects[0].id", info.value
+    roomy = wire.WireBounds(max_bytes=4096, max_list=8, max_string=64)
+    canonical = rfc8785.dumps(claim)
+    assert wire.crc32_of(claim, roomy) == format(zlib.crc32(canonical), "08x")
+    assert wire.hmac_of(claim, key, roomy) == hmac.new(key, canonical, hashlib.sha256).hexdigest()
+
+
+def test_a_wire_error_names_the_node_it_stopped_at_in_its_message():
+    """`canonical_bytes` (and so `seal`) raises a ValueError naming the first node that is not JSON or lies beyond
+    the bounds: an adapter's author reads the path and the rule in one message."""
+    claim = wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [[1.0, 1.0]], radius=math.nan)])
+    with pytest.raises(ValueError) as info:
+        wire.seal(claim, "crc32")
+    message = str(info.value)
+    assert message.endswith("body.objects[0].radius: NaN and Infinity are not JSON numbers"), message
+    assert str(wire.WireError("too long", bounds=True)) == "too long"       # no node: the rule alone
