@@ -36,6 +36,7 @@ def test_cells_of_lists_each_cell_of_a_mask_once_ascending_and_ends(mask):
 
 @pytest.mark.parametrize("bounds", [
     dict(xmin=-1, ymin=0, xmax=2, ymax=1.5, res=0.5),           # integers, as a configuration may write them
+    dict(xmin=0.0, ymin=0.0, xmax=3, ymax=2, res=1),
     dict(xmin=-0.0, ymin=-0.0, xmax=6.0, ymax=6.0, res=0.25),   # a negative zero is 0 mm
     dict(xmin=-6.0, ymin=-6.0, xmax=-0.0, ymax=-0.0, res=0.25),
 ])
