@@ -298,3 +298,21 @@ def test_a_wire_error_names_the_node_it_stopped_at_in_its_message():
     message = str(info.value)
     assert message.endswith("body.objects[0].radius: NaN and Infinity are not JSON numbers"), message
     assert str(wire.WireError("too long", bounds=True)) == "too long"       # no node: the rule alone
+
+
+# --- the seq a rejected claim's verdict echoes (audit; WIRE_FORMAT seq) --------------------------------------------
+
+@pytest.mark.parametrize("seq,echoed", [
+    ("0", 0), ("7", 7), (str(2**63 - 1), 2**63 - 1), ("1" + "0" * 18, 10**18),
+    (str(2**63), None), ("9" * 19, None), ("1" * 20, None), ("", None), ("-5", None), ("07", None), ("00", None),
+    ("\u0663", None), ("5a", None), (" 5", None),
+])
+def test_a_corrupted_claims_verdict_echoes_its_seq_only_when_it_is_a_valid_seq(seq, echoed):
+    """The audit log shows which claim a rejection was about: the verdict carries the claim's seq when the text is
+    a valid wire seq ("0" .. "9223372036854775807", ASCII digits, no leading zeros) and nothing otherwise, however
+    the claim was refused (here: a crc32 mismatch, found before the seq is read), never an internal error."""
+    claim = sealed_cam1_claim(seq=seq)
+    claim["crc32"] = "00000000" if claim["crc32"] != "00000000" else "00000001"
+    v = Arbiter(design7()).submit(claim, 0)
+    assert (v.accepted, v.reason, v.source) == (False, Reason.CRC_MISMATCH, "cam1"), v
+    assert v.seq == echoed and type(v.seq) is type(echoed), v
