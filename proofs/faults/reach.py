@@ -14,6 +14,7 @@ file that fails on the unfaulted code cannot tell anything either; the campaign 
 from __future__ import annotations
 
 import ast
+import copy
 import functools
 import hashlib
 import json
@@ -24,7 +25,7 @@ import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-from proofs.faults.sites import find_node
+from proofs.faults.sites import find_node, replace_function, span
 
 PROBE = '''\
 """Installed by proofs.faults.reach in a temporary copy only: records which functions run."""
@@ -162,7 +163,6 @@ def _probe_statements(node: ast.AST, module: str, function_node: ast.AST) -> Non
 def instrument_statements(source: str, module: str, keys: set[str]) -> str:
     """The module with a probe before every statement of each function whose key is in ``keys`` (nested defs
     included), keyed by the statement's line in ``source``. The functions are rewritten from their syntax tree."""
-    from proofs.faults.sites import replace_function, span
     tree = ast.parse(source)
     nodes = []
     for key in keys:
@@ -175,8 +175,7 @@ def instrument_statements(source: str, module: str, keys: set[str]) -> str:
     outermost = [n for n in nodes if not any(m is not n and spans[id(m)][0] <= spans[id(n)][0]
                                              and spans[id(n)][1] <= spans[id(m)][1] for m in nodes)]
     for node in sorted(outermost, key=lambda n: spans[id(n)][0], reverse=True):
-        import copy as _copy
-        probed = _copy.deepcopy(node)
+        probed = copy.deepcopy(node)
         _probe_statements(probed, module, probed)
         ast.fix_missing_locations(probed)
         source = replace_function(source, node, probed)

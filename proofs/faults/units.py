@@ -65,6 +65,12 @@ def run_line(line: dict) -> tuple[bool, str]:
     return line["status"] == "proved", (line.get("failure") or line.get("detail", ""))[:300]
 
 
+def run_lines(lines: list[dict]) -> tuple[bool, str]:
+    """A unit of several lines proves when all do; the first that does not is the one reported."""
+    bad = [line for line in lines if line["status"] != "proved"]
+    return run_line(bad[0] if bad else lines[0])
+
+
 def run_unit(name: str) -> tuple[bool, str]:
     if name.startswith("prop:"):
         return run_prop(name[5:])
@@ -77,17 +83,13 @@ def run_unit(name: str) -> tuple[bool, str]:
         return run_line(startup.check())
     if name == "BOUNDED":
         from proofs import bounded
-        lines = bounded.check()
-        bad = [line for line in lines if line["status"] != "proved"]
-        return run_line(bad[0] if bad else lines[0])
+        return run_lines(bounded.check())
     if name == "D1.replay":
         from proofs import replay
         return run_line(replay.check())
     if name == "CROSSHAIR":
         from proofs import crosshair_run
-        lines = crosshair_run.check()
-        bad = [line for line in lines if line["status"] != "proved"]
-        return run_line(bad[0] if bad else lines[0])
+        return run_lines(crosshair_run.check())
     return False, f"unknown unit {name!r}"
 
 
