@@ -123,8 +123,9 @@ def effective_overlaps(obj: ObjectFacts, merged: bool) -> frozenset[tuple[int, i
     return obj.overlaps | {(0, 0)} if merged else obj.overlaps
 
 
-def zone_of(obj: ObjectFacts, merged: bool = False) -> int:
-    """The innermost machine layer the object meets; zone 0 is the nearest (DESIGN §3)."""
+def zone_of(obj: ObjectFacts, merged: bool) -> int:
+    """The innermost machine layer the object meets; zone 0 is the nearest (DESIGN §3). A merge is in zone 0 (T3);
+    no default for ``merged``: a caller must say whether the object is merged with the machine."""
     return min((m for m, _ in effective_overlaps(obj, merged)), default=NO_ZONE)
 
 

@@ -92,7 +92,7 @@ def test_blockade_joint_part_sees_the_zone_taken_from_the_body_layer_only():
     the two-object part (an exempt trolley beside a person) disagrees with the spec."""
     import kernel.step as ks
     original = ks.zone_of
-    ks.zone_of = lambda obj, merged=False: min((m for m, o in ks.effective_overlaps(obj, merged) if o == 0),
+    ks.zone_of = lambda obj, merged: min((m for m, o in ks.effective_overlaps(obj, merged) if o == 0),
                                                default=ks.NO_ZONE)
     try:
         r = en.run_part("joint", "blockade", workers=1)
@@ -117,3 +117,35 @@ def test_drift_sees_the_machine_shadow_judged_at_the_wrong_height():
         ks.shadow_is_machine = original
     assert not any(en.compare(*point[:3], tables, sm, *point[3:])[0] for point in en.own_points("blockade")
                    if len(point) == 4)
+
+
+def merged_outside_the_innermost_zone(limit: int):
+    """Joint points of zones-3 with a detection merged with the machine (T3: within the self band, reaching
+    beyond it) that meets no zone-0 layer itself, beside a tagged object that may be exempt."""
+    _, sm = en.tables_for("zones-3")
+    band = en.limits_for(sm).self_tolerance_m
+    for machine, facts, timing in en.joint_points("zones-3"):
+        if any(o.tag for o in facts.objects) and any(
+                o.own_gap_m is not None and o.own_gap_m <= band and all(m != 0 for m, _ in o.overlaps)
+                for o in facts.objects):
+            yield machine, facts, timing
+            limit -= 1
+            if not limit:
+                return
+
+
+def test_a_merged_person_is_in_zone_0_even_where_it_meets_no_zone_0_layer():
+    """T3: a merge counts as object-area x object-area overlap, so it cancels an exception in every zone (H1).
+    The kernel agrees with the spec on such points; a zone taken from the merged detection's own overlaps (the
+    merged flag dropped) disagrees on some of them."""
+    import kernel.step as ks
+    tables, sm = en.tables_for("zones-3")
+    points = list(merged_outside_the_innermost_zone(3000))
+    assert len(points) == 3000
+    assert not any(en.compare(*point, tables, sm)[0] for point in points)
+    original = ks.zone_of
+    ks.zone_of = lambda obj, merged: original(obj, False)
+    try:
+        assert any(en.compare(*point, tables, sm)[0] for point in points)
+    finally:
+        ks.zone_of = original
