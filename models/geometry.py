@@ -209,7 +209,8 @@ def _edges(core: tuple[Point, ...]) -> list[tuple[Point, Point]]:
 
 
 def _inside_polygon(core: tuple[Point, ...], p: Point) -> bool:
-    """Is p inside or on a CCW convex polygon (>= 3 vertices)? Closed: a point on an edge is inside."""
+    """Is p strictly inside a CCW convex polygon (>= 3 vertices)? A point on an edge is not: every caller then
+    measures its distance to the edges, which is 0 there, so the distances are the same as with a closed test."""
     px, py = p
     for (ax, ay), (bx, by) in _edges(core):
         if not (bx - ax) * (py - ay) - (by - ay) * (px - ax) > 0:   # _cross(a, b, p) > 0, written out (hot loop)
