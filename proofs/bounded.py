@@ -19,6 +19,11 @@ where it is not, the set covers every class the function distinguishes, and the 
 * ``C3.sequence_and_delay_refused`` (bounded): ``_check_sequence`` and ``_check_time`` with every comparison they
   make at, just below and just above its boundary (epoch, seq and sampling time against the last accepted claim;
   the stamp against now + skew; the age on arrival against the TTL).
+* ``T1.layer_pairs_by_definition`` (bounded): ``kernel.abstract.layer_pairs`` through ``abstract()``: in the zones
+  profile against the exact circle test on the DESIGN §7 cell (a body meeting a zone's disc is reported there, one
+  more than a grid cell away is not, and only object layer 0 exists); in the blockade profile, on the bundled AGV
+  cell at rest and driving, persons and unclassified objects with and without cells of their own give exactly the
+  pairs of the definition computed pair by pair, without the function's short cuts.
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
@@ -609,6 +614,120 @@ def check_claim_and_geometry_bounds() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+def _validated(cfg, raw: dict, now: int):
+    from kernel import wire
+    from kernel.validate import check_claim
+    source = cfg.source(raw["source"])
+    claim = check_claim(wire.seal(raw, source.integrity, source.key), now, cfg, None)
+    if hasattr(claim, "reason"):
+        raise ValueError(f"setup: the claim of {raw['source']} was refused: {claim.reason.name}")
+    return claim
+
+
+def zones_overlap_problems() -> tuple[list[str], int]:
+    """T1 on ``kernel.abstract.layer_pairs`` (zones profile), against the exact circle test on the DESIGN §7 cell
+    (danger 3.2 m, warning 4.5 m): a person's body that meets a zone's disc meets that zone (never an
+    under-approximation); one farther than a grid cell beyond it does not; and a zone is met only by the object
+    itself (object layer 0: the zones profile has no object layers)."""
+    import math
+    from kernel import wire
+    from kernel.abstract import CellGeometry, Context, abstract
+    from models.grid import format_mask
+    from proofs.traces import design7_config
+    cfg = design7_config()
+    geo, radii, now = CellGeometry(cfg), (3.2, 4.5), 10_000_000
+    cover = format_mask(cfg.grid.full_mask)
+    problems, cases = [], 0
+    for k in range(64):
+        d = 2.0 + k * 0.05
+        for angle in (0.0, 0.7, 2.2):
+            for r in (0.1, 0.3):
+                x, y = d * math.cos(angle), d * math.sin(angle)
+                raw = wire.objects_claim("cam1", 0, 1, 0, cover, [wire.object_entry("p", [[x, y]], "human", radius=r)])
+                facts = abstract(cfg, geo, Context(now, {"cam1": _validated(cfg, raw, now)}, 0.0, False)).facts
+                (obj,) = [o for o in facts.objects if not o.unobserved]
+                cases += 1
+                if any(o != 0 for _, o in obj.overlaps):
+                    problems.append(f"zones: a person at {d:.2f} m meets an object layer: {sorted(obj.overlaps)}")
+                met = {m for m, _ in obj.overlaps}
+                for m, radius in enumerate(radii):
+                    if d - r <= radius and m not in met:
+                        problems.append(f"zones: a person of radius {r} at {d:.2f} m meets zone {m} "
+                                        f"(radius {radius}) but is not reported there")
+                    if d - r > radius + cfg.grid.res + 1e-6 and m in met:
+                        problems.append(f"zones: a person of radius {r} at {d:.2f} m is reported in zone {m} "
+                                        f"(radius {radius}), over a grid cell away")
+    return problems, cases
+
+
+def blockade_overlap_problems() -> tuple[list[str], int]:
+    """T1 on ``kernel.abstract.layer_pairs`` (blockade profile), on the bundled AGV cell at rest and driving: for
+    persons and unclassified objects around the AGV (with and without cells of their own), the pairs are exactly
+    the definition computed pair by pair, without the function's two short cuts (the nesting and the outermost
+    layers apart): a machine layer and an object layer (object, stop, warning) meet as shapes, or the object's
+    cells lie in the machine layer dilated by that object layer's margin."""
+    import math
+    from kernel import wire
+    from kernel.abstract import CellGeometry, Context, MachineLayers, abstract
+    from models.geometry import overlaps
+    from models.grid import format_mask
+    cfg = machine_cell()
+    geo, now = CellGeometry(cfg), 10_000_000
+    camera = next(s for s in cfg.sources if s.kind == "objects")
+    cover = format_mask(cfg.grid.full_mask)
+    grid = cfg.grid
+    x0, y0 = grid.xmin + 1.2, (grid.ymin + grid.ymax) / 2    # the AGV near one end: some objects are apart
+    problems, cases = [], 0
+    for speed in (0.0, 0.8):
+        machine = _validated(cfg, wire.machine_state_claim(cfg.machine.source, 0, 1, 0, x0, y0, 0.0, (speed, 0.0)),
+                             now)
+        for d in (0.05, 0.3, 0.7, 1.2, 1.9, 2.6, 3.4, 4.2, 4.9, 5.8, 6.6):
+            for angle in (0.0, 0.4, 1.3, 3.1):
+                x, y = x0 + d * math.cos(angle), y0 + d * math.sin(angle)
+                if not (grid.xmin < x < grid.xmax and grid.ymin < y < grid.ymax):
+                    continue
+                for cls, own_cells in (("human", False), ("unknown", True)):
+                    # cells of its own 0.6 m nearer the AGV than its body (a shadow reported with it)
+                    cx, cy = x0 + max(d - 0.6, 0.0) * math.cos(angle), y0 + max(d - 0.6, 0.0) * math.sin(angle)
+                    cells = {"cells": format_mask(1 << grid.cell_index(cx, cy))} if own_cells else {}
+                    entry = wire.object_entry("o", [[x, y]], cls, radius=0.15, **cells)
+                    claim = _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0, cover, [entry]), now)
+                    ctx = Context(now, {cfg.machine.source: machine, camera.id: claim}, 0.0, False)
+                    facts = abstract(cfg, geo, ctx).facts
+                    got = [o.overlaps for o in facts.objects if o.source == camera.id]
+                    layers = MachineLayers(geo, ctx)
+                    (seen,) = claim.body.objects
+                    obj = geo.person_layers(seen.body, cls)
+                    want = {(m, o) for m, shape in enumerate(layers.shapes)
+                            for o, obj_shape in enumerate((obj.object, obj.stop, obj.warning))
+                            if overlaps(shape, obj_shape)
+                            or (seen.cells and seen.cells & layers.cell_mask(m, o, cls))}
+                    cases += 1
+                    if got and set(got[0]) != want:
+                        problems.append(f"blockade: a {cls} at {d} m, angle {angle}, AGV at {speed} m/s: pairs "
+                                        f"{sorted(got[0])}, by definition {sorted(want)}")
+                    elif not got and want:
+                        problems.append(f"blockade: a {cls} at {d} m, angle {angle}, AGV at {speed} m/s: not an "
+                                        f"object at all, though it meets {sorted(want)}")
+    return problems, cases
+
+
+def check_layer_pairs() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = zones_overlap_problems()
+        more, n = blockade_overlap_problems()
+        problems, cases = problems + more, cases + n
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "T1.layer_pairs_by_definition", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("T1",), "reach": "bounded",
+            "detail": f"kernel.abstract.layer_pairs through abstract(): {cases} objects: zones met exactly as the "
+                      f"circles say (within a grid cell, never fewer), blockade pairs exactly as defined pair by "
+                      f"pair  (T1)",
+            "failure": "\n".join(problems[:12])}
+
+
 def check_config() -> dict:
     t0 = time.perf_counter()
     try:
@@ -750,7 +869,8 @@ def check_energy() -> dict:
 
 def check() -> list[dict]:
     return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
-            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_config(), check_z1()]
+            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_config(),
+            check_z1()]
 
 
 if __name__ == "__main__":

@@ -51,6 +51,7 @@ RUNNER_CHECKS = {
     "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
+    "T1.layer_pairs_by_definition": ("T1",),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -81,7 +82,9 @@ REACH = {
            "seals: every kind x mode x seal class (C3.seal_checked_on_every_kind); sequence and delay: every "
            "comparison at and around its boundary (C3.sequence_and_delay_refused)"),
     "T1": ("proved (code)", ("kernel.step.object_severity", "kernel.tables.validate_tables"),
-           "the matrix (z3, drift check); the refusal of a laxer matrix on every single-entry weakening"),
+           "the matrix (z3, drift check); the refusal of a laxer matrix on every single-entry weakening; the layer "
+           "pairs an object meets, measured by kernel.abstract.layer_pairs: proved (bounded) "
+           "(T1.layer_pairs_by_definition)"),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
            "the overspeed rule; a class only enlarges margins: proved (bounded) (C4.bounded_lists_and_class_margins); "
            "the layer shapes (kernel.abstract.MachineLayers, models.blockade, models.motion: along the velocity, "

@@ -1,14 +1,11 @@
 """abstract() against brute-force oracles on the DESIGN §7 cell (circular zones: danger 3.2 m, warning 4.5 m).
 
-Soundness (geometry may over-approximate, never under-approximate): whenever the exact circle-circle test says
-a person's body meets a zone, abstract() reports that overlap. Bounded precision: far enough outside (more than one
-grid cell plus the layer margins), it reports none. V1: a watched cell taken out of the coverage becomes an
-unobserved object meeting the zones that cell lies in. C2: the ages abstract() measures against the definition
+Overlaps (T1): the proof line ``T1.layer_pairs_by_definition`` (proofs/bounded.py) checks them against the exact
+circle test and the pair-by-pair definition; here it is shown to hold and to fail on planted faults. V1: a watched
+cell taken out of the coverage becomes an unobserved object meeting the zones that cell lies in. C2: the ages abstract() measures against the definition
 (now - t_eff), and the step's judgement of them against DESIGN §3's words.
 """
 from __future__ import annotations
-
-import math
 
 from kernel.abstract import CellGeometry, Context, abstract, limits_of
 from kernel.facts import TimingInput
@@ -20,7 +17,6 @@ from proofs.traces import MS, design7_config
 
 CFG = design7_config()
 GEO = CellGeometry(CFG)
-RADII = (3.2, 4.5)   # danger, warning
 
 
 def facts_for(claim_raw, now):
@@ -35,24 +31,29 @@ def person_claim(x, y, r, coverage=None, t=0):
     return wire.seal(wire.objects_claim("cam1", 0, 1, t, cover, objs), "crc32")
 
 
-def test_person_overlaps_are_sound_and_tight():
-    checked = 0
-    for k in range(0, 64):
-        d = 2.0 + k * 0.05
-        for angle in (0.0, 0.7, 2.2):
-            for r in (0.1, 0.3):
-                x, y = d * math.cos(angle), d * math.sin(angle)
-                a = facts_for(person_claim(x, y, r), 10 * MS)
-                obj = next(o for o in a.facts.objects if o.ident.endswith("p") or o.source == "cam1")
-                layers = {m for m, _ in obj.overlaps}
-                for m, radius in enumerate(RADII):
-                    exact = d - r <= radius                   # the body meets the zone's disc
-                    if exact:
-                        assert m in layers, (d, r, m, obj)    # never under-approximate
-                    if d - r > radius + CFG.grid.res + 1e-6:
-                        assert m not in layers, (d, r, m, obj)
-                checked += 1
-    assert checked == 64 * 3 * 2
+def test_the_layer_pairs_check_holds_and_sees_planted_faults(monkeypatch):
+    """The proof line T1.layer_pairs_by_definition (proofs/bounded.py) holds on the code, and fails on three
+    planted faults in ``layer_pairs``: the zones branch deleted (object layers in a zones cell), the nested pairs
+    dropped (the short cut taken for the answer), the object's own cells ignored."""
+    import kernel.abstract as A
+    from proofs import bounded
+    assert bounded.check_layer_pairs()["status"] == "proved"
+    original = A.layer_pairs
+
+    def as_blockade(body, cells, cls, geo, layers):
+        pretend = type("Geo", (), {"cfg": type("Cfg", (), {"profile": "blockade"})(),
+                                   "object_margins": geo.object_margins, "person_layers": geo.person_layers})()
+        return original(body, cells, cls, pretend, layers)
+
+    def nested_dropped(body, cells, cls, geo, layers):
+        return frozenset(p for p in original(body, cells, cls, geo, layers) if p[0] == 0 or p[1] == 0)
+
+    def cells_ignored(body, cells, cls, geo, layers):
+        return original(body, 0, cls, geo, layers)
+
+    for broken in (as_blockade, nested_dropped, cells_ignored):
+        monkeypatch.setattr(A, "layer_pairs", broken)
+        assert bounded.check_layer_pairs()["status"] == "failed", broken.__name__
 
 
 def test_unobserved_cell_is_an_unknown_object():
