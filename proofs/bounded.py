@@ -23,7 +23,9 @@ where it is not, the set covers every class the function distinguishes, and the 
   profile against the exact circle test on the DESIGN §7 cell (a body meeting a zone's disc is reported there, one
   more than a grid cell away is not, and only object layer 0 exists); in the blockade profile, on the bundled AGV
   cell at rest and driving, persons and unclassified objects with and without cells of their own give exactly the
-  pairs of the definition computed pair by pair, without the function's short cuts.
+  pairs of the definition computed pair by pair, without the function's short cuts; and T2 on ``MachineLayers``:
+  whatever speed the AGV reports, its stop and warning layers reach seed 000 §2.4's distances at the speed SAFE
+  permits (max(reported, permitted)).
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
@@ -712,19 +714,54 @@ def blockade_overlap_problems() -> tuple[list[str], int]:
     return problems, cases
 
 
+def layer_speed_problems() -> tuple[list[str], int]:
+    """T2 on ``kernel.abstract.MachineLayers`` (the layers sized by max(reported, permitted speed)), against seed 000
+    §2.4's distances on the bundled AGV cell: at the speed SAFE permits, v = safe x max_speed, the stop layer
+    reaches L/2 + stop margin + v x reaction time + v^2 / (2 x deceleration) ahead of the AGV's centre and the
+    warning layer a further warning margin + v x warning time (1.6 m and 3.6 m for the bundled cell). Whatever
+    speed the AGV reports (standing, slow, fast), a small object 5 cm inside either distance, straight ahead,
+    meets that layer."""
+    from kernel import wire
+    from kernel.abstract import CellGeometry, Context, abstract
+    from models.grid import format_mask
+    cfg = machine_cell()
+    geo, now, spec = CellGeometry(cfg), 10_000_000, cfg.machine
+    camera = next(s for s in cfg.sources if s.kind == "objects")
+    v = cfg.safe_speed * spec.max_speed_mps
+    stop = spec.length_m / 2 + spec.stop_margin_m + v * spec.reaction_time_s + v * v / (2 * spec.deceleration_mps2)
+    warning = stop + spec.warning_margin_m + v * spec.warning_time_s
+    x0, y0 = cfg.grid.xmin + 0.5 + spec.length_m / 2, (cfg.grid.ymin + cfg.grid.ymax) / 2
+    problems, cases = [], 0
+    for reported in (0.0, 0.25 * v, 0.8 * v, v):
+        machine = _validated(cfg, wire.machine_state_claim(spec.source, 0, 1, 0, x0, y0, 0.0, (reported, 0.0)), now)
+        for layer, reach in ((1, stop), (2, warning)):
+            entry = wire.object_entry("o", [[x0 + reach - 0.05, y0]], "unknown", radius=0.01)
+            claim = _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0, format_mask(cfg.grid.full_mask),
+                                                       [entry]), now)
+            facts = abstract(cfg, geo, Context(now, {spec.source: machine, camera.id: claim}, 0.0, False)).facts
+            met = {m for o in facts.objects if o.source == camera.id for m, k in o.overlaps if k == 0}
+            cases += 1
+            if not any(m <= layer for m in met):
+                problems.append(f"T2: an object {reach - 0.05:.2f} m ahead of an AGV reporting {reported} m/s meets "
+                                f"no layer up to {('stop', 'warning')[layer - 1]} (seed 000: it reaches {reach:.2f} m "
+                                f"at {v} m/s)")
+    return problems, cases
+
+
 def check_layer_pairs() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = zones_overlap_problems()
-        more, n = blockade_overlap_problems()
-        problems, cases = problems + more, cases + n
+        for more, n in (blockade_overlap_problems(), layer_speed_problems()):
+            problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "T1.layer_pairs_by_definition", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("T1",), "reach": "bounded",
-            "detail": f"kernel.abstract.layer_pairs through abstract(): {cases} objects: zones met exactly as the "
-                      f"circles say (within a grid cell, never fewer), blockade pairs exactly as defined pair by "
-                      f"pair  (T1)",
+            "seconds": time.perf_counter() - t0, "reqs": ("T1", "T2"), "reach": "bounded",
+            "detail": f"kernel.abstract.layer_pairs, MachineLayers through abstract(): {cases} objects: zones met "
+                      f"exactly as the circles say (within a grid cell, never fewer), blockade pairs exactly as "
+                      f"defined pair by pair, the AGV's layers reaching seed 000's distances at every reported "
+                      f"speed  (T1, T2)",
             "failure": "\n".join(problems[:12])}
 
 

@@ -51,7 +51,7 @@ RUNNER_CHECKS = {
     "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
-    "T1.layer_pairs_by_definition": ("T1",),
+    "T1.layer_pairs_by_definition": ("T1", "T2"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -87,6 +87,8 @@ REACH = {
            "(T1.layer_pairs_by_definition)"),
     "T2": ("proved (code)", ("kernel.step.overspeed",),
            "the overspeed rule; a class only enlarges margins: proved (bounded) (C4.bounded_lists_and_class_margins); "
+           "the layers sized by max(reported, permitted) to seed 000's distances: proved (bounded) "
+           "(T1.layer_pairs_by_definition); "
            "the layer shapes (kernel.abstract.MachineLayers, models.blockade, models.motion: along the velocity, "
            "swept for the yaw rate) are geometry, tested by oracles"),
     "T3": ("proved (code)", ("kernel.step.own_judgement",),

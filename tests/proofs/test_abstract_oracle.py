@@ -85,3 +85,21 @@ def test_freshness_facts_match_the_definition():
     facts = abstract(CFG, GEO, Context(0, {}, 0.0, False)).facts
     health = source_health(facts, TimingInput(0), limits)
     assert health.lost == ("cam1",) and health.evidence_since is None
+
+
+def test_the_layer_speed_check_sees_layers_sized_by_the_reported_speed_only(monkeypatch):
+    """T2's half of T1.layer_pairs_by_definition fails when the AGV's layers are built for the speed it reports
+    instead of max(reported, permitted) (issue 12's planted fault T2-reported-speed-only)."""
+    import math
+
+    import kernel.abstract as A
+    from proofs import bounded
+    assert bounded.layer_speed_problems()[0] == []
+    original = A.motion_blockade
+
+    def reported_only(x, y, heading, vx, vy, *rest, permitted_speed_mps, **kw):
+        return original(x, y, heading, vx, vy, *rest, permitted_speed_mps=math.hypot(vx, vy), **kw)
+
+    monkeypatch.setattr(A, "motion_blockade", reported_only)
+    problems, _ = bounded.layer_speed_problems()
+    assert any("reporting 0.0 m/s" in p for p in problems)
