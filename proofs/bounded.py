@@ -26,6 +26,9 @@ where it is not, the set covers every class the function distinguishes, and the 
   pairs of the definition computed pair by pair, without the function's short cuts; and T2 on ``MachineLayers``:
   whatever speed the AGV reports, its stop and warning layers reach seed 000 §2.4's distances at the speed SAFE
   permits (max(reported, permitted)).
+* ``V1.blind_region_within_allowance`` (bounded): ``kernel.abstract.attribute_shadow`` and ``unknown_regions`` on
+  seed 001's trolley: of the occluded cells it reports, every one not wholly within envelope + allowance (its four
+  corners, by brute force) that lies in the watched area is in an unobserved region.
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
@@ -748,6 +751,81 @@ def layer_speed_problems() -> tuple[list[str], int]:
     return problems, cases
 
 
+def shadow_cell():
+    """The bundled cell whose exception has a shadow allowance (seed 001's trolley: envelope + allowance 3.0 m)."""
+    for _, _, cfg in _zones_cells():
+        if any(r.shadow_allowance_m > 0 for r in cfg.exceptions):
+            return cfg
+    raise LookupError("no bundled zones cell with a shadow allowance")
+
+
+def shadow_problems() -> tuple[list[str], int]:
+    """V1, H2 on ``kernel.abstract.attribute_shadow`` and ``unknown_regions``, against a brute-force oracle on seed
+    001's cell: a tagged trolley reports, beside its body, occluded cells reaching toward each side to distances
+    around the bound (envelope + allowance about its centroid). A cell whose four corners all lie within the bound
+    may be attributed to the trolley; every other one of its cells that lies wholly in the watched area (inside the
+    outermost zone, outside the mask) and that no other source observes must be in an unobserved region: the blind
+    region is never larger than configured (DESIGN §3 "Coverage"). Cells are taken by brute force, corner by
+    corner."""
+    import math
+    from kernel import wire
+    from kernel.abstract import CellGeometry, Context, MachineLayers, attribute_shadow, collect_detections
+    from kernel.abstract import match_exception_tags, newest_tags, unknown_regions
+    from models.geometry import Shape, contains, overlaps
+    from models.grid import format_mask
+    cfg = shadow_cell()
+    rule = next(r for r in cfg.exceptions if r.shadow_allowance_m > 0)
+    geo, grid, now = CellGeometry(cfg), cfg.grid, 10_000_000
+    bound = rule.envelope_radius_m + rule.shadow_allowance_m
+    camera = next(s for s in cfg.sources if s.kind == "objects" and s.role == "depth")
+    tags = next(s for s in cfg.sources if s.kind == "tags")
+    outer = cfg.zones[-1].shape
+    mask = cfg.mask
+    cx, cy = -1.5, 1.5
+    problems, cases = [], 0
+
+    def corners(index):
+        x0, y0, x1, y1 = grid.cell_bounds(index)
+        return ((x0, y0), (x0, y1), (x1, y0), (x1, y1))
+
+    def certainly_watched(index):
+        box = Shape.rectangle(*grid.cell_bounds(index))
+        return contains(outer, box) and (mask is None or not overlaps(mask, box))
+
+    for direction in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2):
+        for reach in (bound - 0.3, bound - 0.05, bound + 0.05, bound + 0.3):
+            ex, ey = cx + reach * math.cos(direction), cy + reach * math.sin(direction)
+            lane = Shape.rectangle(min(cx, ex) - 0.25, min(cy, ey) - 0.25, max(cx, ex) + 0.25, max(cy, ey) + 0.25)
+            cells = grid.mask_of(lane) & grid.full_mask
+            body = [[cx - 0.4, cy - 0.3], [cx + 0.4, cy - 0.3], [cx + 0.4, cy + 0.3], [cx - 0.4, cy + 0.3]]
+            entry = wire.object_entry("trolley", body, "vehicle", cells=format_mask(cells))
+            claims = {camera.id: _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0, format_mask(grid.full_mask),
+                                                                    [entry]), now),
+                      tags.id: _validated(cfg, wire.tags_claim(tags.id, 0, 1, 0, [(rule.tag, cx, cy, 0.05)]), now)}
+            ctx = Context(now, claims, 0.0, False)
+            layers = MachineLayers(geo, ctx)
+            seen = collect_detections(cfg, ctx, layers)
+            readings = newest_tags(cfg, ctx)
+            match_exception_tags(cfg, seen, readings)
+            (trolley,) = seen
+            if trolley.tag != rule.tag:
+                problems.append(f"setup: the trolley was not matched to {rule.tag}")
+                continue
+            attribute_shadow(trolley, cfg)
+            blind = 0
+            for _, region in unknown_regions(cfg, ctx, seen, layers):
+                blind |= region
+            ox, oy = trolley.obj.body.centroid()
+            for index in grid.cells_of(cells):
+                cases += 1
+                within = all(math.hypot(x - ox, y - oy) <= bound for x, y in corners(index))
+                if not within and certainly_watched(index) and not (blind >> index) & 1:
+                    problems.append(f"shadow reaching {reach:.2f} m at {math.degrees(direction):.0f} deg: cell "
+                                    f"{index} lies beyond envelope + allowance ({bound} m) but is in no unobserved "
+                                    f"region")
+    return problems, cases
+
+
 def check_layer_pairs() -> dict:
     t0 = time.perf_counter()
     try:
@@ -762,6 +840,20 @@ def check_layer_pairs() -> dict:
                       f"exactly as the circles say (within a grid cell, never fewer), blockade pairs exactly as "
                       f"defined pair by pair, the AGV's layers reaching seed 000's distances at every reported "
                       f"speed  (T1, T2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_shadow() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = shadow_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "V1.blind_region_within_allowance", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("V1", "H2"), "reach": "bounded",
+            "detail": f"kernel.abstract.attribute_shadow, unknown_regions: {cases} occluded cells of a tagged trolley "
+                      f"around its envelope + allowance: each cell not wholly within it, in the watched area, is in "
+                      f"an unobserved region  (V1, H2)",
             "failure": "\n".join(problems[:12])}
 
 
@@ -906,8 +998,8 @@ def check_energy() -> dict:
 
 def check() -> list[dict]:
     return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
-            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_config(),
-            check_z1()]
+            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_shadow(),
+            check_config(), check_z1()]
 
 
 if __name__ == "__main__":

@@ -103,3 +103,29 @@ def test_the_layer_speed_check_sees_layers_sized_by_the_reported_speed_only(monk
     monkeypatch.setattr(A, "motion_blockade", reported_only)
     problems, _ = bounded.layer_speed_problems()
     assert any("reporting 0.0 m/s" in p for p in problems)
+
+
+def test_the_blind_region_check_sees_a_shadow_dropped_or_an_allowance_widened(monkeypatch):
+    """V1.blind_region_within_allowance (proofs/bounded.py) fails when the shadow beyond the allowance is no longer
+    an unobserved region (issue 12's planted fault V1-shadow-beyond-allowance-dropped) and when the allowance is
+    taken 0.3 m wider than configured."""
+    import kernel.abstract as A
+    from proofs import bounded
+    assert bounded.check_shadow()["status"] == "proved"
+    regions, attribute = A.unknown_regions, A.attribute_shadow
+
+    def shadow_dropped(cfg, ctx, seen, layers):
+        return [(ident, cells) for ident, cells in regions(cfg, ctx, seen, layers) if not ident.startswith("shadow:")]
+
+    def widened(s, cfg):
+        rule = cfg.exception_for(s.tag)
+        cx, cy = s.obj.body.centroid()
+        allowance = A.cells_inside_circle(cfg.grid, cx, cy, rule.envelope_radius_m + rule.shadow_allowance_m + 0.3)
+        s.shadow, s.cells = s.obj.cells & ~allowance, s.obj.cells & allowance
+
+    monkeypatch.setattr(A, "unknown_regions", shadow_dropped)
+    assert bounded.check_shadow()["status"] == "failed"
+    monkeypatch.setattr(A, "unknown_regions", regions)
+    monkeypatch.setattr(A, "attribute_shadow", widened)
+    assert bounded.check_shadow()["status"] == "failed"
+    monkeypatch.setattr(A, "attribute_shadow", attribute)
