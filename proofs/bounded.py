@@ -784,10 +784,6 @@ def shadow_problems() -> tuple[list[str], int]:
     cx, cy = -1.5, 1.5
     problems, cases = [], 0
 
-    def corners(index):
-        x0, y0, x1, y1 = grid.cell_bounds(index)
-        return ((x0, y0), (x0, y1), (x1, y0), (x1, y1))
-
     def certainly_watched(index):
         box = Shape.rectangle(*grid.cell_bounds(index))
         return contains(outer, box) and (mask is None or not overlaps(mask, box))
@@ -818,11 +814,103 @@ def shadow_problems() -> tuple[list[str], int]:
             ox, oy = trolley.obj.body.centroid()
             for index in grid.cells_of(cells):
                 cases += 1
-                within = all(math.hypot(x - ox, y - oy) <= bound for x, y in corners(index))
+                within = all(math.hypot(x - ox, y - oy) <= bound for x, y in _corners(grid, index))
                 if not within and certainly_watched(index) and not (blind >> index) & 1:
                     problems.append(f"shadow reaching {reach:.2f} m at {math.degrees(direction):.0f} deg: cell "
                                     f"{index} lies beyond envelope + allowance ({bound} m) but is in no unobserved "
                                     f"region")
+    return problems, cases
+
+
+def _corners(grid, index: int):
+    x0, y0, x1, y1 = grid.cell_bounds(index)
+    return ((x0, y0), (x0, y1), (x1, y0), (x1, y1))
+
+
+def _rectangle_gap(x0, y0, x1, y1, px, py) -> float:
+    """The distance from a point to an axis-parallel rectangle (0 inside), written out for the oracles."""
+    import math
+    return math.hypot(max(x0 - px, 0.0, px - x1), max(y0 - py, 0.0, py - y1))
+
+
+def object_fact_problems() -> tuple[list[str], int]:
+    """H1, H3, H4, F2 on what ``abstract()`` measures of each object (``collect_detections``, ``covering_detectors``,
+    ``distances_from``, ``object_facts``), against DESIGN §3's definitions computed independently, on seed 001's
+    cell. The scene: the tagged trolley (a 0.8 x 0.6 m rectangle, T-PASS at its centre) and one disc-shaped object
+    seen by the depth camera, of every class, with and without the human-evidence flag, at distances from the
+    trolley and from a person detector's detection on both sides of touching;
+    the detector covers the floor from x = -1.5 m on (part of the trolley); one watched cell is left unobserved.
+
+    * human evidence (H1, H4): the object's own is its class human or the flag; a detector's detections always
+      have it; ``human_from`` names the detector exactly when the two discs meet (the circle test);
+    * counts as a person (F2): human evidence or unclassified;
+    * the cells a detector must cover (H3): every cell wholly inside the trolley (corner by corner) and its centre's
+      cell, with what the detector's coverage holds of them;
+    * distances (H1): from the trolley to every other detection (point-to-rectangle minus the radius) and to the
+      unobserved cell (rectangle to rectangle), within a millimetre."""
+    import math
+    from kernel import wire
+    from kernel.abstract import CellGeometry, Context, abstract
+    from models.grid import format_mask
+    cfg = shadow_cell()
+    rule = next(r for r in cfg.exceptions if r.shadow_allowance_m > 0)
+    geo, grid, now = CellGeometry(cfg), cfg.grid, 10_000_000
+    camera = next(s for s in cfg.sources if s.role == "depth")
+    detector = next(s for s in cfg.sources if s.role == "person_detector")
+    tags = next(s for s in cfg.sources if s.kind == "tags")
+    tx0, ty0, tx1, ty1 = -1.9, 1.2, -1.1, 1.8              # the trolley
+    tcx, tcy = (tx0 + tx1) / 2, (ty0 + ty1) / 2
+    hole = grid.cell_index(1.5, 2.5)                       # the one watched cell nobody observes
+    half = sum(1 << i for i in range(grid.ncols * grid.nrows) if grid.cell_bounds(i)[0] >= -1.5)   # part of the trolley
+    r_obj, r_det = 0.2, 0.25
+    dx, dy = 0.6, 3.0                                      # the detector's detection
+    problems, cases = [], 0
+    for cls in ("human", "unknown", "vehicle", "machine"):
+        for flag in (False, True):
+            for ox, oy in ((tx1 + r_obj + 0.05, tcy), (tx1 + r_obj - 0.05, tcy), (dx + r_obj + r_det - 0.05, dy),
+                           (dx + r_obj + r_det + 0.05, dy), (0.0, 4.0)):
+                cases += 1
+                trolley = wire.object_entry("t", [[tx0, ty0], [tx1, ty0], [tx1, ty1], [tx0, ty1]], "vehicle")
+                other = wire.object_entry("x", [[ox, oy]], cls, radius=r_obj, human_evidence=flag)
+                person = wire.object_entry("d", [[dx, dy]], "human", radius=r_det)
+                claims = {
+                    camera.id: _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0,
+                                                                  format_mask(grid.full_mask & ~(1 << hole)),
+                                                                  [trolley, other]), now),
+                    detector.id: _validated(cfg, wire.objects_claim(detector.id, 0, 1, 0, format_mask(half),
+                                                                    [person]), now),
+                    tags.id: _validated(cfg, wire.tags_claim(tags.id, 0, 1, 0, [(rule.tag, tcx, tcy, 0.05)]), now)}
+                facts = abstract(cfg, geo, Context(now, claims, 0.0, False)).facts
+                by = {o.ident: o for o in facts.objects}
+                where = f"a {cls} object (flag {flag}) at ({ox:.2f}, {oy:.2f})"
+                x, t, d = by.get(f"{camera.id}/x"), by.get(f"{camera.id}/t"), by.get(f"{detector.id}/d")
+                if x is None or t is None or d is None:
+                    problems.append(f"{where}: an object is missing: {sorted(by)}")
+                    continue
+                meets = math.hypot(ox - dx, oy - dy) <= r_obj + r_det
+                if x.human != (cls == "human" or flag) or not d.human:
+                    problems.append(f"{where}: own human evidence {x.human}, the detection's {d.human}")
+                if x.human_from != (frozenset({detector.id}) if meets else frozenset()):
+                    problems.append(f"{where}: human evidence from {sorted(x.human_from)}, the discs "
+                                    f"{'meet' if meets else 'do not meet'}")
+                if x.counts_as_person != (cls == "human" or flag or cls == "unknown"):
+                    problems.append(f"{where}: counts as a person: {x.counts_as_person}")
+                if t.tag != rule.tag:
+                    problems.append(f"{where}: the trolley is not matched to {rule.tag}")
+                    continue
+                inside = {i for i in range(grid.ncols * grid.nrows)
+                          if all(tx0 <= cx <= tx1 and ty0 <= cy <= ty1 for cx, cy in _corners(grid, i))}
+                needed = sum(1 << i for i in inside | {grid.cell_index(tcx, tcy)})
+                if t.needed_cells != needed or t.covered_by != ((detector.id, needed & half),):
+                    problems.append(f"{where}: the trolley needs cells {t.needed_cells:#x} covered "
+                                    f"{t.covered_by}, by definition {needed:#x}, {needed & half:#x}")
+                hx0, hy0, hx1, hy1 = grid.cell_bounds(hole)
+                want = {f"{camera.id}/x": _rectangle_gap(tx0, ty0, tx1, ty1, ox, oy) - r_obj,
+                        f"{detector.id}/d": _rectangle_gap(tx0, ty0, tx1, ty1, dx, dy) - r_det,
+                        "unobserved": math.hypot(max(hx0 - tx1, 0.0, tx0 - hx1), max(hy0 - ty1, 0.0, ty0 - hy1))}
+                got = dict(t.distances)
+                if set(got) != set(want) or any(abs(max(want[k], 0.0) - got[k]) > 1e-3 for k in want):
+                    problems.append(f"{where}: the trolley's distances {got}, by definition {want}")
     return problems, cases
 
 
@@ -854,6 +942,21 @@ def check_shadow() -> dict:
             "detail": f"kernel.abstract.attribute_shadow, unknown_regions: {cases} occluded cells of a tagged trolley "
                       f"around its envelope + allowance: each cell not wholly within it, in the watched area, is in "
                       f"an unobserved region  (V1, H2)",
+            "failure": "\n".join(problems[:12])}
+
+
+def check_object_facts() -> dict:
+    t0 = time.perf_counter()
+    try:
+        problems, cases = object_fact_problems()
+    except Exception as exc:
+        problems, cases = [f"error: {exc!r}"], 0
+    return {"name": "H1.object_facts_by_definition", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("H1", "H3", "H4", "F2"), "reach": "bounded",
+            "detail": f"kernel.abstract.collect_detections, covering_detectors, distances_from, object_facts: {cases} "
+                      f"scenes: human evidence (own, and from an overlapping person detection), counting as a "
+                      f"person, the cells a detector must cover and what it covers, the distances to every other "
+                      f"object and unobserved cell, each as DESIGN §3 defines it  (H1, H3, H4, F2)",
             "failure": "\n".join(problems[:12])}
 
 
@@ -999,7 +1102,7 @@ def check_energy() -> dict:
 def check() -> list[dict]:
     return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
             check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_shadow(),
-            check_config(), check_z1()]
+            check_object_facts(), check_config(), check_z1()]
 
 
 if __name__ == "__main__":
