@@ -416,13 +416,6 @@ def envelope_needed(body: Shape) -> float:
 
 
 # --- unknown regions (V1) -----------------------------------------------------------------------------------------
-def observed_cells(cfg: CellConfig, ctx: Context) -> int:
-    observed = 0
-    for claim in claims_of(cfg, ctx, "depth"):
-        observed |= claim.body.coverage
-    return observed
-
-
 def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
     """T1, V1: the layer pairs an unknown object occupying these cells meets (the masks nest like the layers)."""
     pairs = set()

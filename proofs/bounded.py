@@ -26,9 +26,12 @@ where it is not, the set covers every class the function distinguishes, and the 
   pairs of the definition computed pair by pair, without the function's short cuts; and T2 on ``MachineLayers``:
   whatever speed the AGV reports, its stop and warning layers reach seed 000 §2.4's distances at the speed SAFE
   permits (max(reported, permitted)).
-* ``V1.blind_region_within_allowance`` (bounded): ``kernel.abstract.attribute_shadow`` and ``unknown_regions`` on
-  seed 001's trolley: of the occluded cells it reports, every one not wholly within envelope + allowance (its four
-  corners, by brute force) that lies in the watched area is in an unobserved region.
+* ``V1.unobserved_cells_by_brute_force`` (bounded): ``kernel.abstract.unknown_regions`` and ``region_pairs`` on the
+  DESIGN §7 cell and the bundled AGV cell with cells left out of the coverage (the floor under the AGV among them):
+  every cell wholly inside the watched area that no depth source observes is in an unknown region, whose unknown
+  object meets every machine layer wholly holding one of its cells; and ``attribute_shadow`` on seed 001's
+  trolley: of the occluded cells it reports, every one not wholly within envelope + allowance (its four corners,
+  by brute force) that lies in the watched area is in an unobserved region.
 * ``C4.configuration_refusals`` (bounded): ``CellConfig.from_toml`` for every source role x integrity mode x
   masquerade withdrawal (hmac for every role that can relax a decision, C4), every role configured not required
   (C2: count, depth and machine sources always required), every time of 0 (C2: never "disabled"), the speeds at
@@ -931,17 +934,87 @@ def check_layer_pairs() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
+def _region_problems(label: str, cfg, claims: dict, now: int) -> tuple[list[str], int]:
+    """V1 on ``unknown_regions`` and ``region_pairs`` for one scene: every cell wholly inside the watched area
+    (inside the outermost machine layer) that no depth claim reports observed lies in an unknown region, and the
+    unknown object standing for each region meets every machine layer that wholly contains one of its cells."""
+    from kernel.abstract import CellGeometry, Context, MachineLayers, abstract, collect_detections, unknown_regions
+    from models.geometry import Shape, contains
+    geo, grid = CellGeometry(cfg), cfg.grid
+    ctx = Context(now, claims, 0.0, False)
+    layers = MachineLayers(geo, ctx)
+    regions = unknown_regions(cfg, ctx, collect_detections(cfg, ctx, layers), layers)
+    facts = abstract(cfg, geo, ctx).facts
+    observed = 0
+    for claim in claims.values():
+        if cfg.source(claim.source).role == "depth":
+            observed |= claim.body.coverage
+    boxes = {i: Shape.rectangle(*grid.cell_bounds(i)) for i in range(grid.ncols * grid.nrows)}
+    inside = {m: {i for i, box in boxes.items() if contains(shape, box)} for m, shape in enumerate(layers.shapes)}
+    in_regions = 0
+    for _, cells in regions:
+        in_regions |= cells
+    problems = [f"{label}: cell {i}, unobserved and wholly inside the watched area, is in no unknown region"
+                for i in sorted(inside[len(layers.shapes) - 1]) if not (observed >> i) & 1 and not (in_regions >> i) & 1]
+    unknown = {o.ident: o for o in facts.objects if o.unobserved}
+    for ident, cells in regions:
+        met = {m for m, _ in unknown[ident].overlaps} if ident in unknown else set()
+        for m, wholly in inside.items():
+            if any((cells >> i) & 1 for i in wholly) and m not in met:
+                problems.append(f"{label}: the unknown region {ident} has a cell wholly inside machine layer {m} "
+                                f"but does not meet it ({sorted(met)})")
+    return problems, len(regions)
+
+
+def unobserved_problems() -> tuple[list[str], int]:
+    """V1 on the DESIGN §7 cell (cells left out of the coverage in the danger zone, the warning zone only, and
+    outside both) and on the bundled AGV cell (a cell ahead of the AGV, the floor under it that the ceiling camera
+    cannot see, both together), each scene through ``_region_problems``."""
+    from kernel import wire
+    from models.grid import format_mask
+    from proofs.traces import design7_config
+    problems, cases, now = [], 0, 10_000_000
+    cfg = design7_config()
+    grid = cfg.grid
+    for x, y in ((1.0, 0.1), (3.0, 1.0), (4.0, 0.1), (0.1, -3.9), (5.5, 5.5)):
+        hole = 1 << grid.cell_index(x, y)
+        raw = wire.objects_claim("cam1", 0, 1, 0, format_mask(grid.full_mask & ~hole), [])
+        more, n = _region_problems(f"DESIGN §7, unobserved at ({x}, {y})", cfg, {"cam1": _validated(cfg, raw, now)},
+                                   now)
+        problems, cases = problems + more, cases + n
+    cfg = machine_cell()
+    grid, spec = cfg.grid, cfg.machine
+    camera = next(s for s in cfg.sources if s.role == "depth")
+    x0, y0 = 2.0, 2.0
+    machine = _validated(cfg, wire.machine_state_claim(spec.source, 0, 1, 0, x0, y0, 0.0, (0.0, 0.0)), now)
+    ahead = 1 << grid.cell_index(x0 + 1.0, y0 + 0.05)
+    under = 0
+    for i in range(grid.ncols * grid.nrows):
+        bx0, by0, bx1, by1 = grid.cell_bounds(i)
+        if abs((bx0 + bx1) / 2 - x0) < spec.length_m / 2 and abs((by0 + by1) / 2 - y0) < spec.width_m / 2:
+            under |= 1 << i
+    for what, hole in (("ahead", ahead), ("under the AGV", under), ("both", ahead | under)):
+        raw = wire.objects_claim(camera.id, 0, 1, 0, format_mask(grid.full_mask & ~hole), [])
+        claims = {spec.source: machine, camera.id: _validated(cfg, raw, now)}
+        more, n = _region_problems(f"AGV cell, unobserved {what}", cfg, claims, now)
+        problems, cases = problems + more, cases + n
+    return problems, cases
+
+
 def check_shadow() -> dict:
     t0 = time.perf_counter()
     try:
-        problems, cases = shadow_problems()
+        problems, cells = shadow_problems()
+        more, regions = unobserved_problems()
+        problems += more
     except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "V1.blind_region_within_allowance", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("V1", "H2"), "reach": "bounded",
-            "detail": f"kernel.abstract.attribute_shadow, unknown_regions: {cases} occluded cells of a tagged trolley "
-                      f"around its envelope + allowance: each cell not wholly within it, in the watched area, is in "
-                      f"an unobserved region  (V1, H2)",
+        problems, cells, regions = [f"error: {exc!r}"], 0, 0
+    return {"name": "V1.unobserved_cells_by_brute_force", "status": "failed" if problems else "proved",
+            "seconds": time.perf_counter() - t0, "reqs": ("V1", "H2", "H4"), "reach": "bounded",
+            "detail": f"kernel.abstract.unknown_regions, region_pairs, attribute_shadow: every unobserved cell wholly "
+                      f"in the watched area in an unknown region meeting each layer that holds it ({regions} regions, "
+                      f"the AGV's own floor shadow among them); {cells} occluded cells of a muted trolley: each not "
+                      f"wholly within envelope + allowance is unobserved  (V1, H2, H4)",
             "failure": "\n".join(problems[:12])}
 
 

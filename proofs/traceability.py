@@ -52,7 +52,7 @@ RUNNER_CHECKS = {
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
     "T1.layer_pairs_by_definition": ("T1", "T2"),
-    "V1.blind_region_within_allowance": ("V1", "H2"),
+    "V1.unobserved_cells_by_brute_force": ("V1", "H2", "H4"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
     "D1.replay_independent_of_hash_seed": ("D1",),
@@ -103,9 +103,9 @@ REACH = {
            "the 0.10 m cap of the self band is a configuration check (tested); the own area at a snapshot's time "
            "and the floor shadow are measured by models.motion (geometry, tested by oracles)"),
     "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
-           "the unobserved cells are measured by kernel.abstract.unknown_regions (brute-force oracle test); a "
-           "muted vehicle's blind region never beyond envelope + allowance: proved (bounded) "
-           "(V1.blind_region_within_allowance)"),
+           "the unobserved cells measured by kernel.abstract.unknown_regions and their layers by region_pairs, and "
+           "a muted vehicle's blind region never beyond envelope + allowance: proved (bounded) "
+           "(V1.unobserved_cells_by_brute_force)"),
     "F1": ("proved (code)", ("kernel.step.demand_of",),
            "which detections are collected (kernel.abstract.collect_detections): from every object source, "
            "proved (bounded) (F1.danger_from_every_object_source)"),

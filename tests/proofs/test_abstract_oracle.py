@@ -106,7 +106,7 @@ def test_the_layer_speed_check_sees_layers_sized_by_the_reported_speed_only(monk
 
 
 def test_the_blind_region_check_sees_a_shadow_dropped_or_an_allowance_widened(monkeypatch):
-    """V1.blind_region_within_allowance (proofs/bounded.py) fails when the shadow beyond the allowance is no longer
+    """V1.unobserved_cells_by_brute_force (proofs/bounded.py) fails when the shadow beyond the allowance is no longer
     an unobserved region (issue 12's planted fault V1-shadow-beyond-allowance-dropped) and when the allowance is
     taken 0.3 m wider than configured."""
     import kernel.abstract as A

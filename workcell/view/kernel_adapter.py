@@ -164,7 +164,9 @@ def _measure(cfg, geo, ctx):
     for s in seen:
         if s.tag:
             K.attribute_shadow(s, cfg)
-    observed = K.observed_cells(cfg, ctx)
+    observed = 0   # what the depth sources report observed, for the view only (the kernel masks it itself)
+    for claim in K.claims_of(cfg, ctx, "depth"):
+        observed |= claim.body.coverage
     regions = K.unknown_regions(cfg, ctx, seen, layers)
     return layers, seen, tags, observed, regions
 
