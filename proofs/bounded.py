@@ -934,9 +934,10 @@ def check_layer_pairs() -> dict:
             "failure": "\n".join(problems[:12])}
 
 
-def _region_problems(label: str, cfg, claims: dict, now: int) -> tuple[list[str], int]:
+def _region_problems(label: str, cfg, claims: dict, now: int, hidden: int = 0) -> tuple[list[str], int]:
     """V1 on ``unknown_regions`` and ``region_pairs`` for one scene: every cell wholly inside the watched area
-    (inside the outermost machine layer) that no depth claim reports observed lies in an unknown region, and the
+    (inside the outermost machine layer) that no depth claim reports observed, or that is ``hidden`` (H4: the
+    camera's view of it ends on the machine, whatever its coverage says), lies in an unknown region, and the
     unknown object standing for each region meets every machine layer that wholly contains one of its cells."""
     from kernel.abstract import CellGeometry, Context, MachineLayers, abstract, collect_detections, unknown_regions
     from models.geometry import Shape, contains
@@ -954,8 +955,9 @@ def _region_problems(label: str, cfg, claims: dict, now: int) -> tuple[list[str]
     in_regions = 0
     for _, cells in regions:
         in_regions |= cells
+    unseen = ~observed | hidden
     problems = [f"{label}: cell {i}, unobserved and wholly inside the watched area, is in no unknown region"
-                for i in sorted(inside[len(layers.shapes) - 1]) if not (observed >> i) & 1 and not (in_regions >> i) & 1]
+                for i in sorted(inside[len(layers.shapes) - 1]) if (unseen >> i) & 1 and not (in_regions >> i) & 1]
     unknown = {o.ident: o for o in facts.objects if o.unobserved}
     for ident, cells in regions:
         met = {m for m, _ in unknown[ident].overlaps} if ident in unknown else set()
@@ -969,7 +971,8 @@ def _region_problems(label: str, cfg, claims: dict, now: int) -> tuple[list[str]
 def unobserved_problems() -> tuple[list[str], int]:
     """V1 on the DESIGN §7 cell (cells left out of the coverage in the danger zone, the warning zone only, and
     outside both) and on the bundled AGV cell (a cell ahead of the AGV, the floor under it that the ceiling camera
-    cannot see, both together), each scene through ``_region_problems``."""
+    cannot see, both together; and full coverage, where the floor the AGV hides from the camera, found by brute
+    force, must still be unknown: H4), each scene through ``_region_problems``."""
     from kernel import wire
     from models.grid import format_mask
     from proofs.traces import design7_config
@@ -998,7 +1001,32 @@ def unobserved_problems() -> tuple[list[str], int]:
         claims = {spec.source: machine, camera.id: _validated(cfg, raw, now)}
         more, n = _region_problems(f"AGV cell, unobserved {what}", cfg, claims, now)
         problems, cases = problems + more, cases + n
-    return problems, cases
+    raw = wire.objects_claim(camera.id, 0, 1, 0, format_mask(grid.full_mask), [])
+    claims = {spec.source: machine, camera.id: _validated(cfg, raw, now)}
+    shadow = _floor_hidden(grid, (x0 - spec.length_m / 2, y0 - spec.width_m / 2, x0 + spec.length_m / 2,
+                                  y0 + spec.width_m / 2), camera.origin, camera.height_m, spec.height_m)
+    if not shadow:
+        problems.append("setup: the AGV hides no cell centre from the ceiling camera")
+    more, n = _region_problems("AGV cell, full coverage: the floor the AGV hides", cfg, claims, now, shadow)
+    return problems + more, cases + n
+
+
+def _floor_hidden(grid, body, camera_xy, camera_h: float, machine_h: float) -> int:
+    """H4 by brute force: the cells whose centre the machine (the box ``body`` x [0, machine_h]) hides from a
+    camera at ``camera_xy``, ``camera_h`` up: the ray from the camera to the centre, at 41 heights from the floor
+    to the machine's top, passes inside the box."""
+    x0, y0, x1, y1 = body
+    (cx, cy), hidden = camera_xy, 0
+    for i in range(grid.ncols * grid.nrows):
+        bx0, by0, bx1, by1 = grid.cell_bounds(i)
+        px, py = (bx0 + bx1) / 2, (by0 + by1) / 2
+        for k in range(41):
+            f = machine_h * k / 40 / camera_h
+            qx, qy = px + (cx - px) * f, py + (cy - py) * f
+            if x0 < qx < x1 and y0 < qy < y1:
+                hidden |= 1 << i
+                break
+    return hidden
 
 
 def check_shadow() -> dict:

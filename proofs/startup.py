@@ -10,7 +10,9 @@ arbiter's first decide steps from and the decision tables it loaded, and proves 
    the arbiter begins;
 2. from that memory, over the arbiter's own tables, every decide without a reset edge stays INTERLOCK and grants no
    energy (the property is non-vacuous: its premise is satisfiable);
-3. the arbiter itself, asked to decide before any claim or reset, answers INTERLOCK without energy.
+3. the arbiter itself, asked to decide before any claim or reset, answers INTERLOCK without energy, naming every
+   required source lost and no internal error (a kernel that fails on a cell with nothing heard yet would give
+   INTERLOCK too, for the wrong reason).
 
 Negative controls: a start memory in STOP, and tables whose INTERLOCK row follows the demand, must each give a
 counterexample.
@@ -87,11 +89,20 @@ def prove_start(machine, tables, sm) -> str | None:
 
 
 def first_decision_latched(cfg) -> str | None:
+    """The arbiter's first decide, before any claim: INTERLOCK without energy, for the reasons DESIGN gives (C2:
+    every required source lost, never heard; S1: the start-up latch) and not because the kernel failed on a cell
+    with nothing heard yet (E2: an internal error is INTERLOCK too, but it must not be how a valid start is
+    decided)."""
     from kernel import Arbiter
-    from kernel.severity import Severity
+    from kernel.severity import Reason, Severity
     d = Arbiter(cfg).decide(0)
     if d.state != Severity.INTERLOCK or d.energy:
         return f"a new arbiter's first decide gives {d.state.name} with energy={d.energy}"
+    lost = {name for r in d.reasons if r.reason == Reason.SOURCE_LOST for name in r.subject.split(",")}
+    required = {s.id for s in cfg.sources if s.required}
+    if any(r.reason == Reason.INTERNAL_ERROR for r in d.reasons) or lost != required:
+        return (f"a new arbiter's first decide gives {[(r.reason.name, r.subject) for r in d.reasons]}: not every "
+                f"required source lost ({sorted(required)}), or an internal error")
     return None
 
 
