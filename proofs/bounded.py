@@ -822,7 +822,34 @@ def shadow_problems() -> tuple[list[str], int]:
                     problems.append(f"shadow reaching {reach:.2f} m at {math.degrees(direction):.0f} deg: cell "
                                     f"{index} lies beyond envelope + allowance ({bound} m) but is in no unobserved "
                                     f"region")
+    # the other way (H2): where another depth source observes every cell, the shadow is seen and is no region
+    # (the last scene above: the lane reaching 0.3 m beyond the bound, with cells beyond it)
+    seen_by_both = _second_camera(cfg)
+    other = next(s for s in seen_by_both.sources if s.role == "depth" and s.id != camera.id)
+    claims[other.id] = _validated(seen_by_both, wire.objects_claim(other.id, 0, 1, 0, format_mask(grid.full_mask),
+                                                                   []), now)
+    ctx = Context(now, claims, 0.0, False)
+    layers = MachineLayers(CellGeometry(seen_by_both), ctx)
+    seen = collect_detections(seen_by_both, ctx, layers)
+    match_exception_tags(seen_by_both, seen, newest_tags(seen_by_both, ctx))
+    for s in seen:
+        if s.tag:
+            attribute_shadow(s, seen_by_both)
+    cases += 1
+    left = [ident for ident, _ in unknown_regions(seen_by_both, ctx, seen, layers)]
+    if left:
+        problems.append(f"a second camera observing every cell: unknown regions {left} are left")
     return problems, cases
+
+
+def _second_camera(cfg):
+    """The cell again with a second depth camera (hmac), which can observe what the first one cannot."""
+    from kernel.config import CellConfig
+    for name, text, candidate in _zones_cells():
+        if candidate.name == cfg.name:
+            return CellConfig.from_toml(text + '\n[[sources]]\nid = "cam-second"\nrole = "depth"\n'
+                                        'integrity = "hmac"\nkey_hex = "' + "66" * 16 + '"\n')
+    raise LookupError(cfg.name)
 
 
 def _corners(grid, index: int):
@@ -914,6 +941,17 @@ def object_fact_problems() -> tuple[list[str], int]:
                 got = dict(t.distances)
                 if set(got) != set(want) or any(abs(max(want[k], 0.0) - got[k]) > 1e-3 for k in want):
                     problems.append(f"{where}: the trolley's distances {got}, by definition {want}")
+    # H3, E2: a tagged object centred on the floor's edge has its centre in no cell: it needs nothing a detector
+    # could cover (so it is never exempt), and it is measured without an error.
+    cases += 1
+    edge = wire.object_entry("t", [[grid.xmax, tcy]], "vehicle", radius=0.1)
+    claims = {camera.id: _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0, format_mask(grid.full_mask), [edge]),
+                                    now),
+              tags.id: _validated(cfg, wire.tags_claim(tags.id, 0, 1, 0, [(rule.tag, grid.xmax, tcy, 0.05)]), now)}
+    (t,) = [o for o in abstract(cfg, geo, Context(now, claims, 0.0, False)).facts.objects if not o.unobserved]
+    if t.tag != rule.tag or t.needed_cells != 0 or t.covered_by != ():
+        problems.append(f"an object centred on the floor's edge: tag {t.tag!r}, needs {t.needed_cells:#x} covered "
+                        f"{t.covered_by} (by definition: matched, needing no cell, covered by none)")
     return problems, cases
 
 

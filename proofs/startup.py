@@ -12,7 +12,8 @@ arbiter's first decide steps from and the decision tables it loaded, and proves 
    energy (the property is non-vacuous: its premise is satisfiable);
 3. the arbiter itself, asked to decide before any claim or reset, answers INTERLOCK without energy, naming every
    required source lost and no internal error (a kernel that fails on a cell with nothing heard yet would give
-   INTERLOCK too, for the wrong reason).
+   INTERLOCK too, for the wrong reason); and the same after one object from every object source, the other
+   sources never heard.
 
 Negative controls: a start memory in STOP, and tables whose INTERLOCK row follows the demand, must each give a
 counterexample.
@@ -103,6 +104,32 @@ def first_decision_latched(cfg) -> str | None:
     if any(r.reason == Reason.INTERNAL_ERROR for r in d.reasons) or lost != required:
         return (f"a new arbiter's first decide gives {[(r.reason.name, r.subject) for r in d.reasons]}: not every "
                 f"required source lost ({sorted(required)}), or an internal error")
+    return heard_only_from_object_sources(cfg)
+
+
+def heard_only_from_object_sources(cfg) -> str | None:
+    """The same start, after one claim with one object from every object source (the machine, the counts and
+    the tags never heard): still INTERLOCK without energy, every source not heard lost, no internal error."""
+    from kernel import Arbiter, wire
+    from kernel.severity import Reason, Severity
+    from models.grid import format_mask
+    arbiter, now = Arbiter(cfg), 1_000_000_000
+    grid, heard = cfg.grid, set()
+    x, y = (grid.xmin + grid.xmax) / 2, (grid.ymin + grid.ymax) / 2
+    for source in cfg.sources:
+        if source.kind == "objects":
+            raw = wire.objects_claim(source.id, 0, 1, now - 1_000_000, format_mask(grid.full_mask),
+                                     [wire.object_entry("o", [[x, y]], "unknown", radius=0.2)])
+            if not arbiter.submit(wire.seal(raw, source.integrity, source.key), now).accepted:
+                return f"the objects claim of {source.id} was refused"
+            heard.add(source.id)
+    d = arbiter.decide(now)
+    lost = {name for r in d.reasons if r.reason == Reason.SOURCE_LOST for name in r.subject.split(",")}
+    required = {s.id for s in cfg.sources if s.required} - heard
+    if d.state != Severity.INTERLOCK or d.energy or lost != required or \
+            any(r.reason == Reason.INTERNAL_ERROR for r in d.reasons):
+        return (f"heard only from {sorted(heard)}: {d.state.name}, energy={d.energy}, "
+                f"{[(r.reason.name, r.subject) for r in d.reasons]} (lost must be {sorted(required)})")
     return None
 
 
