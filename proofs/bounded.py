@@ -791,7 +791,7 @@ def shadow_problems() -> tuple[list[str], int]:
         box = Shape.rectangle(*grid.cell_bounds(index))
         return contains(outer, box) and (mask is None or not overlaps(mask, box))
 
-    for direction in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2):
+    for direction in (math.pi / 2, math.pi, 3 * math.pi / 2, 0.0):     # the last scene is used again below
         for reach in (bound - 0.3, bound - 0.05, bound + 0.05, bound + 0.3):
             ex, ey = cx + reach * math.cos(direction), cy + reach * math.sin(direction)
             lane = Shape.rectangle(min(cx, ex) - 0.25, min(cy, ey) - 0.25, max(cx, ex) + 0.25, max(cy, ey) + 0.25)
@@ -823,7 +823,9 @@ def shadow_problems() -> tuple[list[str], int]:
                                     f"{index} lies beyond envelope + allowance ({bound} m) but is in no unobserved "
                                     f"region")
     # the other way (H2): where another depth source observes every cell, the shadow is seen and is no region
-    # (the last scene above: the lane reaching 0.3 m beyond the bound, with cells beyond it)
+    # (the last scene above: the lane toward +x reaching 0.3 m beyond the bound, with cells beyond it)
+    if not blind:
+        problems.append("setup: the last scene has no cell beyond the allowance")
     seen_by_both = _second_camera(cfg)
     other = next(s for s in seen_by_both.sources if s.role == "depth" and s.id != camera.id)
     claims[other.id] = _validated(seen_by_both, wire.objects_claim(other.id, 0, 1, 0, format_mask(grid.full_mask),
