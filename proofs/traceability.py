@@ -52,6 +52,7 @@ RUNNER_CHECKS = {
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
     "T1.layer_pairs_by_definition": ("T1", "T2"),
+    "H1.object_facts_by_definition": ("H1", "H3", "H4", "F2"),
     "V1.unobserved_cells_by_brute_force": ("V1", "H2", "H4"),
     "C4.configuration_refusals": ("C4", "C3", "C2", "S1", "S3"),
     "Z1.danger_zone_sized_by_iso13855": ("Z1",),
@@ -95,13 +96,18 @@ REACH = {
     "T3": ("proved (code)", ("kernel.step.own_judgement",),
            "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
     "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
-           "distances measured by kernel.abstract.distances_from (geometry, tested)"),
+           "what abstract() measures for it (human evidence, own and from an overlapping detection; distances to "
+           "every other object and unobserved cell): proved (bounded) (H1.object_facts_by_definition)"),
     "H2": ("proved (code)", ("kernel.step.exception_holds",),
            "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested"),
-    "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"), ""),
+    "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"),
+           "the cells a detector must cover and what each covers (kernel.abstract.covering_detectors): proved "
+           "(bounded) (H1.object_facts_by_definition)"),
     "H4": ("proved (code)", ("kernel.step.own_judgement", "kernel.step.shadow_is_machine"),
            "the 0.10 m cap of the self band is a configuration check (tested); the own area at a snapshot's time "
-           "and the floor shadow are measured by models.motion (geometry, tested by oracles)"),
+           "and the floor shadow are measured by models.motion (geometry, tested by oracles); human evidence as "
+           "measured and the floor the machine hides kept unknown: proved (bounded) (H1.object_facts_by_definition, "
+           "V1.unobserved_cells_by_brute_force)"),
     "V1": ("proved (code)", ("kernel.step.eligible", "kernel.step.object_severity"),
            "the unobserved cells measured by kernel.abstract.unknown_regions and their layers by region_pairs, and "
            "a muted vehicle's blind region never beyond envelope + allowance: proved (bounded) "
@@ -111,7 +117,8 @@ REACH = {
            "proved (bounded) (F1.danger_from_every_object_source)"),
     "F2": ("proved (code)", ("kernel.step.count_facts", "kernel.step.persons_seen", "kernel.arbiter.Arbiter._accept"),
            "re-zeroing only after a decide that saw the cell observed empty: proved (bounded) "
-           "(M1.arbiter_hands_the_step_its_clock_and_reset)"),
+           "(M1.arbiter_hands_the_step_its_clock_and_reset); which objects count as persons: proved (bounded) "
+           "(H1.object_facts_by_definition)"),
     "M1": ("proved (code)", ("kernel.step.conditions", "kernel.arbiter.Arbiter._clock"),
            "the step's rule (z3, drift check); the arbiter flagging a backwards now and refusing a reset until now "
            "passes the high-water mark: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
