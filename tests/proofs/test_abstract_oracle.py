@@ -133,8 +133,8 @@ def test_the_blind_region_check_sees_a_shadow_dropped_or_an_allowance_widened(mo
 
 def test_the_object_facts_check_sees_planted_faults(monkeypatch):
     """H1.object_facts_by_definition (proofs/bounded.py) holds on the code and fails when a person detector's
-    detection no longer lends human evidence, when the distances to unobserved cells are dropped, and when the
-    centre's cell is no longer needed."""
+    detection no longer lends human evidence, when the distances to unobserved cells are dropped, and when a
+    detector is taken to cover every needed cell whatever its coverage."""
     import kernel.abstract as A
     from proofs import bounded
     assert bounded.check_object_facts()["status"] == "proved"
@@ -143,13 +143,12 @@ def test_the_object_facts_check_sees_planted_faults(monkeypatch):
     def no_regions(s, seen, regions, grid):
         return distances(s, seen, (), grid)
 
-    def without_centre(s, cfg, ctx):
-        needed = A.cells_inside(cfg.grid, s.obj.body)
-        detectors = A.claims_of(cfg, ctx, "person_detector")
-        return needed, tuple(sorted((c.source, needed & c.body.coverage) for c in detectors))
+    def coverage_ignored(s, cfg, ctx):
+        needed, covered = covering(s, cfg, ctx)
+        return needed, tuple((source, needed) for source, _ in covered)
 
     for name, broken in (("person_detector_ids", lambda cfg: frozenset()), ("distances_from", no_regions),
-                         ("covering_detectors", without_centre)):
+                         ("covering_detectors", coverage_ignored)):
         monkeypatch.setattr(A, name, broken)
         assert bounded.check_object_facts()["status"] == "failed", name
         monkeypatch.undo()
