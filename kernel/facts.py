@@ -110,7 +110,8 @@ class Limits:
         return next((s for s in self.sources if s.ident == ident), None)
 
     def exception(self, tag: str) -> ExceptionLimit | None:
-        return next((e for e in self.exceptions if e.tag == tag), None) if tag else None
+        """The configured exception for this tag; None for no tag ("": the configuration refuses an empty tag)."""
+        return next((e for e in self.exceptions if e.tag == tag), None)
 
 
 @dataclass(frozen=True)
