@@ -18,7 +18,8 @@ where it is not, the set covers every class the function distinguishes, and the 
   lost: a twin arbiter that never saw it gives the same verdict to the next claim and the same decision.
 * ``C3.sequence_and_delay_refused`` (bounded): ``_check_sequence`` and ``_check_time`` with every comparison they
   make at, just below and just above its boundary (epoch, seq and sampling time against the last accepted claim;
-  the stamp against now + skew; the age on arrival against the TTL).
+  the stamp against now + skew; the age on arrival against the TTL); and ``check_claim`` end to end, with one claim
+  wrong in each way the envelope is checked (C1) and each of those refusals, each with its reason.
 * ``T1.layer_pairs_by_definition`` (bounded): ``kernel.abstract.layer_pairs`` through ``abstract()``: in the zones
   profile against the exact circle test on the DESIGN §7 cell (a body meeting a zone's disc is reported there, one
   more than a grid cell away is not, and only object layer 0 exists); in the blockade profile, on the bundled AGV
@@ -289,16 +290,65 @@ def sequence_and_time_problems() -> tuple[list[str], int]:
     return problems, cases
 
 
+def envelope_problems() -> tuple[list[str], int]:
+    """C1, C3 end to end on ``kernel.validate.check_claim``, the function the arbiter calls: one valid claim of the
+    integrity cell's crc32 camera, and that claim with one thing wrong for each check the envelope passes through,
+    each refused with the reason docs/WIRE_FORMAT.md gives it: not a JSON object, another schema, a version that is
+    not the integer 1, a source not configured, a field not in the format, a kind the source does not send; and,
+    after an accepted claim of epoch 4, seq 40, t 4 us, the same seq (repeated), a lower one (out of order), a lower
+    epoch, an older or equal sampling time, a stamp beyond now + skew, an age on arrival of the TTL."""
+    from kernel import wire
+    from kernel.severity import Reason
+    from kernel.validate import SequenceMemory, check_claim
+    from models.grid import format_mask
+    cfg = integrity_cell()
+    source = cfg.source("cam1")
+    now, skew, ttl = 10_000_000_000, cfg.timing.skew_ns, source.ttl_ns or cfg.timing.ttl_ns
+    cover = format_mask(cfg.grid.full_mask)
+
+    def claim(epoch=4, seq=41, t=now - 1_000_000, **changes):
+        raw = wire.objects_claim("cam1", epoch, seq, t, cover, [])
+        raw.update(changes)
+        return wire.seal(raw, "crc32")
+
+    memory = SequenceMemory(4, 40, now - 2_000_000)
+    cases = [("the valid claim", claim(), None),
+             ("not a JSON object", [claim()], Reason.NOT_A_CLAIM),
+             ("another schema", claim(schema="safeconfirm.other"), Reason.SCHEMA),
+             ("version as text", claim(version="1"), Reason.VERSION),
+             ("version 2", claim(version=2), Reason.VERSION),
+             ("a source not configured", claim(source="cam9"), Reason.UNKNOWN_SOURCE),
+             ("a field not in the format", claim(extra=1), Reason.SCHEMA),
+             ("a kind the source does not send", claim(kind="tags"), Reason.WRONG_KIND),
+             ("the same seq", claim(seq=40), Reason.SEQ_REPEATED),
+             ("a lower seq", claim(seq=39), Reason.SEQ_OUT_OF_ORDER),
+             ("a lower epoch", claim(epoch=3, seq=50), Reason.EPOCH_BACKWARDS),
+             ("the same sampling time", claim(t=now - 2_000_000), Reason.TIME_BACKWARDS),
+             ("a stamp beyond now + skew", claim(t=now + skew + 1), Reason.FUTURE_TIMESTAMP),
+             ("an age on arrival of the TTL", claim(t=now - ttl), Reason.DELAYED)]
+    problems = []
+    for what, raw, reason in cases:
+        verdict = check_claim(raw, now, cfg, memory)
+        got = getattr(verdict, "reason", None)
+        if got != reason:
+            problems.append(f"check_claim, {what}: {got.name if got else 'accepted'}, expected "
+                            f"{reason.name if reason else 'accepted'}")
+    return problems, len(cases)
+
+
 def check_sequence_and_time() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = sequence_and_time_problems()
+        more, n = envelope_problems()
+        problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "C3.sequence_and_delay_refused", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("C3",), "reach": "bounded",
-            "detail": f"kernel.validate._check_sequence, _check_time: {cases} cases, every comparison at and "
-                      f"around its boundary: repetition, resequencing, time going back, future, delay  (C3)",
+            "seconds": time.perf_counter() - t0, "reqs": ("C3", "C1"), "reach": "bounded",
+            "detail": f"kernel.validate._check_sequence, _check_time, and check_claim end to end: {cases} cases, "
+                      f"every comparison at and around its boundary: repetition, resequencing, time going back, "
+                      f"future, delay; each envelope check with its reason  (C3, C1)",
             "failure": "\n".join(problems[:12])}
 
 
