@@ -296,10 +296,11 @@ def envelope_problems() -> tuple[list[str], int]:
     each refused with the reason docs/WIRE_FORMAT.md gives it: not a JSON object, another schema, a version that is
     not the integer 1, a source not configured, a field not in the format, a kind the source does not send; and,
     after an accepted claim of epoch 4, seq 40, t 4 us, the same seq (repeated), a lower one (out of order), a lower
-    epoch, an older or equal sampling time, a stamp beyond now + skew, an age on arrival of the TTL."""
+    epoch, an older or equal sampling time, a stamp beyond now + skew, an age on arrival of the TTL; objects that are
+    not a list; and ``gap_of`` counting the sequence numbers skipped within an epoch (C3 "deletion")."""
     from kernel import wire
     from kernel.severity import Reason
-    from kernel.validate import SequenceMemory, check_claim
+    from kernel.validate import SequenceMemory, check_claim, gap_of
     from models.grid import format_mask
     cfg = integrity_cell()
     source = cfg.source("cam1")
@@ -326,6 +327,10 @@ def envelope_problems() -> tuple[list[str], int]:
              ("the same sampling time", claim(t=now - 2_000_000), Reason.TIME_BACKWARDS),
              ("a stamp beyond now + skew", claim(t=now + skew + 1), Reason.FUTURE_TIMESTAMP),
              ("an age on arrival of the TTL", claim(t=now - ttl), Reason.DELAYED)]
+    not_a_list = claim()
+    not_a_list["body"]["objects"] = {"o": 1}
+    cases.append(("objects that are not a list", wire.seal({k: v for k, v in not_a_list.items() if k != "crc32"},
+                                                            "crc32"), Reason.SCHEMA))
     problems = []
     for what, raw, reason in cases:
         verdict = check_claim(raw, now, cfg, memory)
@@ -333,7 +338,15 @@ def envelope_problems() -> tuple[list[str], int]:
         if got != reason:
             problems.append(f"check_claim, {what}: {got.name if got else 'accepted'}, expected "
                             f"{reason.name if reason else 'accepted'}")
-    return problems, len(cases)
+    # C3 "deletion": the sequence numbers skipped within an epoch are counted (logged, never fatal by themselves)
+    for what, raw, mem, skipped in (("the next seq", claim(seq=41), memory, 0), ("seq 45 after 40", claim(seq=45),
+                                     memory, 4), ("a new epoch", claim(epoch=5, seq=1), memory, 0),
+                                    ("a first claim", claim(seq=45), None, 0)):
+        accepted = check_claim(raw, now, cfg, mem)
+        counted = gap_of(accepted, mem) if not hasattr(accepted, "reason") else None
+        if counted != skipped:
+            problems.append(f"gap_of, {what}: {counted} skipped, expected {skipped}")
+    return problems, len(cases) + 4
 
 
 def check_sequence_and_time() -> dict:
