@@ -297,7 +297,7 @@ def envelope_problems() -> tuple[list[str], int]:
     not the integer 1, a source not configured, a field not in the format, a kind the source does not send; and,
     after an accepted claim of epoch 4, seq 40, t 4 us, the same seq (repeated), a lower one (out of order), a lower
     epoch, an older or equal sampling time, a stamp beyond now + skew, an age on arrival of the TTL; objects that are
-    not a list; and ``gap_of`` counting the sequence numbers skipped within an epoch (C3 "deletion")."""
+    not a list; object ids of the longest length (accepted), one longer, empty, or not text; and ``gap_of`` counting the sequence numbers skipped within an epoch (C3 "deletion")."""
     from kernel import wire
     from kernel.severity import Reason
     from kernel.validate import SequenceMemory, check_claim, gap_of
@@ -327,6 +327,15 @@ def envelope_problems() -> tuple[list[str], int]:
              ("the same sampling time", claim(t=now - 2_000_000), Reason.TIME_BACKWARDS),
              ("a stamp beyond now + skew", claim(t=now + skew + 1), Reason.FUTURE_TIMESTAMP),
              ("an age on arrival of the TTL", claim(t=now - ttl), Reason.DELAYED)]
+    longest = cfg.limits.max_id_len
+    for what, ident, reason in (("an object id of the longest length", "o" * longest, None),
+                                ("an object id one longer", "o" * (longest + 1), Reason.BOUNDS),
+                                ("an empty object id", "", Reason.BOUNDS), ("an object id that is a number", 7,
+                                                                             Reason.SCHEMA)):
+        entry = wire.object_entry("o", [[1.0, 1.0]], "unknown", radius=0.1)
+        entry["id"] = ident
+        raw = wire.objects_claim("cam1", 4, 41, now - 1_000_000, cover, [entry])
+        cases.append((what, wire.seal(raw, "crc32"), reason))
     not_a_list = claim()
     not_a_list["body"]["objects"] = {"o": 1}
     cases.append(("objects that are not a list", wire.seal({k: v for k, v in not_a_list.items() if k != "crc32"},
