@@ -497,21 +497,47 @@ def internal_error_problems() -> tuple[list[str], int]:
     return problems, len(classes)
 
 
+def decision_stream_problems() -> tuple[list[str], int]:
+    """A1, W1 on the decisions a real arbiter makes along the DESIGN §7 timeline (proofs/traces.py): the counter is
+    1 on the first decision and grows by one per decide (docs/AUDIT_LOG.md); every decision gives at least one
+    reason, and one without any judgement against the cell says CLEAR (A1: every decision explains itself); each is
+    valid until now + max_cycle (W1); and the timeline passes through SAFE, so the SAFE case is checked."""
+    from kernel.severity import Reason, Severity
+    from proofs import traces
+    cfg = traces.design7_config()
+    decisions = [item for kind, item in traces.run(traces.worked_timeline(), cfg) if kind == "decision"]
+    problems = []
+    for i, d in enumerate(decisions, 1):
+        if d.counter != i:
+            problems.append(f"decision {i} at {d.now} ns has counter {d.counter}")
+        if not d.reasons:
+            problems.append(f"decision {i} ({d.state.name}) gives no reason")
+        if d.valid_until != d.now + cfg.timing.max_cycle_ns:
+            problems.append(f"decision {i}: valid until {d.valid_until}, not now + max_cycle")
+    clear = [d for d in decisions if d.state == Severity.SAFE]
+    if not clear:
+        problems.append("the timeline never reaches SAFE")
+    elif not any(r.reason == Reason.CLEAR for d in clear for r in d.reasons):
+        problems.append("no SAFE decision says CLEAR")
+    return problems, len(decisions)
+
+
 def check_arbiter() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = arbiter_problems()
-        for more, n in (rezero_problems(), internal_error_problems()):
+        for more, n in (rezero_problems(), internal_error_problems(), decision_stream_problems()):
             problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2"), "reach": "bounded",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2", "A1"), "reach": "bounded",
             "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
                       f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
                       f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
                       f"the cell observed empty; every built-in exception raised inside a decide gives INTERLOCK "
-                      f"without energy  (M1, S2, W1, F2, E2)",
+                      f"without energy; along DESIGN §7 the counter, the reasons and valid_until of every decision  "
+                      f"(M1, S2, W1, F2, E2, A1)",
             "failure": "\n".join(problems[:12])}
 
 

@@ -48,7 +48,7 @@ RUNNER_CHECKS = {
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3", "C1"),
-    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2"),
+    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2", "A1"),
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
     "T1.layer_pairs_by_definition": ("T1", "T2"),
