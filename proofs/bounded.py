@@ -497,6 +497,111 @@ def internal_error_problems() -> tuple[list[str], int]:
     return problems, len(classes)
 
 
+def safe_arbiter():
+    """(arbiter, config, now): a real arbiter on the DESIGN §7 cell driven along its timeline (proofs/traces.py)
+    to its first SAFE decision, the camera's last sampling time and seq."""
+    from kernel import Arbiter
+    from kernel.severity import Severity
+    from proofs import traces
+    cfg = traces.design7_config()
+    arbiter, seq = Arbiter(cfg), 0
+    for now_ms, action, arg in traces.worked_timeline():
+        now = now_ms * traces.MS
+        if action == "claim":
+            seq += 1
+            arbiter.submit(traces.camera_claim(cfg, seq, arg[0] * traces.MS, arg[1]), now)
+        elif action == "reset":
+            arbiter.set_reset_input(arg, now)
+        elif arbiter.decide(now).state == Severity.SAFE:
+            return arbiter, cfg, now, seq
+    raise AssertionError("the DESIGN §7 timeline never reaches SAFE")
+
+
+def submit_problems() -> tuple[list[str], int]:
+    """C1, C3, M1, E2 on ``Arbiter.submit``, end to end on a real arbiter of the DESIGN §7 cell (in SAFE): a claim
+    the validator refuses is refused with the validator's reason and not kept; an accepted claim is kept as the
+    source's newest, so sending it again is refused as repeated, and a claim after a skipped seq reports the gap; a
+    now before the largest seen (even by a submit alone) is refused as backwards, and one that is not an int as a
+    clock fault of its own, and the next decide latches INTERLOCK for a clock fault; whatever the validator raises, submit refuses the claim
+    with INTERNAL_ERROR instead of raising."""
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Reason, Severity
+    from proofs import traces
+    arbiter, cfg, now, seq = safe_arbiter()
+    t = (now // traces.MS) * traces.MS
+    problems, cases = [], []
+
+    def expect(what, verdict, accepted, reason=None, gap=None):
+        cases.append(what)
+        if verdict.accepted != accepted or (reason is not None and verdict.reason != reason) or \
+                (gap is not None and verdict.gap != gap):
+            problems.append(f"submit, {what}: accepted {verdict.accepted}, {verdict.reason.name}, gap {verdict.gap}")
+
+    first = traces.camera_claim(cfg, seq + 1, t)
+    expect("a fresh claim", arbiter.submit(first, now + 1), True, Reason.ACCEPTED, 0)
+    expect("the same claim again", arbiter.submit(first, now + 2), False, Reason.SEQ_REPEATED)
+    corrupted = dict(first, crc32="00000000")
+    expect("a corrupted claim", arbiter.submit(corrupted, now + 3), False, Reason.CRC_MISMATCH)
+    expect("three seqs skipped", arbiter.submit(traces.camera_claim(cfg, seq + 5, t + 1), now + 4), True,
+           Reason.ACCEPTED, 3)
+    real_check = arbiter_module.check_claim
+    for cls in (ValueError, KeyError, TypeError, RecursionError):
+        def failing(*args, _cls=cls):
+            raise _cls("planted by the submit check")
+        arbiter_module.check_claim = failing
+        try:
+            verdict = arbiter.submit(traces.camera_claim(cfg, seq + 7, t + 3), now + 5)
+        except BaseException as exc:
+            problems.append(f"{cls.__name__} from the validator escaped submit(): {exc!r}")
+            continue
+        finally:
+            arbiter_module.check_claim = real_check
+        expect(f"{cls.__name__} from the validator", verdict, False, Reason.INTERNAL_ERROR)
+    if arbiter.decide(now + 6).state != Severity.SAFE:
+        problems.append("after claims refused by the validator, a decide in time leaves SAFE")
+    # M1: a now before the largest seen (here seen by a submit alone), or one that is not an int, is a clock fault:
+    # the claim is refused and the next decide latches INTERLOCK, naming it
+    for what, late, reason in (("a now before the largest seen by a submit", -1, Reason.CLOCK_BACKWARDS),
+                               ("a now that is not an int", 0.5, Reason.CLOCK_NOT_INTEGER)):
+        arbiter, cfg, now, seq = safe_arbiter()
+        expect("a fresh claim", arbiter.submit(traces.camera_claim(cfg, seq + 1, t), now + 2), True, Reason.ACCEPTED)
+        expect(what, arbiter.submit(traces.camera_claim(cfg, seq + 2, t + 1), now + 2 + late), False, reason)
+        after = arbiter.decide(now + 3)
+        clock = (Reason.CLOCK_BACKWARDS, Reason.CLOCK_NOT_INTEGER)   # the latch names a clock fault
+        if after.state != Severity.INTERLOCK or not any(r.reason in clock for r in after.reasons):
+            problems.append(f"{what} in submit: the next decide is {after.state.name} "
+                            f"{[r.reason.name for r in after.reasons]}, not INTERLOCK for a clock fault")
+    return problems, len(cases)
+
+
+def internal_error_from_safe_problems() -> tuple[list[str], int]:
+    """E2 from SAFE: an internal error in a decide latches INTERLOCK (the next decide with the real step is still
+    INTERLOCK), a reset pressed before it is spent (no later reset from it), and a people count cannot be re-zeroed
+    on the strength of that decide."""
+    from kernel import arbiter as arbiter_module
+    from kernel.severity import Severity
+    arbiter, cfg, now, _ = safe_arbiter()
+    real_step = arbiter_module.step
+
+    def failing_step(*args):
+        raise RuntimeError("planted by the E2 check")
+    arbiter.set_reset_input(False, now + 1)
+    arbiter.set_reset_input(True, now + 2)          # an edge pending when the decide fails
+    arbiter_module.step = failing_step
+    try:
+        failed = arbiter.decide(now + 3)
+    finally:
+        arbiter_module.step = real_step
+    problems = []
+    if arbiter._last_empty:
+        problems.append("after an internal error the arbiter still counts the cell as observed empty (F2 re-zero)")
+    later = [arbiter.decide(now + 3 + k) for k in (1, 2)]
+    if failed.state != Severity.INTERLOCK or any(d.state != Severity.INTERLOCK for d in later):
+        problems.append(f"an internal error from SAFE: {failed.state.name}, then {[d.state.name for d in later]} "
+                        f"(the pending reset must not count, the latch must hold)")
+    return problems, 3
+
+
 def decision_stream_problems() -> tuple[list[str], int]:
     """A1, W1 on the decisions a real arbiter makes along the DESIGN §7 timeline (proofs/traces.py): the counter is
     1 on the first decision and grows by one per decide (docs/AUDIT_LOG.md); every decision gives at least one
@@ -526,7 +631,8 @@ def check_arbiter() -> dict:
     t0 = time.perf_counter()
     try:
         problems, cases = arbiter_problems()
-        for more, n in (rezero_problems(), internal_error_problems(), decision_stream_problems()):
+        for more, n in (rezero_problems(), internal_error_problems(), internal_error_from_safe_problems(),
+                        decision_stream_problems(), submit_problems()):
             problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
