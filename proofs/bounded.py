@@ -602,6 +602,68 @@ def internal_error_from_safe_problems() -> tuple[list[str], int]:
     return problems, 3
 
 
+def exception_duration_problems() -> tuple[list[str], int]:
+    """H2 on the arbiter's exception memory (``Arbiter._remember_exceptions``), which the step takes as given, on
+    seed 001's cell with a real arbiter: every source fresh each 50 ms cycle, the T-PASS trolley parked in the
+    warning zone with its tag read at its centre. The exception holds from the first exempt decision until the
+    maximum duration has run (30 s), not a cycle longer; after it, no exception, also after the tag has been seen
+    outside every zone for less than the hold time; after the hold time outside, the exception holds again (DESIGN
+    §3 "Exceptions": bounded muting)."""
+    from kernel import Arbiter, wire
+    from kernel.severity import Reason
+    from models.grid import format_mask
+    cfg = shadow_cell()
+    rule = next(r for r in cfg.exceptions if r.shadow_allowance_m > 0)
+    by_role = {s.role: s for s in cfg.sources}
+    arbiter, cover, step = Arbiter(cfg), format_mask(cfg.grid.full_mask), 50_000_000
+    inside, outside = (0.0, 4.0), (0.0, 5.5)           # warning zone (3.2 .. 4.5 m); beyond every zone
+    clock = {"now": 0, "seq": 0}
+
+    def cycle(at):
+        clock["now"] += step
+        clock["seq"] += 1
+        now, seq, t = clock["now"], clock["seq"], clock["now"] - 5_000_000
+        x, y = at
+        body = [[x - 0.4, y - 0.3], [x + 0.4, y - 0.3], [x + 0.4, y + 0.3], [x - 0.4, y + 0.3]]
+        raws = [wire.objects_claim(by_role["depth"].id, 0, seq, t, cover, [wire.object_entry("t", body, "vehicle")]),
+                wire.objects_claim(by_role["person_detector"].id, 0, seq, t, cover, []),
+                wire.tags_claim(by_role["rtls"].id, 0, seq, t, [(rule.tag, x, y, 0.05)]),
+                wire.people_count_claim(by_role["gate"].id, 0, seq, t, 0)]
+        for raw in raws:
+            source = cfg.source(raw["source"])
+            arbiter.submit(wire.seal(raw, source.integrity, source.key), now)
+        if seq == 2:
+            arbiter.set_reset_input(True, now)
+        d = arbiter.decide(now)
+        return d, any(r.reason == Reason.EXCEPTION_GRANTED for r in d.reasons)
+
+    problems, first = [], None
+    for _ in range(60):                                 # start-up, reset, the restart hold
+        d, granted = cycle(inside)
+        if granted:
+            first = d.now
+            break
+    if first is None:
+        return ["setup: the parked trolley never got its exception"], 0
+    cases = 1
+    while clock["now"] < first + rule.max_duration_ns + 5 * step:
+        d, granted = cycle(inside)
+        cases += 1
+        if granted != (d.now - first < rule.max_duration_ns):
+            problems.append(f"{(d.now - first) / 1e6:.0f} ms after the first exempt decision (max "
+                            f"{rule.max_duration_ns // 1_000_000} ms): exception {'granted' if granted else 'refused'}")
+    hold = cfg.timing.hold_ns
+    for away, expected in ((hold // 2, False), (hold + step, True)):
+        for _ in range(away // step):
+            cycle(outside)
+        d, granted = cycle(inside)
+        cases += 1
+        if granted != expected:
+            problems.append(f"back in the zone after {away / 1e6:.0f} ms outside every zone (hold "
+                            f"{hold / 1e6:.0f} ms): exception {'granted' if granted else 'refused'}")
+    return problems, cases
+
+
 def decision_stream_problems() -> tuple[list[str], int]:
     """A1, W1 on the decisions a real arbiter makes along the DESIGN §7 timeline (proofs/traces.py): the counter is
     1 on the first decision and grows by one per decide (docs/AUDIT_LOG.md); every decision gives at least one
@@ -632,18 +694,19 @@ def check_arbiter() -> dict:
     try:
         problems, cases = arbiter_problems()
         for more, n in (rezero_problems(), internal_error_problems(), internal_error_from_safe_problems(),
-                        decision_stream_problems(), submit_problems()):
+                        decision_stream_problems(), submit_problems(), exception_duration_problems()):
             problems, cases = problems + more, cases + n
     except Exception as exc:
         problems, cases = [f"error: {exc!r}"], 0
     return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2", "A1"), "reach": "bounded",
+            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2", "A1", "H2"), "reach": "bounded",
             "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
                       f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
                       f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
                       f"the cell observed empty; every built-in exception raised inside a decide gives INTERLOCK "
-                      f"without energy; along DESIGN §7 the counter, the reasons and valid_until of every decision  "
-                      f"(M1, S2, W1, F2, E2, A1)",
+                      f"without energy; along DESIGN §7 the counter, the reasons and valid_until of every decision; "
+                      f"submit end to end; an exception bounded by its maximum duration and restored only after the "
+                      f"hold outside  (M1, S2, W1, F2, E2, A1, H2)",
             "failure": "\n".join(problems[:12])}
 
 

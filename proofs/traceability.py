@@ -48,7 +48,7 @@ RUNNER_CHECKS = {
     "T1.laxer_matrix_refused": ("T1", "E2"),
     "C3.seal_checked_on_every_kind": ("C3", "C4", "C1"),
     "C3.sequence_and_delay_refused": ("C3", "C1"),
-    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2", "A1"),
+    "M1.arbiter_hands_the_step_its_clock_and_reset": ("M1", "S2", "W1", "F2", "E2", "A1", "H2"),
     "C4.bounded_lists_and_class_margins": ("C4", "C1", "T2"),
     "F1.danger_from_every_object_source": ("F1",),
     "T1.layer_pairs_by_definition": ("T1", "T2"),
@@ -99,7 +99,9 @@ REACH = {
            "what abstract() measures for it (human evidence, own and from an overlapping detection; distances to "
            "every other object and unobserved cell): proved (bounded) (H1.object_facts_by_definition)"),
     "H2": ("proved (code)", ("kernel.step.exception_holds",),
-           "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested"),
+           "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested; the arbiter's "
+           "duration memory (Arbiter._remember_exceptions): the maximum duration and the hold outside on seed 001, "
+           "proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"),
            "the cells a detector must cover and what each covers (kernel.abstract.covering_detectors): proved "
            "(bounded) (H1.object_facts_by_definition)"),
