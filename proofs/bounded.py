@@ -606,7 +606,8 @@ def exception_duration_problems() -> tuple[list[str], int]:
     """H2 on the arbiter's exception memory (``Arbiter._remember_exceptions``), which the step takes as given, on
     seed 001's cell with a real arbiter: every source fresh each 50 ms cycle, the T-PASS trolley parked in the
     warning zone with its tag read at its centre. The exception holds from the first exempt decision until the
-    maximum duration has run (30 s), not a cycle longer; after it, no exception, also after the tag has been seen
+    maximum duration has run (30 s), not a cycle longer; after it, no exception while the trolley stays in the zone
+    (for longer than the hold time too), nor after the tag has been seen twice
     outside every zone for less than the hold time; after the hold time outside, the exception holds again (DESIGN
     §3 "Exceptions": bounded muting)."""
     from kernel import Arbiter, wire
@@ -646,14 +647,15 @@ def exception_duration_problems() -> tuple[list[str], int]:
     if first is None:
         return ["setup: the parked trolley never got its exception"], 0
     cases = 1
-    while clock["now"] < first + rule.max_duration_ns + 5 * step:
+    hold = cfg.timing.hold_ns
+    while clock["now"] < first + rule.max_duration_ns + hold + 2 * step:   # expired, then the hold time inside
         d, granted = cycle(inside)
         cases += 1
         if granted != (d.now - first < rule.max_duration_ns):
             problems.append(f"{(d.now - first) / 1e6:.0f} ms after the first exempt decision (max "
                             f"{rule.max_duration_ns // 1_000_000} ms): exception {'granted' if granted else 'refused'}")
-    hold = cfg.timing.hold_ns
-    for away, expected in ((hold // 2, False), (hold + step, True)):
+    # two short times outside with a return between them do not add up to the hold; one long one does
+    for away, expected in ((hold // 2, False), (hold // 2 + 2 * step, False), (hold + step, True)):
         for _ in range(away // step):
             cycle(outside)
         d, granted = cycle(inside)
