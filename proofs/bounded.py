@@ -654,8 +654,9 @@ def exception_duration_problems() -> tuple[list[str], int]:
         if granted != (d.now - first < rule.max_duration_ns):
             problems.append(f"{(d.now - first) / 1e6:.0f} ms after the first exempt decision (max "
                             f"{rule.max_duration_ns // 1_000_000} ms): exception {'granted' if granted else 'refused'}")
-    # two short times outside with a return between them do not add up to the hold; one long one does
-    for away, expected in ((hold // 2, False), (hold // 2 + 2 * step, False), (hold - step, False),
+    # two short times outside with a return between them do not add up to the hold; readings outside that span
+    # less than the hold (hold / cycle readings, the first to the last) do not restore it; a longer run does
+    for away, expected in ((hold // 2, False), (hold // 2 + 2 * step, False), (hold, False),
                            (hold + step, True)):
         for _ in range(away // step):
             cycle(outside)
