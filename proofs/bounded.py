@@ -341,6 +341,9 @@ def envelope_problems() -> tuple[list[str], int]:
     cases.append(("objects that are not a list", wire.seal({k: v for k, v in not_a_list.items() if k != "crc32"},
                                                             "crc32"), Reason.SCHEMA))
     problems = []
+    refusal = check_claim(cases[-1][1], now, cfg, memory)
+    if "must be a list" not in getattr(refusal, "detail", ""):      # C1: the refusal names what is wrong
+        problems.append(f"check_claim, objects that are not a list: {refusal!r} does not say they must be a list")
     for what, raw, reason in cases:
         verdict = check_claim(raw, now, cfg, memory)
         got = getattr(verdict, "reason", None)
