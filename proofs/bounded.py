@@ -605,70 +605,117 @@ def internal_error_from_safe_problems() -> tuple[list[str], int]:
     return problems, 3
 
 
-def exception_duration_problems() -> tuple[list[str], int]:
-    """H2 on the arbiter's exception memory (``Arbiter._remember_exceptions``), which the step takes as given, on
-    seed 001's cell with a real arbiter: every source fresh each 50 ms cycle, the T-PASS trolley parked in the
-    warning zone with its tag read at its centre. The exception holds from the first exempt decision until the
-    maximum duration has run (30 s), not a cycle longer; after it, no exception while the trolley stays in the zone
-    (for longer than the hold time too), nor after the tag has been seen twice
-    outside every zone for less than the hold time; after the hold time outside, the exception holds again (DESIGN
-    §3 "Exceptions": bounded muting)."""
-    from kernel import Arbiter, wire
-    from kernel.severity import Reason
-    from models.grid import format_mask
-    cfg = shadow_cell()
-    rule = next(r for r in cfg.exceptions if r.shadow_allowance_m > 0)
-    by_role = {s.role: s for s in cfg.sources}
-    arbiter, cover, step = Arbiter(cfg), format_mask(cfg.grid.full_mask), 50_000_000
-    inside, outside = (0.0, 4.0), (0.0, 5.5)           # warning zone (3.2 .. 4.5 m); beyond every zone
-    clock = {"now": 0, "seq": 0}
+class Seed001Cycles:
+    """A real arbiter on seed 001's cell, decided every 50 ms with every source fresh: the T-PASS trolley at a given
+    place and with a given label, its tag read at its centre (or not read), the person detector and the gate seeing
+    nobody; reset once at the start. ``cycle`` returns (decision, whether the exception was granted)."""
 
-    def cycle(at):
-        clock["now"] += step
-        clock["seq"] += 1
-        now, seq, t = clock["now"], clock["seq"], clock["now"] - 5_000_000
-        x, y = at
+    STEP = 50_000_000
+    INSIDE, OUTSIDE = (0.0, 4.0), (0.0, 5.5)     # in the warning zone (3.2 .. 4.5 m); beyond every zone
+
+    def __init__(self):
+        from kernel import Arbiter
+        from models.grid import format_mask
+        self.cfg = shadow_cell()
+        self.rule = next(r for r in self.cfg.exceptions if r.shadow_allowance_m > 0)
+        self.by_role = {s.role: s for s in self.cfg.sources}
+        self.arbiter, self.cover = Arbiter(self.cfg), format_mask(self.cfg.grid.full_mask)
+        self.now, self.seq = 0, 0
+
+    def cycle(self, at, cls: str = "vehicle", read: bool = True):
+        from kernel import wire
+        from kernel.severity import Reason
+        self.now += self.STEP
+        self.seq += 1
+        t, (x, y), roles = self.now - 5_000_000, at, self.by_role
         body = [[x - 0.4, y - 0.3], [x + 0.4, y - 0.3], [x + 0.4, y + 0.3], [x - 0.4, y + 0.3]]
-        raws = [wire.objects_claim(by_role["depth"].id, 0, seq, t, cover, [wire.object_entry("t", body, "vehicle")]),
-                wire.objects_claim(by_role["person_detector"].id, 0, seq, t, cover, []),
-                wire.tags_claim(by_role["rtls"].id, 0, seq, t, [(rule.tag, x, y, 0.05)]),
-                wire.people_count_claim(by_role["gate"].id, 0, seq, t, 0)]
+        raws = [wire.objects_claim(roles["depth"].id, 0, self.seq, t, self.cover, [wire.object_entry("t", body, cls)]),
+                wire.objects_claim(roles["person_detector"].id, 0, self.seq, t, self.cover, []),
+                wire.tags_claim(roles["rtls"].id, 0, self.seq, t, [(self.rule.tag, x, y, 0.05)] if read else []),
+                wire.people_count_claim(roles["gate"].id, 0, self.seq, t, 0)]
         for raw in raws:
-            source = cfg.source(raw["source"])
-            arbiter.submit(wire.seal(raw, source.integrity, source.key), now)
-        if seq == 2:
-            arbiter.set_reset_input(True, now)
-        d = arbiter.decide(now)
+            source = self.cfg.source(raw["source"])
+            self.arbiter.submit(wire.seal(raw, source.integrity, source.key), self.now)
+        if self.seq == 2:
+            self.arbiter.set_reset_input(True, self.now)
+        d = self.arbiter.decide(self.now)
         return d, any(r.reason == Reason.EXCEPTION_GRANTED for r in d.reasons)
 
-    problems, first = [], None
-    for _ in range(60):                                 # start-up, reset, the restart hold
-        d, granted = cycle(inside)
-        if granted:
-            first = d.now
-            break
+    def until_granted(self):
+        """Start-up, reset and the restart hold, until the parked trolley's first exempt decision (None: never)."""
+        for _ in range(60):
+            d, granted = self.cycle(self.INSIDE)
+            if granted:
+                return d.now
+        return None
+
+    def run(self, cycles: int, at, **kw):
+        for _ in range(cycles):
+            self.cycle(at, **kw)
+
+
+def exception_duration_problems() -> tuple[list[str], int]:
+    """H2 on the arbiter's exception memory (``Arbiter._remember_exceptions``), which the step takes as given, on
+    seed 001's cell with a real arbiter (``Seed001Cycles``), the T-PASS trolley parked in the warning zone. The
+    exception holds from the first exempt decision until the maximum duration has run (30 s), not a cycle longer;
+    after it, no exception while the trolley stays in the zone (for longer than the hold time too), nor after the
+    tag has been seen outside every zone for less than the hold time, twice with a return between, or with a gap in
+    the readings (a tag not read is not outside: the hold starts again at the next reading); after the hold time
+    outside, the exception holds again. H1: a tag matched to a person loses its exception until it has been outside
+    for the hold time, also once the object no longer looks like a person (DESIGN §3 "Exceptions")."""
+    cell = Seed001Cycles()
+    rule, step, hold = cell.rule, cell.STEP, cell.cfg.timing.hold_ns
+    first = cell.until_granted()
     if first is None:
         return ["setup: the parked trolley never got its exception"], 0
-    cases = 1
-    hold = cfg.timing.hold_ns
-    while clock["now"] < first + rule.max_duration_ns + hold + 2 * step:   # expired, then the hold time inside
-        d, granted = cycle(inside)
+    problems, cases = [], 1
+    while cell.now < first + rule.max_duration_ns + hold + 2 * step:   # expired, then the hold time inside
+        d, granted = cell.cycle(cell.INSIDE)
         cases += 1
         if granted != (d.now - first < rule.max_duration_ns):
             problems.append(f"{(d.now - first) / 1e6:.0f} ms after the first exempt decision (max "
                             f"{rule.max_duration_ns // 1_000_000} ms): exception {'granted' if granted else 'refused'}")
-    # two short times outside with a return between them do not add up to the hold; readings outside that span
-    # less than the hold (hold / cycle readings, the first to the last) do not restore it; a longer run does
-    for away, expected in ((hold // 2, False), (hold // 2 + 2 * step, False), (hold, False),
-                           (hold + step, True)):
-        for _ in range(away // step):
-            cycle(outside)
-        d, granted = cycle(inside)
+    # readings outside that span less than the hold (hold / cycle readings, the first to the last) do not restore
+    # it, nor two short runs with a return between, nor two runs with readings missing between; a longer run does
+    for what, away, unread, expected in (("half the hold", hold // 2, 0, False),
+                                         ("half the hold and two cycles", hold // 2 + 2 * step, 0, False),
+                                         ("the hold, first to last reading", hold, 0, False),
+                                         ("the hold and more, with two cycles unread", hold // 2, 2, False),
+                                         ("the hold and a cycle", hold + step, 0, True)):
+        cell.run(away // step, cell.OUTSIDE)
+        if unread:
+            cell.run(unread, cell.OUTSIDE, read=False)
+            cell.run(away // step + 2, cell.OUTSIDE)
+        d, granted = cell.cycle(cell.INSIDE)
         cases += 1
         if granted != expected:
-            problems.append(f"back in the zone after {away / 1e6:.0f} ms outside every zone (hold "
-                            f"{hold / 1e6:.0f} ms): exception {'granted' if granted else 'refused'}")
-    return problems, cases
+            problems.append(f"back in the zone after {what} outside every zone (hold {hold / 1e6:.0f} ms): "
+                            f"exception {'granted' if granted else 'refused'}")
+    more, n = human_tag_problems()
+    return problems + more, cases + n
+
+
+def human_tag_problems() -> tuple[list[str], int]:
+    """H1 in the arbiter's memory: the trolley's tag matched to an object labelled human (three cycles) loses its
+    exception; relabelled a vehicle it stays without one while it stays in the zone; after the hold time outside
+    it has it again."""
+    cell = Seed001Cycles()
+    if cell.until_granted() is None:
+        return ["setup: the parked trolley never got its exception"], 0
+    problems, step, hold = [], cell.STEP, cell.cfg.timing.hold_ns
+    phases = [("labelled human", 3, cell.INSIDE, "human", False), ("a vehicle again, in the zone", 8, cell.INSIDE,
+                                                                   "vehicle", False)]
+    for what, cycles, at, cls, expected in phases:
+        for _ in range(cycles):
+            d, granted = cell.cycle(at, cls=cls)
+            if granted != expected:
+                problems.append(f"H1: the tag {what}: exception {'granted' if granted else 'refused'}")
+                break
+    cell.run(hold // step + 1, cell.OUTSIDE)
+    d, granted = cell.cycle(cell.INSIDE)
+    if not granted:
+        problems.append("H1: after the hold time outside the tag matched to a person has no exception again")
+    return problems, 3
 
 
 def decision_stream_problems() -> tuple[list[str], int]:
