@@ -569,11 +569,22 @@ def submit_problems() -> tuple[list[str], int]:
         arbiter, cfg, now, seq = safe_arbiter()
         expect("a fresh claim", arbiter.submit(traces.camera_claim(cfg, seq + 1, t), now + 2), True, Reason.ACCEPTED)
         expect(what, arbiter.submit(traces.camera_claim(cfg, seq + 2, t + 1), now + 2 + late), False, reason)
-        after = arbiter.decide(now + 3)
+        # M1, S2: the next decide latches INTERLOCK for a clock fault, and a reset is refused until now passes the
+        # largest now seen before the fault (now + 2 here); one after it is accepted (INTERLOCK -> STOP)
+        arbiter.set_reset_input(True, now + 2)
+        held = arbiter.decide(now + 2)
+        arbiter.set_reset_input(False, now + 3)
+        arbiter.set_reset_input(True, now + 3)
+        released = arbiter.decide(now + 3)
+        cases += ["the latched decide", "a reset after the largest now"]
         clock = (Reason.CLOCK_BACKWARDS, Reason.CLOCK_NOT_INTEGER)   # the latch names a clock fault
-        if after.state != Severity.INTERLOCK or not any(r.reason in clock for r in after.reasons):
-            problems.append(f"{what} in submit: the next decide is {after.state.name} "
-                            f"{[r.reason.name for r in after.reasons]}, not INTERLOCK for a clock fault")
+        if held.state != Severity.INTERLOCK or not any(r.reason in clock for r in held.reasons):
+            problems.append(f"{what} in submit: the next decide, with a reset at the largest now seen, is "
+                            f"{held.state.name} {[r.reason.name for r in held.reasons]}, not INTERLOCK for a clock "
+                            f"fault")
+        if released.state != Severity.STOP:
+            problems.append(f"{what} in submit: a reset after the largest now seen gives {released.state.name}, "
+                            f"not STOP")
     return problems, len(cases)
 
 
@@ -691,8 +702,27 @@ def exception_duration_problems() -> tuple[list[str], int]:
         if granted != expected:
             problems.append(f"back in the zone after {what} outside every zone (hold {hold / 1e6:.0f} ms): "
                             f"exception {'granted' if granted else 'refused'}")
-    more, n = human_tag_problems()
-    return problems + more, cases + n
+    for more, n in (human_tag_problems(), expiry_after_clock_back_problems()):
+        problems, cases = problems + more, cases + n
+    return problems, cases
+
+
+def expiry_after_clock_back_problems() -> tuple[list[str], int]:
+    """H2, M1: the expiry is remembered, not recomputed from the clock. Once the maximum duration has run, a host
+    clock that jumps back to within it is a clock fault (INTERLOCK), and that decision does not list the exception
+    as granted again."""
+    from kernel.severity import Reason, Severity
+    cell = Seed001Cycles()
+    first = cell.until_granted()
+    if first is None:
+        return ["setup: the parked trolley never got its exception"], 0
+    cell.run(cell.rule.max_duration_ns // cell.STEP + 1, cell.INSIDE)
+    back = cell.arbiter.decide(first + cell.rule.max_duration_ns // 2)
+    granted = any(r.reason == Reason.EXCEPTION_GRANTED for r in back.reasons)
+    if back.state != Severity.INTERLOCK or granted:
+        return [f"a clock back to within the maximum duration after it ran out: {back.state.name}, exception "
+                f"{'granted' if granted else 'refused'} (INTERLOCK, refused)"], 1
+    return [], 1
 
 
 def human_tag_problems() -> tuple[list[str], int]:
