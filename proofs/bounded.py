@@ -226,6 +226,24 @@ ACCEPTED_PAIRS = {("objects", "none"), ("objects", "crc32"), ("objects", "hmac")
                   ("people_count", "hmac"), ("machine_state", "hmac")}
 
 
+def _line(name: str, reqs: tuple, parts, detail, reach: str = "bounded") -> dict:
+    """One proof line from its parts, each a function returning (problems, cases): proved when no part finds a
+    problem. A part that raises fails the line (a broken check must fail, never pass). ``detail`` gets the case
+    count of each part, in order (0 for a part that did not finish)."""
+    t0 = time.perf_counter()
+    problems, counts = [], []
+    try:
+        for part in parts:
+            found, cases = part()
+            problems += found
+            counts.append(cases)
+    except Exception as exc:
+        problems.append(f"error: {exc!r}")
+    counts += [0] * (len(parts) - len(counts))
+    return {"name": name, "status": "failed" if problems else "proved", "seconds": time.perf_counter() - t0,
+            "reqs": reqs, "reach": reach, "detail": detail(*counts), "failure": "\n".join(problems[:12])}
+
+
 def check_seals() -> dict:
     t0 = time.perf_counter()
     try:
@@ -362,19 +380,10 @@ def envelope_problems() -> tuple[list[str], int]:
 
 
 def check_sequence_and_time() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = sequence_and_time_problems()
-        more, n = envelope_problems()
-        problems, cases = problems + more, cases + n
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "C3.sequence_and_delay_refused", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("C3", "C1"), "reach": "bounded",
-            "detail": f"kernel.validate._check_sequence, _check_time, and check_claim end to end: {cases} cases, "
-                      f"every comparison at and around its boundary: repetition, resequencing, time going back, "
-                      f"future, delay; each envelope check with its reason  (C3, C1)",
-            "failure": "\n".join(problems[:12])}
+    return _line("C3.sequence_and_delay_refused", ("C3", "C1"), (sequence_and_time_problems, envelope_problems),
+                 lambda *n: f"kernel.validate._check_sequence, _check_time, and check_claim end to end: {sum(n)} "
+                            f"cases, every comparison at and around its boundary: repetition, resequencing, time going "
+                            f"back, future, delay; each envelope check with its reason  (C3, C1)")
 
 
 EVENTS = [("decide", d, None) for d in (-1, 0, 1)] + [("reset", d, level) for level in (True, False)
@@ -503,19 +512,11 @@ def internal_error_problems() -> tuple[list[str], int]:
 def safe_arbiter():
     """(arbiter, config, now): a real arbiter on the DESIGN §7 cell driven along its timeline (proofs/traces.py)
     to its first SAFE decision, the camera's last sampling time and seq."""
-    from kernel import Arbiter
     from kernel.severity import Severity
     from proofs import traces
     cfg = traces.design7_config()
-    arbiter, seq = Arbiter(cfg), 0
-    for now_ms, action, arg in traces.worked_timeline():
-        now = now_ms * traces.MS
-        if action == "claim":
-            seq += 1
-            arbiter.submit(traces.camera_claim(cfg, seq, arg[0] * traces.MS, arg[1]), now)
-        elif action == "reset":
-            arbiter.set_reset_input(arg, now)
-        elif arbiter.decide(now).state == Severity.SAFE:
+    for arbiter, seq, now, kind, item in traces.play(traces.worked_timeline(), cfg):
+        if kind == "decision" and item.state == Severity.SAFE:
             return arbiter, cfg, now, seq
     raise AssertionError("the DESIGN §7 timeline never reaches SAFE")
 
@@ -774,24 +775,16 @@ def decision_stream_problems() -> tuple[list[str], int]:
 
 
 def check_arbiter() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = arbiter_problems()
-        for more, n in (rezero_problems(), internal_error_problems(), internal_error_from_safe_problems(),
-                        decision_stream_problems(), submit_problems(), exception_duration_problems()):
-            problems, cases = problems + more, cases + n
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "M1.arbiter_hands_the_step_its_clock_and_reset", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("M1", "S2", "W1", "F2", "E2", "A1", "H2"), "reach": "bounded",
-            "detail": f"kernel.arbiter.Arbiter: {cases} call sequences (decide, reset pressed/released at the "
-                      f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
-                      f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that saw "
-                      f"the cell observed empty; every built-in exception raised inside a decide gives INTERLOCK "
-                      f"without energy; along DESIGN §7 the counter, the reasons and valid_until of every decision; "
-                      f"submit end to end; an exception bounded by its maximum duration and restored only after the "
-                      f"hold outside  (M1, S2, W1, F2, E2, A1, H2)",
-            "failure": "\n".join(problems[:12])}
+    parts = (arbiter_problems, rezero_problems, internal_error_problems, internal_error_from_safe_problems,
+             decision_stream_problems, submit_problems, exception_duration_problems)
+    return _line("M1.arbiter_hands_the_step_its_clock_and_reset", ("M1", "S2", "W1", "F2", "E2", "A1", "H2"), parts,
+                 lambda *n: f"kernel.arbiter.Arbiter: {sum(n)} call sequences (decide, reset pressed/released at the "
+                            f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
+                            f"check and valid_until as DESIGN says; a people count re-zeroed only after a decide that "
+                            f"saw the cell observed empty; every built-in exception raised inside a decide gives "
+                            f"INTERLOCK without energy; along DESIGN §7 the counter, the reasons and valid_until of "
+                            f"every decision; submit end to end; an exception bounded by its maximum duration and "
+                            f"restored only after the hold outside  (M1, S2, W1, F2, E2, A1, H2)")
 
 
 def margin_problems() -> tuple[list[str], int]:
@@ -944,33 +937,17 @@ def danger_from_every_source_problems() -> tuple[list[str], int]:
 
 
 def check_danger_from_every_source() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = danger_from_every_source_problems()
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "F1.danger_from_every_object_source", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("F1",), "reach": "bounded",
-            "detail": f"kernel.Arbiter: {cases} cells: a human or unclassified object from a depth camera or a "
-                      f"person detector, in the danger zone, the warning zone or outside, raises the demand to at "
-                      f"least that zone's severity  (F1)",
-            "failure": "\n".join(problems[:12])}
+    return _line("F1.danger_from_every_object_source", ("F1",), (danger_from_every_source_problems,),
+                 lambda n: f"kernel.Arbiter: {n} cells: a human or unclassified object from a depth camera or a "
+                           f"person detector, in the danger zone, the warning zone or outside, raises the demand to at "
+                           f"least that zone's severity  (F1)")
 
 
 def check_claim_and_geometry_bounds() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = list_bound_problems()
-        more, n = margin_problems()
-        problems, cases = problems + more, cases + n
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "C4.bounded_lists_and_class_margins", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C1", "T2"), "reach": "bounded",
-            "detail": f"kernel.validate.check_claim, kernel.abstract.CellGeometry.class_margin: {cases} cases: lists "
-                      f"at their bound accepted, one entry more refused; an object's cells outside the coverage "
-                      f"refused; a class label only enlarges margins  (C4, C1, T2)",
-            "failure": "\n".join(problems[:12])}
+    return _line("C4.bounded_lists_and_class_margins", ("C4", "C1", "T2"), (list_bound_problems, margin_problems),
+                 lambda *n: f"kernel.validate.check_claim, kernel.abstract.CellGeometry.class_margin: {sum(n)} cases: "
+                            f"lists at their bound accepted, one entry more refused; an object's cells outside the "
+                            f"coverage refused; a class label only enlarges margins  (C4, C1, T2)")
 
 
 def _validated(cfg, raw: dict, now: int):
@@ -1105,6 +1082,22 @@ def layer_speed_problems() -> tuple[list[str], int]:
     return problems, cases
 
 
+def _measured(cfg, ctx):
+    """``abstract()``'s measuring steps up to the unknown regions, in its order, keeping what it does not hand on:
+    (the machine's layers, the detections with their tags and shadows, the unknown regions with their cells)."""
+    from kernel.abstract import (CellGeometry, MachineLayers, attribute_shadow, collect_detections,
+                                 match_exception_tags, newest_tags, unknown_regions)
+    layers = MachineLayers(CellGeometry(cfg), ctx)
+    seen = collect_detections(cfg, ctx, layers)
+    tags = newest_tags(cfg, ctx)
+    if seen and tags:
+        match_exception_tags(cfg, seen, tags)
+    for s in seen:
+        if s.tag:
+            attribute_shadow(s, cfg)
+    return layers, seen, unknown_regions(cfg, ctx, seen, layers)
+
+
 def shadow_cell():
     """The bundled cell whose exception has a shadow allowance (seed 001's trolley: envelope + allowance 3.0 m)."""
     for _, _, cfg in _zones_cells():
@@ -1123,13 +1116,12 @@ def shadow_problems() -> tuple[list[str], int]:
     corner."""
     import math
     from kernel import wire
-    from kernel.abstract import CellGeometry, Context, MachineLayers, attribute_shadow, collect_detections
-    from kernel.abstract import match_exception_tags, newest_tags, unknown_regions
+    from kernel.abstract import Context
     from models.geometry import Shape, contains, overlaps
     from models.grid import format_mask
     cfg = shadow_cell()
     rule = next(r for r in cfg.exceptions if r.shadow_allowance_m > 0)
-    geo, grid, now = CellGeometry(cfg), cfg.grid, 10_000_000
+    grid, now = cfg.grid, 10_000_000
     bound = rule.envelope_radius_m + rule.shadow_allowance_m
     camera = next(s for s in cfg.sources if s.kind == "objects" and s.role == "depth")
     tags = next(s for s in cfg.sources if s.kind == "tags")
@@ -1152,18 +1144,12 @@ def shadow_problems() -> tuple[list[str], int]:
             claims = {camera.id: _validated(cfg, wire.objects_claim(camera.id, 0, 1, 0, format_mask(grid.full_mask),
                                                                     [entry]), now),
                       tags.id: _validated(cfg, wire.tags_claim(tags.id, 0, 1, 0, [(rule.tag, cx, cy, 0.05)]), now)}
-            ctx = Context(now, claims, 0.0, False)
-            layers = MachineLayers(geo, ctx)
-            seen = collect_detections(cfg, ctx, layers)
-            readings = newest_tags(cfg, ctx)
-            match_exception_tags(cfg, seen, readings)
-            (trolley,) = seen
+            _, (trolley,), regions = _measured(cfg, Context(now, claims, 0.0, False))
             if trolley.tag != rule.tag:
                 problems.append(f"setup: the trolley was not matched to {rule.tag}")
                 continue
-            attribute_shadow(trolley, cfg)
             blind = 0
-            for _, region in unknown_regions(cfg, ctx, seen, layers):
+            for _, region in regions:
                 blind |= region
             ox, oy = trolley.obj.body.centroid()
             for index in grid.cells_of(cells):
@@ -1181,15 +1167,8 @@ def shadow_problems() -> tuple[list[str], int]:
     other = next(s for s in seen_by_both.sources if s.role == "depth" and s.id != camera.id)
     claims[other.id] = _validated(seen_by_both, wire.objects_claim(other.id, 0, 1, 0, format_mask(grid.full_mask),
                                                                    []), now)
-    ctx = Context(now, claims, 0.0, False)
-    layers = MachineLayers(CellGeometry(seen_by_both), ctx)
-    seen = collect_detections(seen_by_both, ctx, layers)
-    match_exception_tags(seen_by_both, seen, newest_tags(seen_by_both, ctx))
-    for s in seen:
-        if s.tag:
-            attribute_shadow(s, seen_by_both)
     cases += 1
-    left = [ident for ident, _ in unknown_regions(seen_by_both, ctx, seen, layers)]
+    left = [ident for ident, _ in _measured(seen_by_both, Context(now, claims, 0.0, False))[2]]
     if left:
         problems.append(f"a second camera observing every cell: unknown regions {left} are left")
     return problems, cases
@@ -1309,20 +1288,12 @@ def object_fact_problems() -> tuple[list[str], int]:
 
 
 def check_layer_pairs() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = zones_overlap_problems()
-        for more, n in (blockade_overlap_problems(), layer_speed_problems()):
-            problems, cases = problems + more, cases + n
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "T1.layer_pairs_by_definition", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("T1", "T2"), "reach": "bounded",
-            "detail": f"kernel.abstract.layer_pairs, MachineLayers through abstract(): {cases} objects: zones met "
-                      f"exactly as the circles say (within a grid cell, never fewer), blockade pairs exactly as "
-                      f"defined pair by pair, the AGV's layers reaching seed 000's distances at every reported "
-                      f"speed  (T1, T2)",
-            "failure": "\n".join(problems[:12])}
+    return _line("T1.layer_pairs_by_definition", ("T1", "T2"),
+                 (zones_overlap_problems, blockade_overlap_problems, layer_speed_problems),
+                 lambda *n: f"kernel.abstract.layer_pairs, MachineLayers through abstract(): {sum(n)} objects: zones "
+                            f"met exactly as the circles say (within a grid cell, never fewer), blockade pairs exactly "
+                            f"as defined pair by pair, the AGV's layers reaching seed 000's distances at every "
+                            f"reported speed  (T1, T2)")
 
 
 def _region_problems(label: str, cfg, claims: dict, now: int, hidden: int = 0) -> tuple[list[str], int]:
@@ -1330,13 +1301,12 @@ def _region_problems(label: str, cfg, claims: dict, now: int, hidden: int = 0) -
     (inside the outermost machine layer) that no depth claim reports observed, or that is ``hidden`` (H4: the
     camera's view of it ends on the machine, whatever its coverage says), lies in an unknown region, and the
     unknown object standing for each region meets every machine layer that wholly contains one of its cells."""
-    from kernel.abstract import CellGeometry, Context, MachineLayers, abstract, collect_detections, unknown_regions
+    from kernel.abstract import CellGeometry, Context, abstract
     from models.geometry import Shape, contains
-    geo, grid = CellGeometry(cfg), cfg.grid
+    grid = cfg.grid
     ctx = Context(now, claims, 0.0, False)
-    layers = MachineLayers(geo, ctx)
-    regions = unknown_regions(cfg, ctx, collect_detections(cfg, ctx, layers), layers)
-    facts = abstract(cfg, geo, ctx).facts
+    layers, _, regions = _measured(cfg, ctx)
+    facts = abstract(cfg, CellGeometry(cfg), ctx).facts
     observed = 0
     for claim in claims.values():
         if cfg.source(claim.source).role == "depth":
@@ -1421,50 +1391,28 @@ def _floor_hidden(grid, body, camera_xy, camera_h: float, machine_h: float) -> i
 
 
 def check_shadow() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cells = shadow_problems()
-        more, regions = unobserved_problems()
-        problems += more
-    except Exception as exc:
-        problems, cells, regions = [f"error: {exc!r}"], 0, 0
-    return {"name": "V1.unobserved_cells_by_brute_force", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("V1", "H2", "H4"), "reach": "bounded",
-            "detail": f"kernel.abstract.unknown_regions, region_pairs, attribute_shadow: every unobserved cell wholly "
-                      f"in the watched area in an unknown region meeting each layer that holds it ({regions} regions, "
-                      f"the AGV's own floor shadow among them); {cells} occluded cells of a muted trolley: each not "
-                      f"wholly within envelope + allowance is unobserved  (V1, H2, H4)",
-            "failure": "\n".join(problems[:12])}
+    return _line("V1.unobserved_cells_by_brute_force", ("V1", "H2", "H4"), (shadow_problems, unobserved_problems),
+                 lambda cells, regions: f"kernel.abstract.unknown_regions, region_pairs, attribute_shadow: every "
+                                        f"unobserved cell wholly in the watched area in an unknown region meeting each "
+                                        f"layer that holds it ({regions} regions, the AGV's own floor shadow among "
+                                        f"them); {cells} occluded cells of a muted trolley: each not wholly within "
+                                        f"envelope + allowance is unobserved  (V1, H2, H4)")
 
 
 def check_object_facts() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = object_fact_problems()
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "H1.object_facts_by_definition", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("H1", "H3", "H4", "F2"), "reach": "bounded",
-            "detail": f"kernel.abstract.collect_detections, covering_detectors, distances_from, object_facts: {cases} "
-                      f"scenes: human evidence (own, and from an overlapping person detection), counting as a "
-                      f"person, the cells a detector must cover and what it covers, the distances to every other "
-                      f"object and unobserved cell, each as DESIGN §3 defines it  (H1, H3, H4, F2)",
-            "failure": "\n".join(problems[:12])}
+    return _line("H1.object_facts_by_definition", ("H1", "H3", "H4", "F2"), (object_fact_problems,),
+                 lambda n: f"kernel.abstract.collect_detections, covering_detectors, distances_from, object_facts: {n} "
+                           f"scenes: human evidence (own, and from an overlapping person detection), counting as a "
+                           f"person, the cells a detector must cover and what it covers, the distances to every other "
+                           f"object and unobserved cell, each as DESIGN §3 defines it  (H1, H3, H4, F2)")
 
 
 def check_config() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = config_problems()
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "C4.configuration_refusals", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("C4", "C3", "C2", "S1", "S3"), "reach": "bounded",
-            "detail": f"kernel.config.CellConfig.from_toml: {cases} configurations: hmac for every source that can "
-                      f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
-                      f"always required, no time of 0, 0 < warn <= safe <= 1, manual restart by default  "
-                      f"(C4, C2, S1, S3)",
-            "failure": "\n".join(problems[:12])}
+    return _line("C4.configuration_refusals", ("C4", "C3", "C2", "S1", "S3"), (config_problems,),
+                 lambda n: f"kernel.config.CellConfig.from_toml: {n} configurations: hmac for every source that can "
+                           f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
+                           f"always required, no time of 0, 0 < warn <= safe <= 1, manual restart by default  "
+                           f"(C4, C2, S1, S3)")
 
 
 def _zones_cells():
@@ -1526,17 +1474,10 @@ def z1_problems() -> tuple[list[str], int]:
 
 
 def check_z1() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = z1_problems()
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "Z1.danger_zone_sized_by_iso13855", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("Z1",), "reach": "bounded",
-            "detail": f"kernel.config on the bundled zones cells ({cases} configurations): S = K x ΣT + C + S_R + "
-                      f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, 1 cm "
-                      f"beyond accepted  (Z1)",
-            "failure": "\n".join(problems[:12])}
+    return _line("Z1.danger_zone_sized_by_iso13855", ("Z1",), (z1_problems,),
+                 lambda n: f"kernel.config on the bundled zones cells ({n} configurations): S = K x ΣT + C + S_R + "
+                           f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, 1 cm "
+                           f"beyond accepted  (Z1)")
 
 
 def table_problems() -> tuple[list[str], int]:
@@ -1569,16 +1510,9 @@ def table_problems() -> tuple[list[str], int]:
 
 
 def check_tables() -> dict:
-    t0 = time.perf_counter()
-    try:
-        problems, cases = table_problems()
-    except Exception as exc:
-        problems, cases = [f"error: {exc!r}"], 0
-    return {"name": "T1.laxer_matrix_refused", "status": "failed" if problems else "proved",
-            "seconds": time.perf_counter() - t0, "reqs": ("T1", "E2"), "reach": "code",
-            "detail": f"kernel.tables.validate_tables: {cases} matrices, every entry of every profile's default at "
-                      f"every lower severity: each refused, the defaults accepted  (T1, E2)",
-            "failure": "\n".join(problems[:12])}
+    return _line("T1.laxer_matrix_refused", ("T1", "E2"), (table_problems,),
+                 lambda n: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's default at "
+                           f"every lower severity: each refused, the defaults accepted  (T1, E2)", reach="code")
 
 
 def check_energy() -> dict:

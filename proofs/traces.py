@@ -44,22 +44,27 @@ def worked_timeline():
     return sorted(events, key=lambda e: (e[0], order[e[1]]))
 
 
-def run(events, cfg=None):
+def play(events, cfg=None):
+    """Feed the events to a new arbiter; after each claim and decide yield (arbiter, camera seq, now, kind, item):
+    ("verdict", the verdict's JSON) or ("decision", the decision)."""
     from kernel import Arbiter
     cfg = cfg or design7_config()
     arb = Arbiter(cfg)
-    seq, out = 0, []
+    seq = 0
     for now_ms, action, arg in events:
         now = now_ms * MS
         if action == "claim":
             seq += 1
             t, person = arg
-            out.append(("verdict", arb.submit(camera_claim(cfg, seq, t * MS, person), now).to_json()))
+            yield arb, seq, now, "verdict", arb.submit(camera_claim(cfg, seq, t * MS, person), now).to_json()
         elif action == "reset":
             arb.set_reset_input(arg, now)
         else:
-            out.append(("decision", arb.decide(now)))
-    return out
+            yield arb, seq, now, "decision", arb.decide(now)
+
+
+def run(events, cfg=None):
+    return [(kind, item) for _, _, _, kind, item in play(events, cfg)]
 
 
 def canonical_runs():
