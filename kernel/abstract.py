@@ -428,8 +428,10 @@ def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
 
 
 # --- the abstraction -------------------------------------------------------------------------------------------
-def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
-    """Measure everything one decision needs (DESIGN §4); ``kernel.step`` judges it with ``limits_of(cfg)``."""
+def measure(cfg: CellConfig, geo: CellGeometry, ctx: Context):
+    """``abstract()``'s measuring steps up to the unknown regions: (the machine's layers, the detections with their
+    matched tags and shadows, the newest tag readings, the unknown regions with their cells). The live view and the
+    bounded proofs read from here what ``abstract()`` does not hand on."""
     layers = MachineLayers(geo, ctx)
     seen = collect_detections(cfg, ctx, layers)
     tags = newest_tags(cfg, ctx)
@@ -438,7 +440,12 @@ def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
     for s in seen:
         if s.tag:
             attribute_shadow(s, cfg)
-    regions = unknown_regions(cfg, ctx, seen, layers)
+    return layers, seen, tags, unknown_regions(cfg, ctx, seen, layers)
+
+
+def abstract(cfg: CellConfig, geo: CellGeometry, ctx: Context) -> Abstraction:
+    """Measure everything one decision needs (DESIGN §4); ``kernel.step`` judges it with ``limits_of(cfg)``."""
+    layers, seen, tags, regions = measure(cfg, geo, ctx)
     objects = [object_facts(s, seen, regions, cfg, ctx, geo, layers) for s in seen]
     objects += [ObjectFacts(ident, "", region_pairs(mask, layers), unobserved=True,
                             machine_shadow=ident == MACHINE_SHADOW) for ident, mask in regions]

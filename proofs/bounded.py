@@ -1083,19 +1083,10 @@ def layer_speed_problems() -> tuple[list[str], int]:
 
 
 def _measured(cfg, ctx):
-    """``abstract()``'s measuring steps up to the unknown regions, in its order, keeping what it does not hand on:
-    (the machine's layers, the detections with their tags and shadows, the unknown regions with their cells)."""
-    from kernel.abstract import (CellGeometry, MachineLayers, attribute_shadow, collect_detections,
-                                 match_exception_tags, newest_tags, unknown_regions)
-    layers = MachineLayers(CellGeometry(cfg), ctx)
-    seen = collect_detections(cfg, ctx, layers)
-    tags = newest_tags(cfg, ctx)
-    if seen and tags:
-        match_exception_tags(cfg, seen, tags)
-    for s in seen:
-        if s.tag:
-            attribute_shadow(s, cfg)
-    return layers, seen, unknown_regions(cfg, ctx, seen, layers)
+    """``kernel.abstract.measure`` on a fresh geometry: (layers, detections, unknown regions with their cells)."""
+    from kernel.abstract import CellGeometry, measure
+    layers, seen, _, regions = measure(cfg, CellGeometry(cfg), ctx)
+    return layers, seen, regions
 
 
 def shadow_cell():

@@ -154,20 +154,12 @@ def _timing(arbiter, now: int) -> TimingInput:
 
 
 def _measure(cfg, geo, ctx):
-    """``kernel.abstract.abstract``'s measuring steps, keeping what it throws away (each detection's cells and
-    shadow, the unknown regions' cells, the machine's layers, the tag readings)."""
-    layers = K.MachineLayers(geo, ctx)
-    seen = K.collect_detections(cfg, ctx, layers)
-    tags = K.newest_tags(cfg, ctx)
-    if seen and tags:
-        K.match_exception_tags(cfg, seen, tags)
-    for s in seen:
-        if s.tag:
-            K.attribute_shadow(s, cfg)
-    observed = 0   # what the depth sources report observed, for the view only (the kernel masks it itself)
+    """``kernel.abstract.measure`` (what ``abstract`` throws away: each detection's cells and shadow, the unknown
+    regions' cells, the machine's layers, the tag readings), and the cells the depth sources report observed."""
+    layers, seen, tags, regions = K.measure(cfg, geo, ctx)
+    observed = 0   # for the view only (the kernel masks it itself)
     for claim in K.claims_of(cfg, ctx, "depth"):
         observed |= claim.body.coverage
-    regions = K.unknown_regions(cfg, ctx, seen, layers)
     return layers, seen, tags, observed, regions
 
 
