@@ -6,18 +6,18 @@ its length the distance covered before an emergency stop. We build the same laye
 
 * people and unclassified objects (who may turn at any moment) get the body dilated by K x T in every direction
   (ISO 13855 approach speed times the response time) for the stop layer, and a warning margin beyond it;
-* machines get their body swept along the heading by the full braking distance, which contains every position the
-  body can occupy before it stands still — the region seed 000's ellipse approximates.
+* machines get their body swept along the velocity by the full braking distance and turned by the rotation they can
+  make meanwhile (``models.motion.motion_blockade``), which contains every position the body can occupy before it
+  stands still — the region seed 000's ellipse approximates.
 
 Standard library only; no clock, no randomness, no I/O.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from models.checks import finite as _finite, non_negative as _non_negative, positive as _positive
+from models.checks import non_negative as _non_negative, positive as _positive
 from models.geometry import Shape
 
 
@@ -76,36 +76,3 @@ def braking_distance(speed_mps: float, reaction_time_s: float, deceleration_mps2
     t_r = _non_negative(reaction_time_s, "reaction time (s)")
     a = _positive(deceleration_mps2, "deceleration (m/s^2)")
     return v * t_r + v * v / (2.0 * a)
-
-
-def machine_blockade(body: Shape, heading_rad: float, speed_mps: float, reaction_time_s: float,
-                     deceleration_mps2: float, stop_margin_m: float, warning_margin_m: float,
-                     warning_time_s: float) -> Blockade:
-    """Layers of a mobile machine (T2; seed 000 §2.3).
-
-    ``speed_mps`` must be the caller's max(reported speed, speed the current state permits) (T2): the machine's own
-    report is untrusted and may lag a speed-up, and the permitted speed is what it may reach before the next
-    decision. ``heading_rad`` is the direction of travel (radians, counter-clockwise from +x).
-
-    stop    = body.dilate(stop_margin).stretch(braking distance along the heading): the dilated body swept over the
-              whole braking path, a capsule-like layer containing every place the body can be before it stands
-              still, and so the seed's ellipse drawn around that path;
-    warning = stop.dilate(warning_margin).stretch(speed x warning_time along the heading): the earlier-action area.
-
-    A machine whose velocity may point away from its heading (sideways motion), or that turns, needs
-    ``models.motion.motion_blockade``: the same layers stretched along the velocity and swept for rotation, equal to
-    these when the velocity lies along the heading and nothing turns.
-    """
-    if not isinstance(body, Shape):
-        raise ValueError("machine_blockade needs a Shape body")
-    heading = _finite(heading_rad, "heading (rad)")
-    speed = _non_negative(speed_mps, "speed (m/s)")
-    stop_margin = _non_negative(stop_margin_m, "stop margin (m)")
-    warning_margin = _non_negative(warning_margin_m, "warning margin (m)")
-    warning_time = _non_negative(warning_time_s, "warning time (s)")
-    ux, uy = math.cos(heading), math.sin(heading)
-    brake = braking_distance(speed, reaction_time_s, deceleration_mps2)
-    stop = body.dilate(stop_margin).stretch(brake * ux, brake * uy)
-    ahead = speed * warning_time
-    warning = stop.dilate(warning_margin).stretch(ahead * ux, ahead * uy)
-    return Blockade(object=body, stop=stop, warning=warning)

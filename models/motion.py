@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 
-from models.blockade import Blockade, braking_distance, machine_blockade
+from models.blockade import Blockade, braking_distance
 from models.checks import finite as _finite, non_negative as _non_negative, positive as _positive
 from models.geometry import Shape
 
@@ -245,7 +245,9 @@ def motion_blockade(x: float, y: float, heading_rad: float, vx_mps: float, vy_mp
     turns at most with the body (fixed in the floor frame, as a holonomic base braking, or in the body frame, as a
     differential drive turning). At a standstill (speed <= ``standstill_mps``) a holonomic machine may leave in any
     direction (the paths fan out over the whole circle) and a non-holonomic one forwards or backwards.
-    With no rotation and the velocity along the heading the layers equal ``models.blockade.machine_blockade``'s.
+    With no rotation and the velocity along the heading the layers equal ``models.blockade.machine_blockade``'s
+    (tests/models/test_motion.py compares them); the kernel always passes a yaw-rate bound > 0 (the configuration
+    refuses ``max_yaw_rate_rps = 0``), so it takes this general path every time, and there is no short cut to it.
     """
     x, y = _finite(x, "x (m)"), _finite(y, "y (m)")
     heading = _finite(heading_rad, "heading (rad)")
@@ -266,10 +268,6 @@ def motion_blockade(x: float, y: float, heading_rad: float, vx_mps: float, vy_mp
     directions, any_direction = _travel(heading, vx, vy, holonomic, standstill)
 
     body = Shape.hull(_corners(x, y, heading, length, width))
-    if yaw * horizon == 0.0 and not any_direction and len(directions) == 1:
-        # nothing turns and one direction: the swept regions are segments, seed 000's stretched layers exactly
-        return machine_blockade(body, directions[0], speed, reaction, decel, stop_margin, warning_margin,
-                                warning_time)
     turned, body_sagitta = _turning_body(x, y, heading, min(math.pi, yaw * horizon), length, width,
                                          LAYER_SAGITTA_M)
     stop_spread = math.pi if any_direction else min(math.pi, yaw * horizon)

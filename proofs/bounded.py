@@ -474,6 +474,9 @@ def rezero_problems() -> tuple[list[str], int]:
         verdict = arbiter.submit(claim, now)
         if verdict.accepted != (label == "the cell observed empty"):
             problems.append(f"re-zeroing with {label}: {'accepted' if verdict.accepted else verdict.reason.name}")
+        elif verdict.accepted and "re-zeroed" not in verdict.detail:
+            # A1: the audit log shows the re-zero (the verdict's detail is what it records)
+            problems.append(f"an accepted re-zero's verdict says {verdict.detail!r}, not that the count was re-zeroed")
     return problems, len(scenes)
 
 
@@ -546,8 +549,18 @@ def submit_problems() -> tuple[list[str], int]:
     expect("the same claim again", arbiter.submit(first, now + 2), False, Reason.SEQ_REPEATED)
     corrupted = dict(first, crc32="00000000")
     expect("a corrupted claim", arbiter.submit(corrupted, now + 3), False, Reason.CRC_MISMATCH)
+    gaps_before = arbiter.sequence_gaps().get(first["source"], 0)
     expect("three seqs skipped", arbiter.submit(traces.camera_claim(cfg, seq + 5, t + 1), now + 4), True,
            Reason.ACCEPTED, 3)
+    cases.append("the gap counted")
+    if arbiter.sequence_gaps().get(first["source"], 0) != gaps_before + 3:
+        problems.append(f"submit, three seqs skipped: the source's gap count went from {gaps_before} to "
+                        f"{arbiter.sequence_gaps().get(first['source'], 0)}, not up by 3")
+    # A1: only a higher epoch is reported as re-basing the sequence (the audit log records the verdict's detail)
+    same = arbiter.submit(traces.camera_claim(cfg, seq + 6, t + 2), now + 4)
+    expect("the next seq of the same epoch", same, True, Reason.ACCEPTED, 0)
+    if "epoch" in same.detail:
+        problems.append(f"submit, the next seq of the same epoch: the verdict says {same.detail!r}")
     real_check = arbiter_module.check_claim
     for cls in (ValueError, KeyError, TypeError, RecursionError):
         def failing(*args, _cls=cls):
@@ -565,24 +578,32 @@ def submit_problems() -> tuple[list[str], int]:
         problems.append("after claims refused by the validator, a decide in time leaves SAFE")
     # M1: a now before the largest seen (here seen by a submit alone), or one that is not an int, is a clock fault:
     # the claim is refused and the next decide latches INTERLOCK, naming it
+    # (the float lies beyond the ints seen: it is no time at all, so it must not become the largest now seen)
     for what, late, reason in (("a now before the largest seen by a submit", -1, Reason.CLOCK_BACKWARDS),
-                               ("a now that is not an int", 0.5, Reason.CLOCK_NOT_INTEGER)):
+                               ("a now that is not an int", 1.5, Reason.CLOCK_NOT_INTEGER)):
         arbiter, cfg, now, seq = safe_arbiter()
         expect("a fresh claim", arbiter.submit(traces.camera_claim(cfg, seq + 1, t), now + 2), True, Reason.ACCEPTED)
         expect(what, arbiter.submit(traces.camera_claim(cfg, seq + 2, t + 1), now + 2 + late), False, reason)
-        # M1, S2: the next decide latches INTERLOCK for a clock fault, and a reset is refused until now passes the
-        # largest now seen before the fault (now + 2 here); one after it is accepted (INTERLOCK -> STOP)
+        # M1, S2: the next decide latches INTERLOCK for a clock fault; a reset is refused until now passes the
+        # largest now seen before the fault (now + 2 here), also once the fault itself has been decided; one after
+        # it is accepted (INTERLOCK -> STOP)
         arbiter.set_reset_input(True, now + 2)
         held = arbiter.decide(now + 2)
+        arbiter.set_reset_input(False, now + 2)
+        arbiter.set_reset_input(True, now + 2)
+        at_high_water = arbiter.decide(now + 2)
         arbiter.set_reset_input(False, now + 3)
         arbiter.set_reset_input(True, now + 3)
         released = arbiter.decide(now + 3)
-        cases += ["the latched decide", "a reset after the largest now"]
+        cases += ["the latched decide", "a reset at the largest now", "a reset after the largest now"]
         clock = (Reason.CLOCK_BACKWARDS, Reason.CLOCK_NOT_INTEGER)   # the latch names a clock fault
         if held.state != Severity.INTERLOCK or not any(r.reason in clock for r in held.reasons):
             problems.append(f"{what} in submit: the next decide, with a reset at the largest now seen, is "
                             f"{held.state.name} {[r.reason.name for r in held.reasons]}, not INTERLOCK for a clock "
                             f"fault")
+        if at_high_water.state != Severity.INTERLOCK:
+            problems.append(f"{what} in submit: once decided, a reset at the largest now seen before the fault "
+                            f"gives {at_high_water.state.name}, not INTERLOCK")
         if released.state != Severity.STOP:
             problems.append(f"{what} in submit: a reset after the largest now seen gives {released.state.name}, "
                             f"not STOP")
@@ -1500,10 +1521,74 @@ def table_problems() -> tuple[list[str], int]:
     return problems, cases
 
 
+def _malformed_transitions():
+    """(what, transitions, the problems the definition check must name: (state or None, phrase)), each written from
+    the rule ``kernel.tables.transition_problems`` states (known guards and targets, every state's last row
+    'otherwise', every state reachable from INTERLOCK, S1), not from its code."""
+    from kernel.severity import Severity
+    from kernel.tables import FOLLOW_DEMAND, TRANSITIONS, Transition
+    S, W, P, I = Severity.SAFE, Severity.WARN, Severity.STOP, Severity.INTERLOCK
+    loop = tuple(Transition(s, "otherwise", s, "S2") for s in (S, W, P))
+    ring = (Transition(I, "otherwise", I, "S2"), Transition(S, "otherwise", W, "S2"),
+            Transition(W, "otherwise", P, "S2"), Transition(P, "otherwise", S, "S2"))
+    def replaced(i, **change):
+        return TRANSITIONS[:i] + (Transition(**{**TRANSITIONS[i].__dict__, **change}),) + TRANSITIONS[i + 1:]
+    last_of = {state: max(i for i, t in enumerate(TRANSITIONS) if t.source == state) for state in Severity}
+    first_i = next(i for i, t in enumerate(TRANSITIONS) if t.source == I and t.guard != "otherwise")
+    cases = [("the loaded transitions", TRANSITIONS, set())]
+    cases.append(("a row with an unknown guard", replaced(first_i, guard="reset_pressed"), {("INTERLOCK", "unknown guard")}))
+    for bad in ("SAFE", 7, None):
+        cases.append((f"a row with target {bad!r}", replaced(first_i, target=bad), {("INTERLOCK", "bad target")}))
+    for state in Severity:
+        rows = tuple(t for i, t in enumerate(TRANSITIONS) if i != last_of[state])
+        cases.append((f"{state.name}'s 'otherwise' row dropped", rows, {(state.name, "'otherwise'")}))
+        if state in (S, W):   # still reached through a row that follows the demand
+            cases.append((f"{state.name} without rows", tuple(t for t in TRANSITIONS if t.source != state),
+                          {(state.name, "'otherwise'")}))
+    # reachability: only INTERLOCK's rows count from the start; rows of unreachable states reach nothing
+    cases.append(("INTERLOCK latched for ever, the others in a ring", ring,
+                  {(n, "unreachable") for n in ("SAFE", "WARN", "STOP")}))
+    cases.append(("INTERLOCK only to STOP, STOP stays", (Transition(I, "otherwise", P, "S2"),) + loop,
+                  {(n, "unreachable") for n in ("SAFE", "WARN")}))
+    cases.append(("STOP follows the demand: SAFE and WARN reached through it",
+                  (Transition(I, "otherwise", P, "S2"), Transition(P, "otherwise", FOLLOW_DEMAND, "S2"))
+                  + loop[:2], set()))
+    cases.append(("a chain INTERLOCK -> STOP -> WARN -> SAFE, each its own row",
+                  (Transition(I, "reset_accepted", P, "S2"), Transition(I, "otherwise", I, "S2"),
+                   Transition(P, "restart_ok", W, "S2"), Transition(P, "otherwise", P, "S2"),
+                   Transition(W, "restart_ok", S, "S2"), Transition(W, "otherwise", W, "S2"),
+                   Transition(S, "otherwise", S, "S2")), set()))
+    return cases
+
+
+def transition_table_problems() -> tuple[list[str], int]:
+    """E2, S1 on ``kernel.tables.transition_problems`` (python-statemachine's rule: validate the machine when it is
+    defined): the loaded transitions pass, and each malformed table gets exactly the problems its rule names, and
+    ``validate_tables`` refuses it."""
+    from kernel.tables import Tables, default_matrix, transition_problems, validate_tables
+    problems = []
+    cases = _malformed_transitions()
+    default = default_matrix("blockade", ())
+    for what, rows, want in cases:
+        got = transition_problems(rows)
+        named = {(state, phrase) for state, phrase in want if any(p.startswith(state) and phrase in p for p in got)}
+        if named != want or len(got) != len(want):
+            problems.append(f"transitions, {what}: problems {got}, the rule names {sorted(want)}")
+        if want:
+            try:
+                validate_tables(Tables(default, transitions=rows), default)
+                problems.append(f"transitions, {what}: validate_tables accepted them")
+            except ValueError:
+                pass
+    return problems, len(cases)
+
+
 def check_tables() -> dict:
-    return _line("T1.laxer_matrix_refused", ("T1", "E2"), (table_problems,),
-                 lambda n: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's default at "
-                           f"every lower severity: each refused, the defaults accepted  (T1, E2)", reach="code")
+    return _line("T1.laxer_matrix_refused", ("T1", "E2", "S1"), (table_problems, transition_table_problems),
+                 lambda n, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's default "
+                           f"at every lower severity, and {m} transition tables with an unknown guard or target, a state without "
+                           f"its 'otherwise' row, states unreachable from INTERLOCK: each refused naming the fault, "
+                           f"the defaults accepted  (T1, E2, S1)", reach="code")
 
 
 def check_energy() -> dict:

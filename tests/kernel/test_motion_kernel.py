@@ -14,7 +14,7 @@ import re
 
 from kernel import CellConfig, Reason, Severity, wire
 from kernel.abstract import MACHINE_SHADOW, MachineLayers, abstract
-from models.blockade import machine_blockade
+from tests.models.seed000_layers import machine_blockade
 from models.geometry import point_distance
 from models.motion import body_rectangle
 from tests.kernel.seed_cells import MS, STRAIGHT, Cell, blockade_text, box, disc, started

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from models.blockade import Blockade, Layer, braking_distance, machine_blockade, person_blockade
+from models.blockade import Blockade, Layer, braking_distance, person_blockade
+from tests.models.seed000_layers import machine_blockade
 from models.geometry import Shape, contains
 from tests.models.oracles import hull_samples, point_outside_certain
 from tests.models.strategies import shapes

@@ -6,7 +6,8 @@ import re
 
 import pytest
 
-from models.blockade import braking_distance, machine_blockade, person_blockade
+from models.blockade import braking_distance, person_blockade
+from tests.models.seed000_layers import machine_blockade
 from models.geometry import Shape
 
 BODY = Shape.circle(0.0, 0.0, 0.3)

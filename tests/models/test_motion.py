@@ -16,7 +16,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from models.blockade import braking_distance, machine_blockade
+from models.blockade import braking_distance
+from tests.models.seed000_layers import machine_blockade
 from models.geometry import Shape, contains
 from models.motion import (LAYER_SAGITTA_M, MAX_ARC_STEPS, MAX_SAGITTA_M, body_rectangle, floor_shadow,
                            lateral_speed, motion_blockade, pose_region)
