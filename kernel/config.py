@@ -10,6 +10,7 @@ a file or the environment: the host passes the text.
 from __future__ import annotations
 
 import dataclasses
+import decimal
 import hashlib
 import json
 import math
@@ -414,9 +415,15 @@ _FAILED = object()   # a section that could not be parsed: sections that need it
 
 
 def _is_mm(value: float) -> bool:
-    """Is value (metres) an exact multiple of a millimetre, as written in decimal? (WIRE_FORMAT grid rule)."""
-    scaled = value * 1000.0
-    return abs(scaled - round(scaled)) <= 1e-6 * max(1.0, abs(scaled))
+    """Is value (metres) an exact multiple of a millimetre, as written in decimal? (WIRE_FORMAT grid rule). A float's
+    repr is the shortest decimal that reads back as it, the one the TOML file wrote for every value given to at
+    most 15 significant digits; a tolerance here would pass 0.2000000001 and leave the grid to refuse it under
+    another key."""
+    try:
+        scaled = decimal.Decimal(repr(value)) * 1000
+        return scaled.is_finite() and scaled == scaled.to_integral_value()
+    except (decimal.InvalidOperation, ValueError, TypeError):
+        return False
 
 
 def _convex_as_given(points: list[tuple[float, float]]) -> bool:

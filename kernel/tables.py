@@ -162,17 +162,12 @@ def transition_problems(transitions: Sequence[Transition]) -> list[str]:
         rows = [t for t in transitions if t.source == state]
         if not rows or rows[-1].guard != "otherwise":
             problems.append(f"{state.name}: the last row must be 'otherwise' (every input has a next state)")
-    reachable, frontier = {I}, [I]          # S1: the machine starts in INTERLOCK
-    while frontier:
-        state = frontier.pop()
-        for t in transitions:
-            if t.source != state:
-                continue
-            targets = (S, W) if t.target == FOLLOW_DEMAND else (t.target,)
-            for target in targets:
-                if target not in reachable:
-                    reachable.add(target)
-                    frontier.append(target)
+    reachable = {I}                         # S1: the machine starts in INTERLOCK
+    # a round that adds nothing has reached the fixed point and every other round adds a state: four rounds are
+    # enough, and a bounded loop cannot hang the tables' load
+    for _ in Severity:
+        reachable |= {target for t in transitions if t.source in reachable
+                      for target in ((S, W) if t.target == FOLLOW_DEMAND else (t.target,))}
     problems += [f"{s.name} is unreachable from the start state" for s in Severity if s not in reachable]
     return problems
 

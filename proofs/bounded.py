@@ -1420,11 +1420,15 @@ def check_object_facts() -> dict:
 
 
 def check_config() -> dict:
-    return _line("C4.configuration_refusals", ("C4", "C3", "C2", "S1", "S3"), (config_problems,),
-                 lambda n: f"kernel.config.CellConfig.from_toml: {n} configurations: hmac for every source that can "
-                           f"relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine sources "
-                           f"always required, no time of 0, 0 < warn <= safe <= 1, manual restart by default  "
-                           f"(C4, C2, S1, S3)")
+    from proofs import config_rules
+    return _line("C4.configuration_refusals", ("C4", "C3", "C2", "S1", "S3", "E2", "H2", "Z1"),
+                 (config_problems, config_rules.config_rule_problems),
+                 lambda n, m: f"kernel.config.CellConfig.from_toml: {n} configurations: hmac for every source that "
+                              f"can relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine "
+                              f"sources always required, no time of 0, 0 < warn <= safe <= 1, manual restart by "
+                              f"default; and {m} more, one key at a time at and beyond each bound and relation "
+                              f"docs/CONFIG.md states (read from the document), each refusal a ConfigError naming "
+                              f"the key, no key_hex in any error or in describe()  (C4, C2, S1, S3, E2, H2, Z1)")
 
 
 def _zones_cells():
@@ -1486,10 +1490,13 @@ def z1_problems() -> tuple[list[str], int]:
 
 
 def check_z1() -> dict:
-    return _line("Z1.danger_zone_sized_by_iso13855", ("Z1",), (z1_problems,),
-                 lambda n: f"kernel.config on the bundled zones cells ({n} configurations): S = K x ΣT + C + S_R + "
-                           f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, 1 cm "
-                           f"beyond accepted  (Z1)")
+    from proofs import model_checks
+    return _line("Z1.danger_zone_sized_by_iso13855", ("Z1",), (z1_problems, model_checks.normal_approach_problems),
+                 lambda n, m: f"kernel.config on the bundled zones cells ({n} configurations): S = K x ΣT + C + S_R + "
+                              f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, "
+                              f"1 cm beyond accepted; the normal approach (S = 2000 T + C, then 1600 T + C, at least "
+                              f"500 mm; at least 100 mm) on {m} values of T and d, through kernel.config and a cell "
+                              f"file  (Z1)")
 
 
 def table_problems() -> tuple[list[str], int]:
@@ -1601,10 +1608,44 @@ def check_energy() -> dict:
             "failure": "\n".join(problems)}
 
 
+def check_model_domains() -> dict:
+    from proofs import model_checks
+    return _line("E2.models_refuse_arguments_outside_their_domain", ("E2",), (model_checks.domain_problems,),
+                 lambda n: f"models.blockade, models.motion, models.iso13855, models.tagmatch: {n} calls, each "
+                           f"argument outside its domain refused with a ValueError naming it (which decide() turns "
+                           f"into INTERLOCK), the valid calls answered as their docstrings say  (E2)")
+
+
+def check_machine_motion() -> dict:
+    from proofs import model_checks
+    return _line("T2.machine_layers_hold_its_motion", ("T2",), (model_checks.motion_layer_problems,),
+                 lambda n: f"models.motion.motion_blockade: {n} scenes, every sampled position of the body while it "
+                           f"brakes (turning at up to its yaw rate, along its velocity, from a standstill in every "
+                           f"direction it may start) inside the stop layer plus its margin; exact stretched layers "
+                           f"when nothing turns  (T2)")
+
+
+def check_containment() -> dict:
+    from proofs import model_checks
+    return _line("T1.containment_by_brute_force", ("T1", "Z1", "H4"), (model_checks.contains_problems,),
+                 lambda n: f"models.geometry.contains (zone nesting, the Z1 sizing, watched cells, a visible part "
+                           f"inside its body): {n} shape pairs against dense boundary samples tested point by point  "
+                           f"(T1, Z1, H4)")
+
+
+def check_tag_matches() -> dict:
+    from proofs import model_checks
+    return _line("H2.tag_matches_by_definition", ("H2",), (model_checks.tag_match_problems,),
+                 lambda n: f"models.tagmatch.match_tags: {n} scenes of up to 3 tags x 3 objects, each pair inside, "
+                           f"exactly at or just beyond the match radius, ids repeated, every order of both lists: the "
+                           f"one-to-one candidate matches of the definition  (H2)")
+
+
 def check() -> list[dict]:
     return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
             check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_shadow(),
-            check_object_facts(), check_config(), check_z1()]
+            check_object_facts(), check_config(), check_z1(), check_model_domains(), check_machine_motion(),
+            check_containment(), check_tag_matches()]
 
 
 if __name__ == "__main__":
