@@ -39,6 +39,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tests-always", action="store_true",
                     help="run the tests on every fault (default: only on faults the proofs do not catch; the "
                          "verdict is the same, the tests' own figure is then complete)")
+    ap.add_argument("--run-argued", action="store_true",
+                    help="also run the faults argued equivalent in the catalogue (default: listed with their "
+                         "argument, not run; each costs every unit and test that reaches it)")
     ap.add_argument("--timeout-proofs", type=float, default=None, help="seconds per fault (default: catalogue)")
     ap.add_argument("--timeout-tests", type=float, default=None, help="seconds per fault (default: catalogue)")
     args = ap.parse_args(argv)
@@ -84,7 +87,7 @@ def main(argv=None) -> int:
     os.makedirs(os.path.dirname(journal), exist_ok=True)
     print(f"each result is also appended to {os.path.relpath(journal, root)}")
     results = C.run(faults, root, cat.project, reach, args.workers, timeouts, journal=journal,
-                    tests_always=args.tests_always)
+                    tests_always=args.tests_always, run_argued=args.run_argued)
     status = C.report(results)
     meta = {"faults": len(faults), "workers": args.workers, "reach_seconds": round(t1 - t0, 1),
             "run_seconds": round(time.perf_counter() - t1, 1), "operators": list(operators),

@@ -31,6 +31,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 CATALOGUE = os.path.join(HERE, "catalogue.toml")
 CONCLUSIVE_FAIL = {"caught"}
+ARGUED_NOT_RUN = "argued, not run"
 
 
 @dataclass
@@ -49,6 +50,8 @@ class Result:
     def verdict(self) -> str:
         if "site not found" in (self.proofs, self.tests):
             return "site not found"
+        if self.proofs == ARGUED_NOT_RUN:
+            return "equivalent (argued)"
         if self.proofs == "caught":
             return "proofs"
         if self.tests == "caught":
@@ -243,16 +246,24 @@ def line_of(i: int, n: int, r: Result) -> str:
             f"{r.fault.what} ({r.seconds:.0f}s)" + (f"  -- {r.note}" if r.note else ""))
 
 
+def argued_result(fault: Fault) -> Result:
+    """An argued-equivalent fault, listed with its argument and not run: running it can only confirm that nothing
+    catches it, at the cost of every unit and every test that reaches it (about half an hour each here)."""
+    return Result(fault, proofs=ARGUED_NOT_RUN, tests=ARGUED_NOT_RUN,
+                  note="argued equivalent in the catalogue; --run-argued runs it")
+
+
 def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int = 2,
         timeouts: tuple[float, float] = (1500, 1500), log=print, journal: str | None = None,
-        tests_always: bool = True) -> list[Result]:
-    """Run every fault; each result is printed, and appended to ``journal`` (JSON lines) as soon as it is known,
-    so that an interrupted campaign keeps what it found. The proof units that caught most faults in the journal's
-    earlier runs go first."""
+        tests_always: bool = True, run_argued: bool = False) -> list[Result]:
+    """Run every fault (an argued-equivalent one only with ``run_argued``); each result is printed, and appended to
+    ``journal`` (JSON lines) as soon as it is known, so that an interrupted campaign keeps what it found. The proof
+    units that caught most faults in the journal's earlier runs go first."""
     results: list[Result] = []
     catches = catch_history(journal)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_fault, f, root, project, reach, timeouts, tests_always, catches): f
+        futures = {pool.submit(argued_result, f) if f.equivalent and not run_argued else
+                   pool.submit(run_fault, f, root, project, reach, timeouts, tests_always, catches): f
                    for f in faults}
         for future in as_completed(futures):
             r = future.result()

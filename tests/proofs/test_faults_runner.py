@@ -308,3 +308,20 @@ def test_changed_statements_falls_back_where_the_compiler_acts_before_any_statem
     assert R.changed_statements("m.py", tries, moved, "f") == {"m.py@2"}
     other = tries.replace("except ValueError", "except KeyError")
     assert R.changed_statements("m.py", tries, other, "f") == {"m.py@2"}
+
+
+def test_an_argued_fault_is_listed_with_its_argument_and_run_only_when_asked(tmp_path):
+    """A fault argued equivalent costs every unit and test that reaches it to confirm; by default the campaign
+    lists it with its argument instead. ``--run-argued`` runs it: here the argument is wrong (the exhaustive proof
+    catches the shift), and the run shows it."""
+    root = make_project(tmp_path / "project")
+    digest = sites.function_hash(LIMITS, "below_limit")
+    with open(root / "catalogue.toml", "a", encoding="utf-8") as f:
+        f.write(f'\n[[equivalent]]\nid = "pkg.limits.below_limit:compare-shift#0"\ntarget = "x < 10"\n'
+                f'function_sha256 = "{digest}"\nwhy = "argued for the test"\n')
+    for extra, verdict in (((), "equivalent (argued)"), (("--run-argued",), "proofs")):
+        out = tmp_path / f"results{len(extra)}.json"
+        run_campaign(root, "pkg.limits.below_limit:compare-shift#0", "--json", str(out), *extra)
+        (result,) = json.loads(out.read_text())["results"]
+        assert result["verdict"] == verdict, result
+        assert (result["proofs"] == "argued, not run") == (not extra)
