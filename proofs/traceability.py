@@ -75,7 +75,10 @@ REACH = {
     "E2": ("proved (code)", ("kernel.step.next_state", "kernel.tables.validate_tables"),
            "no fallthrough (z3); every single-entry weakening of a matrix refused (T1.laxer_matrix_refused); "
            "decide() turning every built-in exception into INTERLOCK: proved (bounded) "
-           "(M1.arbiter_hands_the_step_its_clock_and_reset); the configuration's other refusals are tested"),
+           "(M1.arbiter_hands_the_step_its_clock_and_reset); malformed transitions refused "
+           "(T1.laxer_matrix_refused); the models refusing every argument outside their domain "
+           "(E2.models_refuse_arguments_outside_their_domain) and the configuration every value docs/CONFIG.md "
+           "refuses (C4.configuration_refusals): proved (bounded)"),
     "C1": ("proved (bounded)", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
            "every claim kind x accepted integrity mode x seal class, each refused claim against a twin arbiter "
            "(C3.seal_checked_on_every_kind); list bounds and cells inside the coverage (C4.bounded_lists_and_class_"
@@ -95,15 +98,16 @@ REACH = {
            "the overspeed rule; a class only enlarges margins: proved (bounded) (C4.bounded_lists_and_class_margins); "
            "the layers sized by max(reported, permitted) to seed 000's distances: proved (bounded) "
            "(T1.layer_pairs_by_definition); "
-           "the layer shapes (kernel.abstract.MachineLayers, models.blockade, models.motion: along the velocity, "
-           "swept for the yaw rate) are geometry, tested by oracles"),
+           "the layer shapes (models.motion.motion_blockade: along the velocity, swept for the yaw rate) holding "
+           "every sampled position of the braking body: proved (bounded) (T2.machine_layers_hold_its_motion)"),
     "T3": ("proved (code)", ("kernel.step.own_judgement",),
            "distances measured by kernel.abstract.own_measurement (geometry, tested)"),
     "H1": ("proved (code)", ("kernel.step.exempt_objects", "kernel.step.alongside", "kernel.step.human_evidence"),
            "what abstract() measures for it (human evidence, own and from an overlapping detection; distances to "
            "every other object and unobserved cell): proved (bounded) (H1.object_facts_by_definition)"),
     "H2": ("proved (code)", ("kernel.step.exception_holds",),
-           "the candidate tag match (kernel.abstract.match_exception_tags) is a measurement, tested; the arbiter's "
+           "the candidate tag match (models.tagmatch.match_tags) against its definition on every small scene: "
+           "proved (bounded) (H2.tag_matches_by_definition); the arbiter's "
            "duration memory (Arbiter._remember_exceptions): the maximum duration and the hold outside on seed 001, "
            "proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"),
@@ -130,7 +134,8 @@ REACH = {
            "passes the high-water mark: proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "Z1": ("proved (bounded)", ("kernel.config._Parser.check_danger_zone", "kernel.config.Timing.response_time_s"),
            "on the bundled zones cells: S as seed 001 eq. 1, a danger zone 1 cm short refused and 1 cm beyond "
-           "accepted (Z1.danger_zone_sized_by_iso13855); other shapes and approaches are tested"),
+           "accepted, and the normal approach through kernel.config and a cell file (Z1.danger_zone_sized_by_"
+           "iso13855); containment by brute force (T1.containment_by_brute_force); other zone shapes are tested"),
     "S1": ("proved (code)", ("kernel.step.next_state", "kernel.arbiter.Arbiter.__init__", "kernel.facts.MachineState"),
            "the start: a real Arbiter's memory and loaded tables, for every bundled cell (S1.arbiter_starts_latched); "
            "0 < warn <= safe <= 1 and manual by default: proved (bounded) (C4.configuration_refusals)"),
