@@ -10,7 +10,6 @@ a file or the environment: the host passes the text.
 from __future__ import annotations
 
 import dataclasses
-import decimal
 import hashlib
 import json
 import math
@@ -415,15 +414,12 @@ _FAILED = object()   # a section that could not be parsed: sections that need it
 
 
 def _is_mm(value: float) -> bool:
-    """Is value (metres) an exact multiple of a millimetre, as written in decimal? (WIRE_FORMAT grid rule). A float's
-    repr is the shortest decimal that reads back as it, the one the TOML file wrote for every value given to at
-    most 15 significant digits; a tolerance here would pass 0.2000000001 and leave the grid to refuse it under
-    another key."""
-    try:
-        scaled = decimal.Decimal(repr(value)) * 1000
-        return scaled.is_finite() and scaled == scaled.to_integral_value()
-    except (decimal.InvalidOperation, ValueError, TypeError):
-        return False
+    """Is value (metres) an exact multiple of a millimetre, as written in decimal? (WIRE_FORMAT grid rule). The
+    grid's own formula (``models.grid.whole_millimetres``: the double nearest to a whole number of millimetres;
+    the grid also bounds the floor, which the parser reports as a range error), so that the parser refuses, under
+    the key at fault, exactly what the grid would: a tolerance here once passed 0.2000000001 and left the grid to
+    refuse it naming ``cell.floor``."""
+    return isinstance(value, (int, float)) and math.isfinite(value) and round(value * 1000) / 1000 == value
 
 
 def _convex_as_given(points: list[tuple[float, float]]) -> bool:

@@ -245,9 +245,10 @@ def motion_blockade(x: float, y: float, heading_rad: float, vx_mps: float, vy_mp
     turns at most with the body (fixed in the floor frame, as a holonomic base braking, or in the body frame, as a
     differential drive turning). At a standstill (speed <= ``standstill_mps``) a holonomic machine may leave in any
     direction (the paths fan out over the whole circle) and a non-holonomic one forwards or backwards.
-    With no rotation and the velocity along the heading the layers equal ``models.blockade.machine_blockade``'s
-    (tests/models/test_motion.py compares them); the kernel always passes a yaw-rate bound > 0 (the configuration
-    refuses ``max_yaw_rate_rps = 0``), so it takes this general path every time, and there is no short cut to it.
+    With no rotation and the velocity along the heading the layers equal seed 000's stretched layers
+    (``machine_blockade`` in tests/models/seed000_layers.py; tests/models/test_motion.py compares them). The
+    kernel always passes a yaw-rate bound > 0 (the configuration refuses ``max_yaw_rate_rps = 0``), so there is
+    no short cut for that case: it would never be taken.
     """
     x, y = _finite(x, "x (m)"), _finite(y, "y (m)")
     heading = _finite(heading_rad, "heading (rad)")

@@ -734,17 +734,23 @@ def expiry_after_clock_back_problems() -> tuple[list[str], int]:
     clock that jumps back to within it is a clock fault (INTERLOCK), and that decision does not list the exception
     as granted again."""
     from kernel.severity import Reason, Severity
-    cell = Seed001Cycles()
-    first = cell.until_granted()
-    if first is None:
-        return ["setup: the parked trolley never got its exception"], 0
-    cell.run(cell.rule.max_duration_ns // cell.STEP + 1, cell.INSIDE)
-    back = cell.arbiter.decide(first + cell.rule.max_duration_ns // 2)
-    granted = any(r.reason == Reason.EXCEPTION_GRANTED for r in back.reasons)
-    if back.state != Severity.INTERLOCK or granted:
-        return [f"a clock back to within the maximum duration after it ran out: {back.state.name}, exception "
-                f"{'granted' if granted else 'refused'} (INTERLOCK, refused)"], 1
-    return [], 1
+    problems = []
+    # the last decide before the jump: exactly at the end of the maximum duration, and one cycle after it
+    for extra in (0, 1):
+        cell = Seed001Cycles()
+        first = cell.until_granted()
+        if first is None:
+            return ["setup: the parked trolley never got its exception"], 0
+        cell.run(cell.rule.max_duration_ns // cell.STEP + extra, cell.INSIDE)
+        last = cell.now - first
+        back = cell.arbiter.decide(first + cell.rule.max_duration_ns // 2)
+        granted = any(r.reason == Reason.EXCEPTION_GRANTED for r in back.reasons) or bool(back.exceptions)
+        if back.state != Severity.INTERLOCK or granted:
+            problems.append(f"a clock back to within the maximum duration after a decide {last / 1e6:.0f} ms after "
+                            f"the first exempt one (max {cell.rule.max_duration_ns // 1_000_000} ms): "
+                            f"{back.state.name}, exception {'granted' if granted else 'refused'} (INTERLOCK, "
+                            f"refused)")
+    return problems, 2
 
 
 def human_tag_problems() -> tuple[list[str], int]:
@@ -1641,11 +1647,16 @@ def check_tag_matches() -> dict:
                            f"one-to-one candidate matches of the definition  (H2)")
 
 
+# Each function makes one line of ``python -m proofs``; the fault campaign runs each as a unit of its own
+# (``BOUNDED:<function>``), so that a fault costs only the lines that execute its function.
+CHECKS = (check_energy, check_tables, check_seals, check_sequence_and_time, check_arbiter,
+          check_claim_and_geometry_bounds, check_danger_from_every_source, check_layer_pairs, check_shadow,
+          check_object_facts, check_config, check_z1, check_model_domains, check_machine_motion, check_containment,
+          check_tag_matches)
+
+
 def check() -> list[dict]:
-    return [check_energy(), check_tables(), check_seals(), check_sequence_and_time(), check_arbiter(),
-            check_claim_and_geometry_bounds(), check_danger_from_every_source(), check_layer_pairs(), check_shadow(),
-            check_object_facts(), check_config(), check_z1(), check_model_domains(), check_machine_motion(),
-            check_containment(), check_tag_matches()]
+    return [make() for make in CHECKS]
 
 
 if __name__ == "__main__":

@@ -643,8 +643,12 @@ def exact_mm_cases() -> list[tuple[str, Case]]:
     decimal": refused as ``cell.grid_resolution_m`` (the parser's 1 mm test once had a tolerance that passed it, and
     the grid then refused it naming ``cell.floor``)."""
     q = "\"An exact multiple of 1 mm\" means as written in decimal"
-    return [hand(q, AGV_CELL, ((("cell", "grid_resolution_m"), 0.2000000001),), "cell.grid_resolution_m",
-                 "cell.grid_resolution_m = 0.2000000001")]
+    floor, res = ("cell", "floor"), ("cell", "grid_resolution_m")
+    # a floor that is no whole number of millimetres is named as such, also when the resolution is wrong too (the
+    # grid would refuse the floor only once the resolution had been corrected)
+    return [hand(q, AGV_CELL, ((res, 0.2000000001),), "cell.grid_resolution_m", "cell.grid_resolution_m = 0.2000000001"),
+            hand(q, AGV_CELL, ((floor, [0.0, 0.0, 8.0005, 4.0]), (res, 0.0125)), "cell.floor",
+                 "cell.floor = [0, 0, 8.0005, 4] with grid_resolution_m = 0.0125")]
 
 
 def cited(quoted: list[tuple[str, Case]], lines: list[str]) -> tuple[list[Case], list[str]]:

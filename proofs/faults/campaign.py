@@ -246,9 +246,15 @@ def line_of(i: int, n: int, r: Result) -> str:
             f"{r.fault.what} ({r.seconds:.0f}s)" + (f"  -- {r.note}" if r.note else ""))
 
 
-def argued_result(fault: Fault) -> Result:
+def argued_result(fault: Fault, root: str) -> Result:
     """An argued-equivalent fault, listed with its argument and not run: running it can only confirm that nothing
-    catches it, at the cost of every unit and every test that reaches it (about half an hour each here)."""
+    catches it, at the cost of every unit and every test that reaches it (about half an hour each here). It is
+    still planted (in memory), so that an argument whose site has gone is reported, not listed."""
+    try:
+        with open(os.path.join(root, fault.module), encoding="utf-8") as f:
+            fault.apply(f.read())
+    except (SiteNotFound, OSError, SyntaxError) as exc:
+        return Result(fault, proofs="site not found", tests="site not found", note=str(exc))
     return Result(fault, proofs=ARGUED_NOT_RUN, tests=ARGUED_NOT_RUN,
                   note="argued equivalent in the catalogue; --run-argued runs it")
 
@@ -262,7 +268,7 @@ def run(faults: list[Fault], root: str, project: dict, reach: dict, workers: int
     results: list[Result] = []
     catches = catch_history(journal)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(argued_result, f) if f.equivalent and not run_argued else
+        futures = {pool.submit(argued_result, f, root) if f.equivalent and not run_argued else
                    pool.submit(run_fault, f, root, project, reach, timeouts, tests_always, catches): f
                    for f in faults}
         for future in as_completed(futures):

@@ -8,7 +8,8 @@ The units are exactly the lines of ``python -m proofs``, computed by the same fu
   ``A1.reasons_explain_every_decision`` over that part); ``enum:<part>:<profile>@3,17`` runs only those blocks
   of ``proofs.enumerate.BLOCK`` points (the fault campaign's statement reach);
 * ``S1.startup``: a real Arbiter's start memory and loaded tables (``proofs.startup.check``);
-* ``BOUNDED``: kernel functions over every class of their input (``proofs.bounded.check``);
+* ``BOUNDED:<check>``: one line of ``proofs.bounded`` (kernel functions over every class of their input), made by
+  the function of that name in ``proofs.bounded.CHECKS``; ``BOUNDED`` alone runs them all;
 * ``D1.replay``: the replay under four PYTHONHASHSEED values (``proofs.replay.check``);
 * ``CROSSHAIR``: the crosshair contracts (``proofs.crosshair_run.check``).
 
@@ -22,10 +23,11 @@ import time
 
 
 def unit_names() -> list[str]:
+    from proofs import bounded
     from proofs import enumerate as en
     from proofs import properties as P
     return ([f"prop:{p.name}" for p in P.ALL_PROPS] + [f"enum:{part}:{profile}" for part, profile in en.PLAN]
-            + ["S1.startup", "BOUNDED", "D1.replay", "CROSSHAIR"])
+            + ["S1.startup"] + [f"BOUNDED:{make.__name__}" for make in bounded.CHECKS] + ["D1.replay", "CROSSHAIR"])
 
 
 def run_prop(name: str) -> tuple[bool, str]:
@@ -84,6 +86,10 @@ def run_unit(name: str) -> tuple[bool, str]:
     if name == "BOUNDED":
         from proofs import bounded
         return run_lines(bounded.check())
+    if name.startswith("BOUNDED:"):
+        from proofs import bounded
+        make = next((m for m in bounded.CHECKS if m.__name__ == name[len("BOUNDED:"):]), None)
+        return run_line(make()) if make else (False, f"no bounded check {name[8:]!r}")
     if name == "D1.replay":
         from proofs import replay
         return run_line(replay.check())

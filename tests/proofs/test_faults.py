@@ -27,8 +27,8 @@ BUDGET = {
     "T1-table1-warning-safe": "prop:T1.matrix_is_profile_default",
     "A1-rule-reason-missing": "enum:single:zones-2",
     "S1-starts-in-stop": "S1.startup",
-    "C3-seal-skipped-for-tags": "BOUNDED",
-    "Z1-refusal-checks-warning-zone": "BOUNDED",
+    "C3-seal-skipped-for-tags": "BOUNDED:check_seals",
+    "Z1-refusal-checks-warning-zone": "BOUNDED:check_z1",
 }
 
 
