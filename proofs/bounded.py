@@ -529,8 +529,10 @@ def submit_problems() -> tuple[list[str], int]:
     the validator refuses is refused with the validator's reason and not kept; an accepted claim is kept as the
     source's newest, so sending it again is refused as repeated, and a claim after a skipped seq reports the gap; a
     now before the largest seen (even by a submit alone) is refused as backwards, and one that is not an int as a
-    clock fault of its own, and the next decide latches INTERLOCK for a clock fault; whatever the validator raises, submit refuses the claim
-    with INTERNAL_ERROR instead of raising."""
+    clock fault of its own, and the next decide latches INTERLOCK for a clock fault; a reset at the largest now seen
+    before it is refused, also once the fault has been decided; whatever the validator raises, submit refuses the
+    claim with INTERNAL_ERROR instead of raising. A1: the gap is counted per source, and only a higher epoch is
+    reported as re-basing the sequence."""
     from kernel import arbiter as arbiter_module
     from kernel.severity import Reason, Severity
     from proofs import traces
@@ -1433,8 +1435,9 @@ def check_config() -> dict:
                               f"can relax a decision, crc32/none only with masquerade withdrawn, count/depth/machine "
                               f"sources always required, no time of 0, 0 < warn <= safe <= 1, manual restart by "
                               f"default; and {m} more, one key at a time at and beyond each bound and relation "
-                              f"docs/CONFIG.md states (read from the document), each refusal a ConfigError naming "
-                              f"the key, no key_hex in any error or in describe()  (C4, C2, S1, S3, E2, H2, Z1)")
+                              f"docs/CONFIG.md states (read from the document; the rules it cannot read as hand "
+                              f"cases citing them, or listed with why not), each refusal a ConfigError naming the "
+                              f"key, no key_hex in any error or in describe()  (C4, C2, S1, S3, E2, H2, Z1)")
 
 
 def _zones_cells():
@@ -1501,8 +1504,8 @@ def check_z1() -> dict:
                  lambda n, m: f"kernel.config on the bundled zones cells ({n} configurations): S = K x ΣT + C + S_R + "
                               f"S_T + S_W as seed 001 eq. 1; a danger zone 1 cm short of S around the hazard refused, "
                               f"1 cm beyond accepted; the normal approach (S = 2000 T + C, then 1600 T + C, at least "
-                              f"500 mm; at least 100 mm) on {m} values of T and d, through kernel.config and a cell "
-                              f"file  (Z1)")
+                              f"500 mm; at least 100 mm) in {m} calls over a grid of T and d, through kernel.config "
+                              f"and a cell file  (Z1)")
 
 
 def table_problems() -> tuple[list[str], int]:
@@ -1599,9 +1602,10 @@ def transition_table_problems() -> tuple[list[str], int]:
 def check_tables() -> dict:
     return _line("T1.laxer_matrix_refused", ("T1", "E2", "S1"), (table_problems, transition_table_problems),
                  lambda n, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's default "
-                           f"at every lower severity, and {m} transition tables with an unknown guard or target, a state without "
-                           f"its 'otherwise' row, states unreachable from INTERLOCK: each refused naming the fault, "
-                           f"the defaults accepted  (T1, E2, S1)", reach="code")
+                              f"at every lower severity refused, the defaults accepted; {m} transition tables: those "
+                              f"with an unknown guard or target, a state without its 'otherwise' row or states "
+                              f"unreachable from INTERLOCK refused naming the fault, the loaded ones and well-formed "
+                              f"variants accepted  (T1, E2, S1)", reach="code")
 
 
 def check_energy() -> dict:
@@ -1625,10 +1629,10 @@ def check_model_domains() -> dict:
 def check_machine_motion() -> dict:
     from proofs import model_checks
     return _line("T2.machine_layers_hold_its_motion", ("T2",), (model_checks.motion_layer_problems,),
-                 lambda n: f"models.motion.motion_blockade: {n} scenes, every sampled position of the body while it "
-                           f"brakes (turning at up to its yaw rate, along its velocity, from a standstill in every "
-                           f"direction it may start) inside the stop layer plus its margin; exact stretched layers "
-                           f"when nothing turns  (T2)")
+                 lambda n: f"models.motion.motion_blockade: {n} scenes; turning at 0.5 rad/s (moving along the "
+                           f"heading, sideways on a holonomic base, standing still forwards or backwards, standing "
+                           f"still holonomic): every sampled pose of the braking body inside the stop and warning "
+                           f"layers; nothing turning: exactly the body stretched along the travel  (T2)")
 
 
 def check_containment() -> dict:
@@ -1643,7 +1647,7 @@ def check_tag_matches() -> dict:
     from proofs import model_checks
     return _line("H2.tag_matches_by_definition", ("H2",), (model_checks.tag_match_problems,),
                  lambda n: f"models.tagmatch.match_tags: {n} scenes of up to 3 tags x 3 objects, each pair inside, "
-                           f"exactly at or just beyond the match radius, ids repeated, every order of both lists: the "
+                           f"exactly at or just beyond the match radius, ids repeated, the lists in many orders: the "
                            f"one-to-one candidate matches of the definition  (H2)")
 
 

@@ -446,7 +446,7 @@ def hand_cases(cells: dict[str, dict]) -> list[tuple[str, Case]]:
     """(quoted CONFIG.md text, case) for each rule the reader cannot interpret."""
     return (timing_cases() + speed_cases() + people_cases(cells) + cell_cases() + approach_cases(cells)
             + source_cases() + restart_cases() + exception_cases() + machine_cases() + margin_cases()
-            + exact_mm_cases())
+            + exact_mm_cases() + enumeration_cases())
 
 
 def timing_cases() -> list[tuple[str, Case]]:
@@ -638,6 +638,57 @@ def margin_cases() -> list[tuple[str, Case]]:
     return out
 
 
+def enumeration_cases() -> list[tuple[str, Case]]:
+    """The enumerations and types the reader cannot interpret, one value outside each (refused) and, where the
+    bundled cell does not already use it, one inside (accepted)."""
+    profile_q = '`"zones"` (a fixed robot, seed 001) or `"blockade"` (a mobile machine, seed 000)'
+    severity_q = '`error_severity` (`"WARN"` default, or `"STOP"`)'
+    holonomic_q = "bool, default false: may its velocity point away from its heading"
+    origin_q = "`[x, y]`, the sensor's position"
+    kind_q = "`interlock` | `danger` | `warning`"
+    severity = ("people_count", "error_severity")
+    return [hand(profile_q, ZONES_CELL, ((("profile",), "arm"),), "profile", "profile = 'arm'"),
+            hand(profile_q, ZONES_CELL, ((("profile",), "ZONES"),), "profile", "profile = 'ZONES'"),
+            hand(severity_q, ZONES_CELL, ((severity, "STOP"),), None, "people_count.error_severity = 'STOP'"),
+            hand(severity_q, ZONES_CELL, ((severity, "SAFE"),), "people_count.error_severity", "error_severity SAFE"),
+            hand(severity_q, ZONES_CELL, ((severity, "INTERLOCK"),), "people_count.error_severity",
+                 "error_severity INTERLOCK"),
+            hand(holonomic_q, AGV_CELL, ((("machine", "holonomic"), True),), None, "machine.holonomic = true"),
+            hand(holonomic_q, AGV_CELL, ((("machine", "holonomic"), "yes"),), "machine.holonomic",
+                 "machine.holonomic = 'yes'"),
+            hand(holonomic_q, AGV_CELL, ((("machine", "holonomic"), 1),), "machine.holonomic", "machine.holonomic = 1"),
+            hand(origin_q, AGV_CELL, ((S + (0, "origin"), [4.0]),), "sources[0].origin", "sources[0].origin = [4]"),
+            hand(origin_q, AGV_CELL, ((S + (0, "origin"), "here"),), "sources[0].origin", "sources[0].origin = 'here'"),
+            hand(kind_q, ZONES_CELL, ((("zones", 1, "kind"), "caution"),), "zones[1].kind", "zones[1].kind = 'caution'")]
+
+
+# The rules the reader cannot interpret, each accounted for: checked by the hand cases above, or why not. A new
+# rule in the document that the reader cannot interpret is a problem until it is listed here.
+UNPARSED_ACCOUNTED = {
+    ("", "profile"): "enumeration_cases", ("timing", "cycle_ms"): "timing_cases",
+    ("speeds", "safe"): "speed_cases", ("speeds", "warn"): "speed_cases",
+    ("cell", "floor"): "cell_cases, exact_mm_cases", ("cell", "machine_position"): "cell_cases",
+    ("people", "response_time_ms"): "people_cases", ("restart", "mode"): "restart_cases",
+    ("zones", "kind"): "enumeration_cases", ("zones", "name"): "not checked here: no rule of its own in the document",
+    ("machine", "source"): "machine_cases", ("machine", "holonomic"): "enumeration_cases",
+    ("sources", "role"): "source_cases", ("sources", "required"): "source_cases",
+    ("sources", "integrity"): "source_cases", ("sources", "origin"): "enumeration_cases",
+    ("sources", "ttl_ms"): "source_cases", ("sources", "loss_timeout_ms"): "source_cases",
+    ("exceptions", "zones"): "exception_cases", ("people_count", "error_severity"): "enumeration_cases",
+    ("people_count", "people_excluded"): "not checked here: a declaration the step judges (H3; the z3 lines and "
+                                         "the drift check), its parsing tested in tests/kernel/test_config_mutation.py",
+}
+
+
+def unaccounted_rules() -> list[str]:
+    """Rules the reader cannot interpret that no hand case covers and no reason excuses (UNPARSED_ACCOUNTED)."""
+    lines = doc_lines()
+    time_rule = general_time_rule(lines)
+    return [f"CONFIG.md:{r.line}: [{r.section}] {r.key}: a rule the check cannot read and no hand case covers"
+            for r in read_rules(lines) if r.section != "serve" and interpret(r, time_rule) is None
+            and (r.section, r.key) not in UNPARSED_ACCOUNTED]
+
+
 def exact_mm_cases() -> list[tuple[str, Case]]:
     """A resolution within a millionth of a millimetre multiple is not "an exact multiple of 1 mm ... as written in
     decimal": refused as ``cell.grid_resolution_m`` (the parser's 1 mm test once had a tolerance that passed it, and
@@ -706,7 +757,7 @@ def config_rule_problems() -> tuple[list[str], int]:
     problems = [f"{name}: the TOML writer does not round-trip it" for name, c in cells.items()
                 if tomllib.loads(to_toml(c)) != c]
     cases, missing = all_cases(cells)
-    problems += missing
+    problems += missing + unaccounted_rules()
     problems += [p for p in (verdict(c, cells) for c in cases) if p]
     problems += describe_problems(cells)
     return problems, len(cases) + 1

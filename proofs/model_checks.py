@@ -7,6 +7,9 @@ deterministic (the one generator has a fixed seed); each check runs in well unde
 * ``domain_problems``: every model entry point refuses input outside its domain with a ValueError naming the
   argument (E2: the kernel turns an exception into INTERLOCK; a deleted guard would let NaN or garbage build a
   geometry silently, and a TypeError or NameError would be a different, unplanned failure).
+* ``motion_layer_problems``: ``models.motion.motion_blockade``'s stop and warning layers hold every sampled pose of
+  the braking body (turned by up to w T, moved along every direction the docstring allows), in scenes turning at
+  0.5 rad/s as the kernel calls it, and equal the body stretched along the travel where nothing turns (T2).
 * ``normal_approach_problems``: ``models.iso13855.minimum_distance_normal`` (and ``kernel.config``'s
   ``minimum_distance_mm`` and a cell file's ``danger_distance_mm`` with ``[approach] kind = "normal"``) against ISO
   13855's normal-approach rule written out here, on a grid of T and d and on hand-computed values (Z1).
@@ -219,15 +222,13 @@ BASELINE_CASES = [
 
 def domain_problems() -> tuple[list[str], int]:
     """E2: each call outside its domain raises ValueError whose message names the argument; the valid calls they
-    perturb are accepted with the documented value, and motion_blockade's layers hold the motion they stand for."""
+    perturb are accepted with the documented value."""
     problems, cases = [], domain_cases()
     for label, call, check in BASELINE_CASES:
         got = _call(call)
         why = check(got)
         if why:
             problems.append(f"{label} returned {got!r}; {why}")
-    motion_problems, motion_cases = motion_layer_problems()
-    problems += motion_problems
     for label, call, expected in cases:
         try:
             got = call()
@@ -239,7 +240,7 @@ def domain_problems() -> tuple[list[str], int]:
             problems.append(f"{label} raised {type(exc).__name__}({exc}); expected ValueError naming {expected!r}")
             continue
         problems.append(f"{label} returned {got!r}; expected ValueError naming {expected!r}")
-    return problems, len(cases) + len(BASELINE_CASES) + motion_cases
+    return problems, len(cases) + len(BASELINE_CASES)
 
 
 # motion_blockade's layers against the motion they stand for (valid calls): each layer holds every place the body
@@ -348,30 +349,45 @@ def motion_layer_problems() -> tuple[list[str], int]:
                 problems.append(f"motion_blockade(holonomic standstill).{name} = {layer}; expected the body dilated by "
                                 f"{reach + radius} m, up to its arcs' sagitta (reaches {excess:.3g} m beyond it; "
                                 f"misses {missing})")
-    # Turning while moving along the heading: the body turned by up to w T and moved along directions within w T
-    # of the travel (w (T + warning time) for the warning's further paths).
-    cases += 1
-    h, w, v = 0.3, 0.5, 1.0
-    got = layers("heading 0.3, v along it, yaw rate 0.5", heading_rad=h, vx_mps=math.cos(h), vy_mps=math.sin(h),
-                 yaw_rate_rps=w, permitted_yaw_rate_rps=w)
-    if got is not None:
+    # Turning (yaw rate w > 0, as the kernel always passes it): the body turned by up to w T about its centre and
+    # moved along every direction within w T of a travel direction (w (T + warning time) for the warning's further
+    # paths); from a holonomic standstill along every direction. Moving along the heading, sideways on a holonomic
+    # base, standing still forwards or backwards, and standing still holonomic.
+    w = 0.5
+    for label, kw, h, directions, v, any_direction in (
+            ("heading 0.3, v along it", dict(heading_rad=0.3, vx_mps=math.cos(0.3), vy_mps=math.sin(0.3)), 0.3,
+             (0.3,), 1.0, False),
+            ("holonomic, heading 0, v = (0, 1) sideways", dict(vx_mps=0.0, vy_mps=1.0, holonomic=True), 0.0,
+             (math.pi / 2,), 1.0, False),
+            ("non-holonomic standstill, permitted 1 m/s", dict(vx_mps=0.0, standstill_mps=0.05), 0.0,
+             (0.0, math.pi), 1.0, False),
+            ("holonomic standstill, permitted 0.5 m/s", dict(vx_mps=0.0, holonomic=True, standstill_mps=0.05,
+                                                             permitted_speed_mps=0.5), 0.0, (0.0,), 0.5, True)):
+        cases += 1
+        got = layers(f"{label}, yaw rate {w}", yaw_rate_rps=w, permitted_yaw_rate_rps=w, **kw)
+        if got is None:
+            continue
         horizon = tr + v / a
         d = v * tr + v * v / (2 * a)
-        turn, spread_w = w * horizon, w * (horizon + wt)
+        turn = min(math.pi, w * horizon)
+        spread = math.pi if any_direction else turn
+        spread_w = math.pi if any_direction else min(math.pi, w * (horizon + wt))
         thetas = (-turn, -turn / 2, 0.0, turn / 2, turn)
-        stop_shifts = {(r * math.cos(h + f), r * math.sin(h + f)) for r in (0.0, d / 2, d) for f in (-turn, 0.0, turn)}
-        warn_shifts = {(px + r * math.cos(h + f), py + r * math.sin(h + f)) for px, py in stop_shifts
-                       for r in (0.0, v * wt) for f in (-spread_w, 0.0, spread_w)}
+        fan = lambda width: [width * k / 4 for k in range(-4, 5)]   # noqa: E731 - nine angles across the spread
+        stop_shifts = {(r * math.cos(t + f), r * math.sin(t + f)) for t in directions for r in (0.0, d / 2, d)
+                       for f in fan(spread)}
+        warn_shifts = {(px + r * math.cos(t + f), py + r * math.sin(t + f)) for px, py in stop_shifts
+                       for t in directions for r in (0.0, v * wt) for f in fan(spread_w)}
         half_diag = math.hypot(L / 2, W / 2)
         for name, layer, shifts, radius, reach in (("stop", got.stop, stop_shifts, sm, d),
                                                    ("warning", got.warning, warn_shifts, sm + wm, d + v * wt)):
             missing = _layer_holds(layer, _swept_samples(0.0, 0.0, h, L, W, thetas, shifts, radius, rays=8))
             excess = _layer_excess(layer, [(0.0, 0.0)], half_diag + reach + radius)
             if excess > 0.05 or missing is not None:
-                problems.append(f"motion_blockade(turning).{name} = {layer}; expected it to hold the body turned by "
-                                f"up to {turn} rad and moved {reach} m within the spread, and to stay within "
-                                f"{half_diag + reach + radius} m of the centre (misses {missing}; reaches "
-                                f"{excess:.3g} m beyond that disc)")
+                problems.append(f"motion_blockade({label}, turning).{name} = {layer}; expected it to hold the body "
+                                f"turned by up to {turn:.3f} rad and moved up to {reach} m within the spread, and to "
+                                f"stay within {half_diag + reach + radius:.3f} m of the centre (misses {missing}; "
+                                f"reaches {excess:.3g} m beyond that disc)")
     return problems, cases
 
 

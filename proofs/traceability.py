@@ -77,7 +77,7 @@ REACH = {
            "decide() turning every built-in exception into INTERLOCK: proved (bounded) "
            "(M1.arbiter_hands_the_step_its_clock_and_reset); malformed transitions refused "
            "(T1.laxer_matrix_refused); the models refusing every argument outside their domain "
-           "(E2.models_refuse_arguments_outside_their_domain) and the configuration every value docs/CONFIG.md "
+           "(E2.models_refuse_arguments_outside_their_domain) and the configuration the values docs/CONFIG.md "
            "refuses (C4.configuration_refusals): proved (bounded)"),
     "C1": ("proved (bounded)", ("kernel.validate.check_claim", "kernel.arbiter.Arbiter.submit"),
            "every claim kind x accepted integrity mode x seal class, each refused claim against a twin arbiter "
@@ -106,8 +106,9 @@ REACH = {
            "what abstract() measures for it (human evidence, own and from an overlapping detection; distances to "
            "every other object and unobserved cell): proved (bounded) (H1.object_facts_by_definition)"),
     "H2": ("proved (code)", ("kernel.step.exception_holds",),
-           "the candidate tag match (models.tagmatch.match_tags) against its definition on every small scene: "
-           "proved (bounded) (H2.tag_matches_by_definition); the arbiter's "
+           "the one-to-one tag match (models.tagmatch.match_tags) against its definition on small scenes: "
+           "proved (bounded) (H2.tag_matches_by_definition); the candidates abstract() hands it "
+           "(kernel.abstract.match_exception_tags: radius, age, one source at a time) are tested; the arbiter's "
            "duration memory (Arbiter._remember_exceptions): the maximum duration and the hold outside on seed 001, "
            "proved (bounded) (M1.arbiter_hands_the_step_its_clock_and_reset)"),
     "H3": ("proved (code)", ("kernel.step.detector_covers", "kernel.step.declaration_valid"),
