@@ -1599,10 +1599,48 @@ def transition_table_problems() -> tuple[list[str], int]:
     return problems, len(cases)
 
 
+def rule_table_problems() -> tuple[list[str], int]:
+    """E2, T1 on ``kernel.tables.rule_problems`` and ``validate_tables``: the loaded rules pass; every rule left out,
+    given twice, or demanding less than its floor (each lower severity) is refused naming it; a rule raised above
+    its floor, up to INTERLOCK, passes (DESIGN §3: a rule's demand is configurable upwards only)."""
+    import dataclasses
+    from kernel.severity import Severity
+    from kernel.tables import RULE_FLOOR, RULES, Tables, default_matrix, rule_problems, validate_tables
+    default = default_matrix("blockade", ())
+    cases = [("the loaded rules", RULES, None)]
+    for i, rule in enumerate(RULES):
+        cases.append((f"{rule.condition} left out", RULES[:i] + RULES[i + 1:], rule.condition))
+        cases.append((f"{rule.condition} twice", RULES + (rule,), rule.condition))
+        for severity in Severity:
+            changed = RULES[:i] + (dataclasses.replace(rule, severity=severity),) + RULES[i + 1:]
+            below = severity < RULE_FLOOR[rule.condition]
+            cases.append((f"{rule.condition} demanding {severity.name}", changed, rule.condition if below else None))
+    problems = []
+    for what, rules, refused in cases:
+        got = rule_problems(rules)
+        named = [p for p in got if refused and f"'{refused}'" in p]
+        if (refused is None) != (not got) or (refused and not named):
+            problems.append(f"rules, {what}: problems {got}, {'refused naming ' + refused if refused else 'none'} "
+                            f"expected")
+        if refused:
+            try:
+                validate_tables(Tables(default, rules=rules), default)
+                problems.append(f"rules, {what}: validate_tables accepted them")
+            except ValueError:
+                pass
+    if set(RULE_FLOOR) != {r.condition for r in RULES}:
+        problems.append(f"the loaded rules {sorted(r.condition for r in RULES)} are not those with a floor "
+                        f"{sorted(RULE_FLOOR)}")
+    return problems, len(cases)
+
+
 def check_tables() -> dict:
-    return _line("T1.laxer_matrix_refused", ("T1", "E2", "S1"), (table_problems, transition_table_problems),
-                 lambda n, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's default "
-                              f"at every lower severity refused, the defaults accepted; {m} transition tables: those "
+    return _line("T1.laxer_matrix_refused", ("T1", "E2", "S1"),
+                 (table_problems, rule_table_problems, transition_table_problems),
+                 lambda n, r, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's "
+                              f"default at every lower severity refused, the defaults accepted; {r} rule tables, "
+                              f"each rule left out, twice or below its floor refused naming it, raised accepted; "
+                              f"{m} transition tables: those "
                               f"with an unknown guard or target, a state without its 'otherwise' row or states "
                               f"unreachable from INTERLOCK refused naming the fault, the loaded ones and well-formed "
                               f"variants accepted  (T1, E2, S1)", reach="code")
