@@ -246,38 +246,11 @@ def edited(cell: dict, edits: tuple) -> dict:
     return out
 
 
-def toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v) if not isinstance(v, float) or math.isfinite(v) else str(v)
-    if isinstance(v, str):
-        return json.dumps(v)   # a JSON string is a TOML basic string
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"no TOML for {v!r}")
-
-
-def toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
-
-
 def to_toml(cell: dict) -> str:
-    """TOML text of a cell: top-level values first, then tables, then arrays of tables (the TOML order rule)."""
-    def is_table_array(v):
-        return isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
-    lines = [f"{toml_key(k)} = {toml_value(v)}" for k, v in cell.items()
-             if not isinstance(v, dict) and not is_table_array(v)]
-    for k, v in cell.items():
-        if isinstance(v, dict):
-            lines += ["", f"[{toml_key(k)}]"] + [f"{toml_key(a)} = {toml_value(b)}" for a, b in v.items()]
-    for k, v in cell.items():
-        if is_table_array(v):
-            for entry in v:
-                lines += ["", f"[[{toml_key(k)}]]"] + [f"{toml_key(a)} = {toml_value(b)}" for a, b in entry.items()]
-    return "\n".join(lines) + "\n"
+    """TOML text of a cell: the live view's writer (``workcell.view.editor.toml_text``), which check-config's own
+    round trip of every bundled cell keeps honest (the check fails if a base cell does not read back the same)."""
+    from workcell.view.editor import toml_text
+    return toml_text(cell)
 
 
 def path_text(path: tuple) -> str:
