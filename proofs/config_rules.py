@@ -312,11 +312,13 @@ def key_hexes(cell: dict) -> list[str]:
 # would otherwise fail seed001's ISO 13855 check (Z1: a 10-minute time makes any danger zone too small).
 SECTION_CELL = {"": ZONES_CELL, "timing": AGV_CELL, "cell": AGV_CELL, "approach": AGV_CELL, "people": AGV_CELL,
                 "restart": ZONES_CELL, "sources": ZONES_CELL, "exceptions": ZONES_CELL, "machine": AGV_CELL,
-                "limits": AGV_CELL, "class_margins": AGV_CELL}
-ENTRY = {"sources": 0, "exceptions": 0}   # the [[...]] entry a key is set in
+                "limits": AGV_CELL, "class_margins": AGV_CELL, "zones": ZONES_CELL}
+ENTRY = {"sources": 0, "exceptions": 0, "zones": 0}   # the [[...]] entry a key is set in
 KEY_CELL = {("sources", "masquerade_withdrawn_reason"): DESIGN7_CELL}   # "required for a crc32 or none source"
 # Other keys that must move with a key for its bounds to be reachable at all, each by a documented rule.
 COMPANIONS = {
+    # an exception names its zones: a renamed zone needs the exceptions to go (none is required)
+    ("zones", "name"): ((("exceptions",), DELETE),),
     # "`loss_timeout_ms` | > `ttl_ms`, <= 600000": a large TTL needs the largest loss timeout.
     ("timing", "ttl_ms"): ((("timing", "loss_timeout_ms"), 600000),),
     # "A `height_m` at or below the machine's height is refused": a tall machine needs the camera higher.
@@ -642,7 +644,7 @@ UNPARSED_ACCOUNTED = {
     ("speeds", "safe"): "speed_cases", ("speeds", "warn"): "speed_cases",
     ("cell", "floor"): "cell_cases, exact_mm_cases", ("cell", "machine_position"): "cell_cases",
     ("people", "response_time_ms"): "people_cases", ("restart", "mode"): "restart_cases",
-    ("zones", "kind"): "enumeration_cases", ("zones", "name"): "not checked here: no rule of its own in the document",
+    ("zones", "kind"): "enumeration_cases",
     ("machine", "source"): "machine_cases", ("machine", "holonomic"): "enumeration_cases",
     ("sources", "role"): "source_cases", ("sources", "required"): "source_cases",
     ("sources", "integrity"): "source_cases", ("sources", "origin"): "enumeration_cases",
