@@ -1599,6 +1599,42 @@ def transition_table_problems() -> tuple[list[str], int]:
     return problems, len(cases)
 
 
+def matrix_space_problems() -> tuple[list[str], int]:
+    """T1, E2 on ``kernel.tables.matrix_problems``, exhaustively: every matrix of every profile's shape over the four
+    severities (4^9 for the blockade profile, 4^3 and 4^2 for the zones profiles), refused exactly when the rule
+    says (an entry laxer than the profile's default, or more severe than the entry inward of it across the machine's
+    layers or the object's), and every matrix of another shape refused."""
+    import itertools
+    from kernel.severity import Severity
+    from kernel.tables import Matrix, default_matrix, matrix_problems
+    problems, cases = [], 0
+    for profile, zones in (("blockade", ()), ("zones", ("interlock", "danger", "warning")),
+                           ("zones", ("danger", "warning"))):
+        default = default_matrix(profile, zones)
+        n_rows, n_cols = len(default.rows), len(default.rows[0])
+        for flat in itertools.product(tuple(Severity), repeat=n_rows * n_cols):
+            rows = tuple(flat[r * n_cols:(r + 1) * n_cols] for r in range(n_rows))
+            allowed = all(rows[m][o] >= default.rows[m][o]
+                          and (m == 0 or rows[m - 1][o] >= rows[m][o]) and (o == 0 or rows[m][o - 1] >= rows[m][o])
+                          for m in range(n_rows) for o in range(n_cols))
+            got = matrix_problems(Matrix(default.machine_layers, default.object_layers, rows), default)
+            cases += 1
+            if allowed == bool(got):
+                problems.append(f"{profile} {zones}: {[[v.name for v in r] for r in rows]} "
+                                f"{'refused: ' + got[0] if got else 'accepted'}; the rule "
+                                f"{'allows' if allowed else 'refuses'} it")
+                if len(problems) > 12:
+                    return problems, cases
+        strictest = tuple((Severity.INTERLOCK,) * n_cols for _ in range(n_rows))
+        for what, rows in (("a row fewer", strictest[:-1]), ("a row more", strictest + strictest[:1]),
+                           ("a column fewer", tuple(r[:-1] for r in strictest)),
+                           ("a column more", tuple(r + r[:1] for r in strictest)), ("no rows", ())):
+            cases += 1
+            if not matrix_problems(Matrix(default.machine_layers, default.object_layers, rows), default):
+                problems.append(f"{profile} {zones}: a matrix with {what} accepted")
+    return problems, cases
+
+
 def rule_table_problems() -> tuple[list[str], int]:
     """E2, T1 on ``kernel.tables.rule_problems`` and ``validate_tables``: the loaded rules pass; every rule left out,
     given twice, or demanding less than its floor (each lower severity) is refused naming it; a rule raised above
@@ -1636,9 +1672,11 @@ def rule_table_problems() -> tuple[list[str], int]:
 
 def check_tables() -> dict:
     return _line("T1.laxer_matrix_refused", ("T1", "E2", "S1"),
-                 (table_problems, rule_table_problems, transition_table_problems),
-                 lambda n, r, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's "
-                              f"default at every lower severity refused, the defaults accepted; {r} rule tables, "
+                 (table_problems, matrix_space_problems, rule_table_problems, transition_table_problems),
+                 lambda n, x, r, m: f"kernel.tables.validate_tables: {n} matrices, every entry of every profile's "
+                              f"default at every lower severity refused, the defaults accepted; matrix_problems on "
+                              f"all {x} matrices of every profile's shape and others: refused exactly when laxer "
+                              f"than the default or not monotone; {r} rule tables, "
                               f"each rule left out, twice or below its floor refused naming it, raised accepted; "
                               f"{m} transition tables: those "
                               f"with an unknown guard or target, a state without its 'otherwise' row or states "
