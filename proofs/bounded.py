@@ -609,6 +609,15 @@ def submit_problems() -> tuple[list[str], int]:
         if released.state != Severity.STOP:
             problems.append(f"{what} in submit: a reset after the largest now seen gives {released.state.name}, "
                             f"not STOP")
+    # M1: a decide whose now is not an int latches INTERLOCK naming that fault, stamped with the largest now seen
+    arbiter, cfg, now, seq = safe_arbiter()
+    odd = arbiter.decide(float(now + 1))
+    cases.append("a decide with a now that is not an int")
+    if odd.state != Severity.INTERLOCK or [r.reason for r in odd.reasons] != [Reason.CLOCK_NOT_INTEGER] \
+            or odd.now != now:
+        problems.append(f"decide({float(now + 1)!r}) after a decide at {now}: {odd.state.name} "
+                        f"{[r.reason.name for r in odd.reasons]} stamped {odd.now}, not INTERLOCK for "
+                        f"CLOCK_NOT_INTEGER stamped {now}")
     return problems, len(cases)
 
 
@@ -1632,6 +1641,12 @@ def matrix_space_problems() -> tuple[list[str], int]:
             cases += 1
             if not matrix_problems(Matrix(default.machine_layers, default.object_layers, rows), default):
                 problems.append(f"{profile} {zones}: a matrix with {what} accepted")
+    cases += 1
+    try:
+        default_matrix("arm")
+        problems.append("default_matrix('arm'), an unknown profile, returned a matrix")
+    except ValueError:
+        pass
     return problems, cases
 
 
