@@ -532,7 +532,9 @@ def submit_problems() -> tuple[list[str], int]:
     clock fault of its own, and the next decide latches INTERLOCK for a clock fault; a reset at the largest now seen
     before it is refused, also once the fault has been decided; whatever the validator raises, submit refuses the
     claim with INTERNAL_ERROR instead of raising. A1: the gap is counted per source, and only a higher epoch is
-    reported as re-basing the sequence."""
+    reported as re-basing the sequence. S2, E2: ``set_reset_input`` returns whether it registered an edge, and an
+    error inside it latches INTERLOCK at the next decide. M1: a decide with a now that is not an int names
+    CLOCK_NOT_INTEGER."""
     from kernel import arbiter as arbiter_module
     from kernel.severity import Reason, Severity
     from proofs import traces
@@ -609,6 +611,27 @@ def submit_problems() -> tuple[list[str], int]:
         if released.state != Severity.STOP:
             problems.append(f"{what} in submit: a reset after the largest now seen gives {released.state.name}, "
                             f"not STOP")
+    # S2: set_reset_input says whether it registered an edge (FALSE -> TRUE only), and an error inside it fails
+    # towards INTERLOCK (E2) instead of being lost
+    arbiter, cfg, now, seq = safe_arbiter()
+    edges = [arbiter.set_reset_input(level, now) for level in (True, True, False, True)]
+    cases.append("the reset input's edges")
+    if edges != [True, False, False, True]:
+        problems.append(f"set_reset_input(TRUE, TRUE, FALSE, TRUE) returned {edges}, not [True, False, False, True]")
+
+    def broken_clock(_now):
+        raise RuntimeError("planted by the reset check")
+    arbiter._clock = broken_clock
+    try:
+        returned = arbiter.set_reset_input(True, now)
+    except BaseException as exc:
+        returned = exc
+    del arbiter._clock
+    after = arbiter.decide(now)
+    cases.append("an error inside set_reset_input")
+    if returned is not False or after.state != Severity.INTERLOCK:
+        problems.append(f"an error inside set_reset_input: it returned {returned!r} and the next decide is "
+                        f"{after.state.name}, not False and INTERLOCK")
     # M1: a decide whose now is not an int latches INTERLOCK naming that fault, stamped with the largest now seen
     arbiter, cfg, now, seq = safe_arbiter()
     odd = arbiter.decide(float(now + 1))
