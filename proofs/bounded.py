@@ -641,6 +641,15 @@ def submit_problems() -> tuple[list[str], int]:
         problems.append(f"decide({float(now + 1)!r}) after a decide at {now}: {odd.state.name} "
                         f"{[r.reason.name for r in odd.reasons]} stamped {odd.now}, not INTERLOCK for "
                         f"CLOCK_NOT_INTEGER stamped {now}")
+    # S2: the same reset rule after it as after any clock fault: refused at the largest now seen, accepted after
+    for at, want in ((now, Severity.INTERLOCK), (now + 1, Severity.STOP)):
+        arbiter.set_reset_input(False, at)
+        arbiter.set_reset_input(True, at)
+        got = arbiter.decide(at)
+        cases.append(f"a reset {at - now} ns after the largest now, after a decide with a now not an int")
+        if got.state != want:
+            problems.append(f"after a decide with a now that is not an int, a reset {at - now} ns after the largest "
+                            f"now seen gives {got.state.name}, not {want.name}")
     return problems, len(cases)
 
 
