@@ -438,7 +438,13 @@ def test_banner_follows_serves_live_decisions(browser, tmp_path):
 
         page.wait_for_function("document.getElementById('banner').dataset.state === 'INTERLOCK'", timeout=15000)
         drive(None, "INTERLOCK", 5)
-        button.send(True)
+        # an operator presses again when a press is refused (a reset is judged at the next decide and needs every
+        # required source fresh, which a loaded machine can miss for a cycle) or lost (UDP)
+        for _ in range(10):
+            button.send(False)
+            button.send(True)
+            if hb.until(lambda h: h.get("kernel_state") == "STOP", 0.5):
+                break
         drive(None, "STOP", 5)
         button.send(False)
         drive(None, "SAFE", 8)                  # automatic restart once the 1 s hold with fresh evidence passed
