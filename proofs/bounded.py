@@ -527,14 +527,10 @@ def safe_arbiter():
 def submit_problems() -> tuple[list[str], int]:
     """C1, C3, M1, E2 on ``Arbiter.submit``, end to end on a real arbiter of the DESIGN §7 cell (in SAFE): a claim
     the validator refuses is refused with the validator's reason and not kept; an accepted claim is kept as the
-    source's newest, so sending it again is refused as repeated, and a claim after a skipped seq reports the gap; a
-    now before the largest seen (even by a submit alone) is refused as backwards, and one that is not an int as a
-    clock fault of its own, and the next decide latches INTERLOCK for a clock fault; a reset at the largest now seen
-    before it is refused, also once the fault has been decided; whatever the validator raises, submit refuses the
-    claim with INTERNAL_ERROR instead of raising. A1: the gap is counted per source, and only a higher epoch is
-    reported as re-basing the sequence. S2, E2: ``set_reset_input`` returns whether it registered an edge, and an
-    error inside it latches INTERLOCK at the next decide. M1: a decide with a now that is not an int names
-    CLOCK_NOT_INTEGER."""
+    source's newest, so sending it again is refused as repeated, and a claim after a skipped seq reports the gap;
+    whatever the validator raises, submit refuses the claim with INTERNAL_ERROR instead of raising. A1: the gap is
+    counted per source, and only a higher epoch is reported as re-basing the sequence. (Clock faults:
+    ``clock_fault_reset_problems``; the reset input: ``reset_input_problems``.)"""
     from kernel import arbiter as arbiter_module
     from kernel.severity import Reason, Severity
     from proofs import traces
@@ -580,27 +576,40 @@ def submit_problems() -> tuple[list[str], int]:
         expect(f"{cls.__name__} from the validator", verdict, False, Reason.INTERNAL_ERROR)
     if arbiter.decide(now + 6).state != Severity.SAFE:
         problems.append("after claims refused by the validator, a decide in time leaves SAFE")
-    # M1: a now before the largest seen (here seen by a submit alone), or one that is not an int, is a clock fault:
-    # the claim is refused and the next decide latches INTERLOCK, naming it
-    # (the float lies beyond the ints seen: it is no time at all, so it must not become the largest now seen)
+    return problems, len(cases)
+
+
+def _press_reset(arbiter, now: int):
+    """Release and press the reset button at ``now``, then decide at ``now`` (a fresh FALSE -> TRUE edge)."""
+    arbiter.set_reset_input(False, now)
+    arbiter.set_reset_input(True, now)
+    return arbiter.decide(now)
+
+
+def clock_fault_reset_problems() -> tuple[list[str], int]:
+    """M1, S2 on ``Arbiter.submit`` and ``decide`` from SAFE on the DESIGN §7 cell: a now before the largest seen (by a
+    submit alone), or one that is not an int, in a submit or a decide, is a clock fault: the claim is refused with
+    its own reason, the next decide latches INTERLOCK naming it (a decide with a now that is not an int names
+    CLOCK_NOT_INTEGER and is stamped with the largest now seen), and a reset at the largest now seen before the fault
+    is refused, also once the fault has been decided; one after it is accepted (INTERLOCK -> STOP). A float beyond
+    the ints seen is no time at all, so it must not become the largest now seen."""
+    from kernel.severity import Reason, Severity
+    from proofs import traces
+    problems, cases = [], 0
+    clock = (Reason.CLOCK_BACKWARDS, Reason.CLOCK_NOT_INTEGER)   # the latch names a clock fault
     for what, late, reason in (("a now before the largest seen by a submit", -1, Reason.CLOCK_BACKWARDS),
                                ("a now that is not an int", 1.5, Reason.CLOCK_NOT_INTEGER)):
         arbiter, cfg, now, seq = safe_arbiter()
-        expect("a fresh claim", arbiter.submit(traces.camera_claim(cfg, seq + 1, t), now + 2), True, Reason.ACCEPTED)
-        expect(what, arbiter.submit(traces.camera_claim(cfg, seq + 2, t + 1), now + 2 + late), False, reason)
-        # M1, S2: the next decide latches INTERLOCK for a clock fault; a reset is refused until now passes the
-        # largest now seen before the fault (now + 2 here), also once the fault itself has been decided; one after
-        # it is accepted (INTERLOCK -> STOP)
+        t = (now // traces.MS) * traces.MS
+        fresh = arbiter.submit(traces.camera_claim(cfg, seq + 1, t), now + 2)
+        faulty = arbiter.submit(traces.camera_claim(cfg, seq + 2, t + 1), now + 2 + late)
+        if not fresh.accepted or faulty.accepted or faulty.reason != reason:
+            problems.append(f"{what} in submit: a fresh claim {fresh.reason.name}, then {faulty.reason.name}, not "
+                            f"ACCEPTED then {reason.name}")
         arbiter.set_reset_input(True, now + 2)
         held = arbiter.decide(now + 2)
-        arbiter.set_reset_input(False, now + 2)
-        arbiter.set_reset_input(True, now + 2)
-        at_high_water = arbiter.decide(now + 2)
-        arbiter.set_reset_input(False, now + 3)
-        arbiter.set_reset_input(True, now + 3)
-        released = arbiter.decide(now + 3)
-        cases += ["the latched decide", "a reset at the largest now", "a reset after the largest now"]
-        clock = (Reason.CLOCK_BACKWARDS, Reason.CLOCK_NOT_INTEGER)   # the latch names a clock fault
+        at_high_water, released = _press_reset(arbiter, now + 2), _press_reset(arbiter, now + 3)
+        cases += 4
         if held.state != Severity.INTERLOCK or not any(r.reason in clock for r in held.reasons):
             problems.append(f"{what} in submit: the next decide, with a reset at the largest now seen, is "
                             f"{held.state.name} {[r.reason.name for r in held.reasons]}, not INTERLOCK for a clock "
@@ -611,11 +620,28 @@ def submit_problems() -> tuple[list[str], int]:
         if released.state != Severity.STOP:
             problems.append(f"{what} in submit: a reset after the largest now seen gives {released.state.name}, "
                             f"not STOP")
-    # S2: set_reset_input says whether it registered an edge (FALSE -> TRUE only), and an error inside it fails
-    # towards INTERLOCK (E2) instead of being lost
+    arbiter, cfg, now, seq = safe_arbiter()
+    odd = arbiter.decide(float(now + 1))
+    if odd.state != Severity.INTERLOCK or [r.reason for r in odd.reasons] != [Reason.CLOCK_NOT_INTEGER] \
+            or odd.now != now:
+        problems.append(f"decide({float(now + 1)!r}) after a decide at {now}: {odd.state.name} "
+                        f"{[r.reason.name for r in odd.reasons]} stamped {odd.now}, not INTERLOCK for "
+                        f"CLOCK_NOT_INTEGER stamped {now}")
+    for at, want in ((now, Severity.INTERLOCK), (now + 1, Severity.STOP)):
+        got = _press_reset(arbiter, at)
+        if got.state != want:
+            problems.append(f"after a decide with a now that is not an int, a reset {at - now} ns after the largest "
+                            f"now seen gives {got.state.name}, not {want.name}")
+    return problems, cases + 3
+
+
+def reset_input_problems() -> tuple[list[str], int]:
+    """S2, E2 on ``Arbiter.set_reset_input``: it says whether it registered an edge (FALSE -> TRUE only), and an
+    error inside it fails towards INTERLOCK at the next decide instead of being lost."""
+    from kernel.severity import Severity
+    problems = []
     arbiter, cfg, now, seq = safe_arbiter()
     edges = [arbiter.set_reset_input(level, now) for level in (True, True, False, True)]
-    cases.append("the reset input's edges")
     if edges != [True, False, False, True]:
         problems.append(f"set_reset_input(TRUE, TRUE, FALSE, TRUE) returned {edges}, not [True, False, False, True]")
 
@@ -628,29 +654,10 @@ def submit_problems() -> tuple[list[str], int]:
         returned = exc
     del arbiter._clock
     after = arbiter.decide(now)
-    cases.append("an error inside set_reset_input")
     if returned is not False or after.state != Severity.INTERLOCK:
         problems.append(f"an error inside set_reset_input: it returned {returned!r} and the next decide is "
                         f"{after.state.name}, not False and INTERLOCK")
-    # M1: a decide whose now is not an int latches INTERLOCK naming that fault, stamped with the largest now seen
-    arbiter, cfg, now, seq = safe_arbiter()
-    odd = arbiter.decide(float(now + 1))
-    cases.append("a decide with a now that is not an int")
-    if odd.state != Severity.INTERLOCK or [r.reason for r in odd.reasons] != [Reason.CLOCK_NOT_INTEGER] \
-            or odd.now != now:
-        problems.append(f"decide({float(now + 1)!r}) after a decide at {now}: {odd.state.name} "
-                        f"{[r.reason.name for r in odd.reasons]} stamped {odd.now}, not INTERLOCK for "
-                        f"CLOCK_NOT_INTEGER stamped {now}")
-    # S2: the same reset rule after it as after any clock fault: refused at the largest now seen, accepted after
-    for at, want in ((now, Severity.INTERLOCK), (now + 1, Severity.STOP)):
-        arbiter.set_reset_input(False, at)
-        arbiter.set_reset_input(True, at)
-        got = arbiter.decide(at)
-        cases.append(f"a reset {at - now} ns after the largest now, after a decide with a now not an int")
-        if got.state != want:
-            problems.append(f"after a decide with a now that is not an int, a reset {at - now} ns after the largest "
-                            f"now seen gives {got.state.name}, not {want.name}")
-    return problems, len(cases)
+    return problems, 2
 
 
 def internal_error_from_safe_problems() -> tuple[list[str], int]:
@@ -846,7 +853,8 @@ def decision_stream_problems() -> tuple[list[str], int]:
 
 def check_arbiter() -> dict:
     parts = (arbiter_problems, rezero_problems, internal_error_problems, internal_error_from_safe_problems,
-             decision_stream_problems, submit_problems, exception_duration_problems)
+             decision_stream_problems, submit_problems, clock_fault_reset_problems, reset_input_problems,
+             exception_duration_problems)
     return _line("M1.arbiter_hands_the_step_its_clock_and_reset", ("M1", "S2", "W1", "F2", "E2", "A1", "H2"), parts,
                  lambda *n: f"kernel.arbiter.Arbiter: {sum(n)} call sequences (decide, reset pressed/released at the "
                             f"largest now -1/0/+1, up to 3 calls, then a decide): clock fault, reset edge, reset clock "
@@ -1582,6 +1590,7 @@ def _malformed_transitions():
     """(what, transitions, the problems the definition check must name: (state or None, phrase)), each written from
     the rule ``kernel.tables.transition_problems`` states (known guards and targets, every state's last row
     'otherwise', every state reachable from INTERLOCK, S1), not from its code."""
+    import dataclasses
     from kernel.severity import Severity
     from kernel.tables import FOLLOW_DEMAND, TRANSITIONS, Transition
     S, W, P, I = Severity.SAFE, Severity.WARN, Severity.STOP, Severity.INTERLOCK
@@ -1589,7 +1598,7 @@ def _malformed_transitions():
     ring = (Transition(I, "otherwise", I, "S2"), Transition(S, "otherwise", W, "S2"),
             Transition(W, "otherwise", P, "S2"), Transition(P, "otherwise", S, "S2"))
     def replaced(i, **change):
-        return TRANSITIONS[:i] + (Transition(**{**TRANSITIONS[i].__dict__, **change}),) + TRANSITIONS[i + 1:]
+        return TRANSITIONS[:i] + (dataclasses.replace(TRANSITIONS[i], **change),) + TRANSITIONS[i + 1:]
     last_of = {state: max(i for i, t in enumerate(TRANSITIONS) if t.source == state) for state in Severity}
     first_i = next(i for i, t in enumerate(TRANSITIONS) if t.source == I and t.guard != "otherwise")
     cases = [("the loaded transitions", TRANSITIONS, set())]
