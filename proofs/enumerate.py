@@ -95,6 +95,9 @@ TTL, LOSS, REACH, TOL, ENVELOPE, MAX_DURATION, STANDSTILL = 200, 1_000, 1.0, 0.1
 SOURCE_ROLES = (("cam", "depth", True), ("cam2", "depth", True), ("hog", "person_detector", False),
                 ("rtls", "rtls", False), ("gate", "gate", True), ("agv", "machine", True))
 TAG = "T1"
+# H1's alongside is `d <= reach`: "near" lies exactly at the reach and "far" at the next float beyond it, so the
+# comparison is checked at its boundary (a `<` there gives a person at exactly the reach no say)
+NEAR, FAR = REACH, math.nextafter(REACH, math.inf)
 
 
 def limits_for(sm: spec.SpecMatrix, zones=None) -> Limits:
@@ -122,7 +125,7 @@ def make_object(ident, source, overlaps, flags, near=(), far=()):
     """flags: human, candidate, detector covers, merged, unobserved[, counts as a person]."""
     human, candidate, det, merged, unobserved = flags[:5]
     counts = flags[5] if len(flags) > 5 else not unobserved
-    distances = tuple(sorted([(n, 0.5 * REACH) for n in near] + [(f, 2.0 * REACH) for f in far]))
+    distances = tuple(sorted([(n, NEAR) for n in near] + [(f, FAR) for f in far]))
     return ObjectFacts(ident, "" if unobserved else source, overlaps, human=human, unobserved=unobserved,
                        own_gap_m=0.0 if merged else None, own_excess_m=0.5 if merged else 0.0,
                        tag=TAG if candidate else "", tag_source="rtls" if candidate else "",
@@ -225,7 +228,7 @@ def candidate_points(profile: str):
                     for other in ("none", "far", "unmeasured"):
                         trolley = ObjectFacts("a", "cam", ov, tag=TAG, tag_source="rtls", envelope_m=envelope,
                                               needed_cells=1, covered_by=(("hog", 1),),
-                                              distances=(("b", 2.0 * REACH),) if other == "far" else ())
+                                              distances=(("b", FAR),) if other == "far" else ())
                         objects = (trolley,)
                         if other != "none":
                             objects += (ObjectFacts("b", "cam2", frozenset(), counts_as_person=True),)
@@ -341,28 +344,30 @@ def compare(machine, facts, timing, tables, sm, limits=None) -> tuple[list[str],
         problems.append("memory")
     if res.machine.reset_in_run != bool(out.reset_in_run):
         problems.append(f"reset record {res.machine.reset_in_run} != spec {out.reset_in_run}")
-    return problems, reason_problems(res, out, facts)
+    return problems, reason_problems(res, out, facts) + state_reason_problems(res, out, pt)
 
 
 def reason_problems(res, out, facts) -> list[str]:
-    """A1: every decision is explained; each rule and object that raises the demand is named."""
+    """A1: every decision is explained; each rule and object that raises the demand is named, by the reason the
+    spec's judgement implies (an overlap, a merge or an unobserved region; why an exception is cancelled), and
+    nothing else is named as an overlap."""
     problems = []
     got = {(r.reason, r.subject) for r in res.reasons}
     names = {r.reason for r in res.reasons}
     for name, holds in out.rules.items():
         if holds and RULE_REASON[name] not in names:
             problems.append(f"rule {name} holds but {RULE_REASON[name].name} is missing")
-    for o, e, sev, elig, cand, present in zip(facts.objects, out.exempt, out.obj_sev, out.eligible,
-                                              out.candidate, out.present):
+    for o, e, sev, elig, cand, present, human, merged in zip(facts.objects, out.exempt, out.obj_sev, out.eligible,
+                                                             out.candidate, out.present, out.human, out.merged):
         named = {r for r, s in got if s == o.ident}
+        problems += _object_reasons_are(o.ident, named, *_object_reasons_wanted(o, e, sev, elig, cand, present,
+                                                                                  human, merged))
         if e and Reason.EXCEPTION_GRANTED not in named:
             problems.append(f"{o.ident} exempt without EXCEPTION_GRANTED")
-        if not e and sev > 0 and not named & OBJECT_REASONS:
-            problems.append(f"{o.ident} raises the demand without an overlap reason")
-        if e and named & OBJECT_REASONS:
-            problems.append(f"{o.ident} exempt but named as an overlap")
-        if present and cand and not e and not named & CANCEL_REASONS:
-            problems.append(f"{o.ident}: candidate not exempt without a cancellation reason")
+        for r in res.reasons:
+            if r.subject == o.ident and r.reason in OBJECT_REASONS and not e and int(r.severity) != sev:
+                problems.append(f"{o.ident}: {r.reason.name} at {Severity(r.severity).name}, its severity is "
+                                f"{Severity(sev).name}")
     worst = max((int(r.severity) for r in res.reasons), default=0)
     if res.state > 0 and worst != res.state:
         problems.append(f"state {res.state} but the most severe reason is {worst}")
@@ -379,6 +384,62 @@ def reason_problems(res, out, facts) -> list[str]:
         problems.append(f"{'/'.join(restart)} for the restart in {Severity(out.state).name} with demand "
                         f"{Severity(out.demand).name}")
     return problems
+
+
+def _object_reasons_wanted(o, e, sev, elig, cand, present, human, merged):
+    """Which overlap reason and which cancellation reason the spec's judgement of one object implies (None: none,
+    so an exempt object, one that raises nothing or one that is no candidate must not be named by that kind)."""
+    overlap = None
+    if not e and sev > 0:
+        overlap = (Reason.UNOBSERVED if o.unobserved else Reason.MERGED_DETECTION if merged else Reason.OVERLAP)
+    cancel = None
+    if present and cand and not e:
+        cancel = (Reason.EXCEPTION_CANCELLED_HUMAN if human or merged else
+                  Reason.EXCEPTION_CANCELLED_NO_DETECTOR if not elig else Reason.EXCEPTION_CANCELLED_PERSON_NEAR)
+    return overlap, cancel
+
+
+def _object_reasons_are(ident, named, overlap, cancel) -> list[str]:
+    problems = []
+    for kind, names, wanted in (("overlap", OBJECT_REASONS, overlap), ("cancellation", CANCEL_REASONS, cancel)):
+        got = sorted(r.name for r in named & names)
+        if got != ([] if wanted is None else [wanted.name]):
+            problems.append(f"{ident}: {kind} reasons {got}, the spec {wanted.name if wanted else 'none'}")
+    return problems
+
+
+def state_reason_problems(res, out, pt) -> list[str]:
+    """A1, S2/S3: the reasons for the state say which rule holds it, as the spec decides them.
+
+    A reset edge is answered where it is judged (INTERLOCK, and STOP in the manual mode): RESET_ACCEPTED exactly
+    where the spec's reset rule holds, otherwise RESET_REFUSED saying whether the clock or the demand refused it;
+    elsewhere not at all. INTERLOCK is STARTUP until the first reset and after nothing else, AWAITING_RESET after a
+    latch; a STOP the demand no longer holds is AWAITING_RESET where only the manual reset is missing, otherwise
+    HOLD_RUNNING."""
+    problems = []
+    by_reason = {r.reason: r for r in res.reasons}
+    judged = bool(pt.reset_edge) and (pt.state == spec.INTERLOCK or (pt.state == spec.STOP and bool(pt.manual)))
+    accepted = judged and out.demand <= spec.WARN and bool(out.fresh) and bool(pt.clock_ok)
+    want = {Reason.RESET_ACCEPTED} if accepted else {Reason.RESET_REFUSED} if judged else set()
+    got = set(by_reason) & {Reason.RESET_ACCEPTED, Reason.RESET_REFUSED}
+    if got != want:
+        problems.append(f"reset edge in {Severity(pt.state).name} answered {sorted(r.name for r in got)}, the "
+                        f"spec {sorted(r.name for r in want)}")
+    refused = by_reason.get(Reason.RESET_REFUSED)
+    if refused is not None and ("clock" in refused.detail) == bool(pt.clock_ok):
+        problems.append(f"reset refused with clock ok {bool(pt.clock_ok)} as '{refused.detail}'")
+    if out.state == spec.INTERLOCK:
+        why = Reason.AWAITING_RESET if pt.ever_reset or pt.state != spec.INTERLOCK else Reason.STARTUP
+        problems += _state_reason_is(res, "state", why)
+    elif out.state == spec.STOP and out.demand < spec.STOP:
+        waiting = bool(pt.manual) and bool(out.restart) and pt.state == spec.STOP
+        problems += _state_reason_is(res, "restart", Reason.AWAITING_RESET if waiting else Reason.HOLD_RUNNING)
+    return problems
+
+
+def _state_reason_is(res, subject: str, want: Reason) -> list[str]:
+    got = sorted(r.reason.name for r in res.reasons if r.subject == subject)
+    return [] if got == [want.name] else [f"{subject} reasons {got}, the spec {want.name}"]
 
 
 @dataclass

@@ -1,6 +1,7 @@
 """The drift check compares the kernel's step with the spec; it must see a changed table or a changed spec."""
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 from kernel.severity import Severity
@@ -85,6 +86,66 @@ def test_drift_sees_an_unmeasured_distance_read_as_far():
         assert r.failures
     finally:
         ks.alongside = original
+
+
+def test_drift_sees_a_person_at_exactly_the_reach_read_as_far():
+    """A planted fault of the campaign: H1's alongside as `d < reach`. A possible person at exactly the reach must
+    still cancel the trolley's exception; the joint blockade part has a person there and sees the change."""
+    import kernel.step as ks
+    original = ks.alongside
+    ks.alongside = lambda obj, other, limits: (obj.distance_to(other.ident) is None
+                                               or obj.distance_to(other.ident) < limits.reach_m)
+    try:
+        r = en.run_part("joint", "blockade", workers=1)
+        assert r.failures
+    finally:
+        ks.alongside = original
+
+
+def test_a_false_overlap_reason_is_an_a1_problem():
+    """A planted fault of the campaign: the overlap reason appended at SAFE too (`severity >= SAFE`). The decision
+    is unchanged, but the audit trail names an overlap that raised nothing: the single part's A1 check sees it."""
+    import kernel.step as ks
+    from kernel.severity import Reason
+    original = ks.object_reasons
+
+    def with_a_false_reason(j, declaration, exempt, tables):
+        severity, reasons = original(j, declaration, exempt, tables)
+        if j.ident not in exempt and severity == Severity.SAFE:
+            reasons = reasons + [ks.ReasonCode(Severity.SAFE, Reason.OVERLAP, j.ident, "")]
+        return severity, reasons
+    ks.object_reasons = with_a_false_reason
+    try:
+        r = en.run_part("single", "zones-3", workers=1)
+        assert not r.failures and r.reason_failures
+    finally:
+        ks.object_reasons = original
+    assert not en.run_part("single", "zones-3", workers=1).reason_failures
+
+
+def test_the_state_reasons_are_checked_against_the_spec():
+    """Planted faults of the campaign: a refused reset left unanswered, a refusal that blames the demand for a
+    clock fault, and STARTUP named after a latch. The decisions are unchanged; the A1 check of the transition part
+    sees each, and nothing on the code."""
+    import kernel.step as ks
+    from kernel.severity import Reason
+    original_reasons, original_refusal = ks.state_reasons, ks.refusal
+
+    def unanswered(*args):
+        return [r for r in original_reasons(*args) if r.reason != Reason.RESET_REFUSED]
+
+    def always_startup(*args):
+        return [dataclasses.replace(r, reason=Reason.STARTUP) if r.reason == Reason.AWAITING_RESET and r.subject == "state"
+                else r for r in original_reasons(*args)]
+    for name, fault in (("state_reasons", unanswered), ("refusal", lambda timing: "demand is STOP or worse"),
+                        ("state_reasons", always_startup)):
+        setattr(ks, name, fault)
+        try:
+            r = en.run_part("transitions", "zones-3", workers=1)
+            assert not r.failures and r.reason_failures, name
+        finally:
+            ks.state_reasons, ks.refusal = original_reasons, original_refusal
+    assert not en.run_part("transitions", "zones-3", workers=1).reason_failures
 
 
 def test_blockade_joint_part_sees_the_zone_taken_from_the_body_layer_only():
