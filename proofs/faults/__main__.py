@@ -42,6 +42,10 @@ def main(argv=None) -> int:
     ap.add_argument("--run-argued", action="store_true",
                     help="also run the faults argued equivalent in the catalogue (default: listed with their "
                          "argument, not run; each costs every unit and test that reaches it)")
+    ap.add_argument("--units", metavar="UNIT,...",
+                    help="a screen: run only these proof units against every selected fault, with no reach "
+                         "measurement and no tests; a fault they miss is inconclusive (another unit or a test may "
+                         "catch it), so the screen is for closing misses, not for the campaign's figures")
     ap.add_argument("--timeout-proofs", type=float, default=None, help="seconds per fault (default: catalogue)")
     ap.add_argument("--timeout-tests", type=float, default=None, help="seconds per fault (default: catalogue)")
     args = ap.parse_args(argv)
@@ -64,9 +68,16 @@ def main(argv=None) -> int:
         print("no fault selected", file=sys.stderr)
         return 1
     t0 = time.perf_counter()
-    reach = C.reach_for(root, cat, everything, args.workers,
-                        tests=not args.skip_tests and args.test_reach == "measured")
-    if not args.skip_tests and args.test_reach == "static":
+    if args.units:
+        try:
+            reach = C.screen_reach(root, cat.project, [u.strip() for u in args.units.split(",") if u.strip()])
+        except ValueError as exc:
+            print(exc, file=sys.stderr)
+            return 1
+    else:
+        reach = C.reach_for(root, cat, everything, args.workers,
+                            tests=not args.skip_tests and args.test_reach == "measured")
+    if not args.units and not args.skip_tests and args.test_reach == "static":
         from proofs.faults import reach as R
         graph = R.module_graph(root, cat.project["copy"])
         reach = dict(reach, tests_by_module={m: R.static_test_files(root, cat.project, m, graph)
@@ -83,7 +94,7 @@ def main(argv=None) -> int:
                 args.timeout_tests or cat.project.get("timeout_tests_s", 1500))
     print(f"{len(faults)} faults, {args.workers} workers, timeouts {timeouts[0]:.0f}s / {timeouts[1]:.0f}s")
     t1 = time.perf_counter()
-    journal = os.path.join(root, "out", "faults", "journal.jsonl")
+    journal = os.path.join(root, "out", "faults", "screen.jsonl" if args.units else "journal.jsonl")
     os.makedirs(os.path.dirname(journal), exist_ok=True)
     print(f"each result is also appended to {os.path.relpath(journal, root)}")
     results = C.run(faults, root, cat.project, reach, args.workers, timeouts, journal=journal,

@@ -371,6 +371,29 @@ def reach_for(root: str, cat: Catalogue, faults: list[Fault], workers: int, log=
                              tests)
 
 
+class _EveryFunction:
+    """The ``reached`` set of a screened unit: it is run against every fault, whatever function it changes."""
+
+    def __contains__(self, key) -> bool:
+        return True
+
+
+def screen_reach(root: str, project: dict, units: list[str], log=print) -> dict:
+    """The reach of a screen (``--units``): only the named proof units, each run against every fault, no tests.
+
+    Each name (before any ``@blocks``) must be one the project lists, and the units must pass on the unfaulted
+    code: an unknown or failing unit would otherwise "catch" every fault."""
+    known = set(R.list_units(root, project))
+    unknown = [u for u in units if u.split("@", 1)[0] not in known]
+    if unknown:
+        raise ValueError(f"unknown proof unit(s) {', '.join(unknown)}; `python -m proofs.faults.units --list` "
+                         f"lists them")
+    rc, out = run_bounded(R.command(project["proof_units"]) + units, root, R.environment(root), 1800)
+    log(f"screen: {' '.join(units)} on the unfaulted code: {'passed' if rc == 0 else f'exit {rc}'}")
+    return {"units": {u: {"reached": _EveryFunction(), "seconds": 0.0, "rc": 0 if rc == 0 else f"exit {rc}"}
+                      for u in units}, "tests": None, "hash": "screen"}
+
+
 def save(results: list[Result], path: str, meta: dict) -> None:
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with open(path, "w", encoding="utf-8") as f:

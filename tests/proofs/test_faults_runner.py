@@ -325,3 +325,25 @@ def test_an_argued_fault_is_listed_with_its_argument_and_run_only_when_asked(tmp
         (result,) = json.loads(out.read_text())["results"]
         assert result["verdict"] == verdict, result
         assert (result["proofs"] == "argued, not run") == (not extra)
+
+
+def test_a_screen_runs_only_the_named_units_and_calls_their_misses_inconclusive(tmp_path):
+    """``--units``: the quick way to check a proof written for a miss. Only the named units run, against every
+    selected fault, with no reach measurement and no tests; a fault they miss is inconclusive, never "neither",
+    and a unit the project does not list is refused rather than "catching" every fault."""
+    root = make_project(tmp_path / "project")
+    out = tmp_path / "screen.json"
+    p = run_campaign(root, "R1-off-by-one", "R2-label-boundary", "--units", "exhaustive", "--json", str(out))
+    assert p.returncode == 1, p.stdout + p.stderr                     # an inconclusive fault fails the run
+    results = {r["fault"]["id"]: r for r in json.loads(out.read_text())["results"]}
+    assert results["R1-off-by-one"]["verdict"] == "proofs"
+    assert results["R1-off-by-one"]["proofs_by"] == "exhaustive"
+    assert results["R2-label-boundary"]["proofs"] == "missed"         # the screened unit never runs label()
+    assert results["R2-label-boundary"]["tests"] == "not run"
+    assert results["R2-label-boundary"]["verdict"] == "inconclusive"
+    faults_dir = root / "out" / "faults"
+    assert not list(faults_dir.glob("reach-*.json"))                  # no reach was measured
+    assert (faults_dir / "screen.jsonl").exists() and not (faults_dir / "journal.jsonl").exists()
+
+    p = run_campaign(root, "R1-off-by-one", "--units", "exhaustive,nosuch")
+    assert p.returncode == 1 and "unknown proof unit(s) nosuch" in p.stderr, p.stdout + p.stderr
