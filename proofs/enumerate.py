@@ -419,7 +419,7 @@ def state_reason_problems(res, out, pt) -> list[str]:
     problems = []
     by_reason = {r.reason: r for r in res.reasons}
     judged = bool(pt.reset_edge) and (pt.state == spec.INTERLOCK or (pt.state == spec.STOP and bool(pt.manual)))
-    accepted = judged and out.demand <= spec.WARN and bool(out.fresh) and bool(pt.clock_ok)
+    accepted = judged and bool(out.reset_ok)
     want = {Reason.RESET_ACCEPTED} if accepted else {Reason.RESET_REFUSED} if judged else set()
     got = set(by_reason) & {Reason.RESET_ACCEPTED, Reason.RESET_REFUSED}
     if got != want:

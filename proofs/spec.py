@@ -153,6 +153,7 @@ class Outcome:
     human: list = field(default_factory=list)
     candidate: list = field(default_factory=list)
     reset_accepted: Any = False
+    reset_ok: Any = False     # S2: this decide's reset edge passes the reset rule (judged or not in this state)
     restart: Any = False
     fresh: Any = True
     fallthrough: Any = False  # the table model only: no transition row held (the kernel's E2 fallback)
@@ -414,7 +415,8 @@ def spec_step(ops, pt: Point, matrix: SpecMatrix, count_severity: int = WARN, fa
                    rules=rules, obj_sev=sev, eligible=jd.eligible, present=[j.present for j in jd.judged],
                    merged=[j.merged for j in jd.judged], human=[j.human for j in jd.judged],
                    candidate=[j.candidate for j in jd.judged],
-                   reset_accepted=ops.And(pt.state == INTERLOCK, reset_ok), restart=restart, fresh=all_fresh)
+                   reset_accepted=ops.And(pt.state == INTERLOCK, reset_ok), reset_ok=reset_ok, restart=restart,
+                   fresh=all_fresh)
 
 
 def energy(state) -> Any:
