@@ -68,6 +68,10 @@ def main(argv=None) -> int:
         print("no fault selected", file=sys.stderr)
         return 1
     t0 = time.perf_counter()
+    if args.units and args.exclude_failing_baseline:
+        print("--units and --exclude-failing-baseline: a screen's units must all pass on the unfaulted code",
+              file=sys.stderr)
+        return 1
     if args.units:
         try:
             reach = C.screen_reach(root, cat.project, [u.strip() for u in args.units.split(",") if u.strip()])

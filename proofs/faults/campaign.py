@@ -382,15 +382,19 @@ def screen_reach(root: str, project: dict, units: list[str], log=print) -> dict:
     """The reach of a screen (``--units``): only the named proof units, each run against every fault, no tests.
 
     Each name (before any ``@blocks``) must be one the project lists, and the units must pass on the unfaulted
-    code: an unknown or failing unit would otherwise "catch" every fault."""
+    code, in a copy made as each fault's is: an unknown or failing unit would otherwise "catch" every fault."""
     known = set(R.list_units(root, project))
     unknown = [u for u in units if u.split("@", 1)[0] not in known]
     if unknown:
         raise ValueError(f"unknown proof unit(s) {', '.join(unknown)}; `python -m proofs.faults.units --list` "
                          f"lists them")
-    rc, out = run_bounded(R.command(project["proof_units"]) + units, root, R.environment(root), 1800)
-    log(f"screen: {' '.join(units)} on the unfaulted code: {'passed' if rc == 0 else f'exit {rc}'}")
-    return {"units": {u: {"reached": _EveryFunction(), "seconds": 0.0, "rc": 0 if rc == 0 else f"exit {rc}"}
+    with tempfile.TemporaryDirectory(prefix="screen-") as tmp:   # where each fault runs them: a copy
+        copy = os.path.join(tmp, "project")
+        os.makedirs(copy)
+        R.copy_tree(root, copy, project["copy"])
+        rc, out = run_bounded(R.command(project["proof_units"]) + units, copy, R.environment(copy), 1800)
+    log(f"screen: {' '.join(units)} on the unfaulted code: {'passed' if rc == 0 else rc}")
+    return {"units": {u: {"reached": _EveryFunction(), "seconds": 0.0, "rc": rc}
                       for u in units}, "tests": None, "hash": "screen"}
 
 

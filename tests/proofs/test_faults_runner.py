@@ -347,3 +347,15 @@ def test_a_screen_runs_only_the_named_units_and_calls_their_misses_inconclusive(
 
     p = run_campaign(root, "R1-off-by-one", "--units", "exhaustive,nosuch")
     assert p.returncode == 1 and "unknown proof unit(s) nosuch" in p.stderr, p.stdout + p.stderr
+
+
+def test_a_screen_whose_unit_fails_on_the_unfaulted_code_stops(tmp_path):
+    """A unit that already fails would "catch" every fault: the screen stops before planting any (exit 2), and
+    refuses to leave the failing unit out (there would be nothing left to screen with)."""
+    root = make_project(tmp_path / "project")
+    (root / "pkg" / "limits.py").write_text(LIMITS.replace("return x < 10", "return x <= 10"))
+    p = run_campaign(root, "R2-label-boundary", "--units", "exhaustive")
+    assert p.returncode == 2 and "fails on the unfaulted code" in p.stdout, p.stdout + p.stderr
+    assert not (root / "out" / "faults" / "screen.jsonl").exists()
+    p = run_campaign(root, "R2-label-boundary", "--units", "exhaustive", "--exclude-failing-baseline")
+    assert p.returncode == 1 and "must all pass" in p.stderr, p.stdout + p.stderr
