@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from kernel.claims import Claim, DetectedObject, MachineReport, ObjectSnapshot, PeopleCount, TagSnapshot
+from kernel.claims import Claim, DetectedObject, ObjectSnapshot, PeopleCount, TagSnapshot
 from kernel.config import CellConfig
 from kernel.facts import NO_ZONE, AbstractInput, ExceptionLimit, Limits, ObjectFacts, SourceFacts, SourceLimit
 from models.blockade import Blockade, person_blockade
@@ -243,11 +243,6 @@ class MachineLayers:
 
     def outermost(self) -> Shape | None:
         return self.shapes[-1] if self.shapes else None
-
-
-def machine_report(cfg: CellConfig, ctx: Context) -> MachineReport | None:
-    claim = ctx.claims.get(cfg.machine.source) if cfg.machine else None
-    return claim.body if claim is not None else None
 
 
 # --- sources: ages and reports (C2, F2) ------------------------------------------------------------------------

@@ -111,6 +111,12 @@ class Judged:
     health: object = None                    # kernel.step.Health of this decision's sources (C2); None if unread
 
 
+def _machine_report(cfg, ctx):
+    """The machine's newest accepted report, or None (a blockade cell always has a [machine])."""
+    claim = ctx.claims.get(cfg.machine.source) if cfg.machine else None
+    return claim.body if claim is not None else None
+
+
 def judge(arbiter, now: int, with_geometry: bool = True) -> Judged:
     """Decide at ``now`` on ``arbiter`` and return the geometry the kernel judged with.
 
@@ -192,7 +198,7 @@ def _geometry(arbiter, now: int) -> KernelGeometry:
     if layers.own_body is not None:   # the self band around the machine's own body (T3): the step's tolerance
         g.own_area = layers.own_body.dilate(arbiter.limits.self_tolerance_m)
     if cfg.profile == "blockade":
-        report = K.machine_report(cfg, ctx)
+        report = _machine_report(cfg, ctx)
         if report is not None and layers.shapes:
             g.machine_body = layers.shapes[0]
             g.machine_pose = (report.x, report.y, report.heading_rad, report.speed_mps)
