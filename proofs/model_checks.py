@@ -5,8 +5,9 @@ it returned and what was expected; ``cases`` counts the cases compared. Standard
 deterministic (the one generator has a fixed seed); each check runs in well under 10 s.
 
 * ``domain_problems``: every model entry point refuses input outside its domain with a ValueError naming the
-  argument (E2: the kernel turns an exception into INTERLOCK; a deleted guard would let NaN or garbage build a
-  geometry silently, and a TypeError or NameError would be a different, unplanned failure).
+  argument, as a whole phrase and case and all (E2: the kernel turns an exception into INTERLOCK; a deleted guard
+  would let NaN or garbage build a geometry silently, and a TypeError or NameError would be a different, unplanned
+  failure).
 * ``motion_layer_problems``: ``models.motion.motion_blockade``'s stop and warning layers hold every sampled pose of
   the braking body (turned by up to w T, moved along every direction the docstring allows), in scenes turning at
   0.5 rad/s as the kernel calls it, and equal the body stretched along the travel where nothing turns (T2).
@@ -27,6 +28,7 @@ import copy
 import itertools
 import math
 import random
+import re
 import time
 import tomllib
 from pathlib import Path
@@ -61,6 +63,44 @@ def _motion(**kw):
     return lambda: motion.motion_blockade(**args)
 
 
+BODY_OK = dict(x=0.0, y=0.0, heading_rad=0.0, length_m=1.0, width_m=0.5)
+
+
+def _body(**kw):
+    args = dict(BODY_OK)
+    args.update(kw)
+    return lambda: motion.body_rectangle(**args)
+
+
+POSE_OK = dict(x=0.0, y=0.0, heading_rad=0.0, vx_mps=1.0, vy_mps=0.0, yaw_rate_rps=0.0, report_t_ns=0,
+               sample_t_ns=100_000_000, length_m=1.0, width_m=0.5, speed_bound_mps=1.0, yaw_rate_bound_rps=0.5,
+               accel_bound_mps2=2.0, yaw_accel_bound_rps2=1.0)
+
+
+def _pose(**kw):
+    args = dict(POSE_OK)
+    args.update(kw)
+    return lambda: motion.pose_region(**args)
+
+
+def _lateral(heading_rad=0.0, vx_mps=1.0, vy_mps=0.0):
+    return lambda: motion.lateral_speed(heading_rad, vx_mps, vy_mps)
+
+
+SQUARE = Shape.rectangle(0.0, 0.0, 1.0, 1.0)
+SHADOW_OK = dict(body=SQUARE, camera_x=0.0, camera_y=0.0, camera_height_m=2.0, machine_height_m=1.0)
+
+
+def _shadow(**kw):
+    args = dict(SHADOW_OK)
+    args.update(kw)
+    return lambda: motion.floor_shadow(**args)
+
+
+def _farthest(shape, points):
+    return lambda: geometry.farthest_core_point_distance(shape, points)
+
+
 def _seed001(K=1600.0, times=(0.5,), C=850.0, S_R=0.0, S_T=0.0, S_W=0.0):
     return lambda: iso13855.minimum_distance_seed001(K, times, C, S_R, S_T, S_W)
 
@@ -78,7 +118,7 @@ def _match(tags, objects):
 
 
 def domain_cases() -> list[tuple[str, object, str]]:
-    """(label, call, substring the ValueError's message must contain: the argument it names)."""
+    """(label, call, phrase the ValueError's message must contain (``names``): the argument it names)."""
     cases = []
     # models.blockade.person_blockade
     for body in ((0.0, 0.0), None, "circle", [((0.0, 0.0),), 0.3]):
@@ -109,6 +149,54 @@ def domain_cases() -> list[tuple[str, object, str]]:
             cases.append((f"motion_blockade({key}={v!r})", _motion(**{key: v}), what))
     for h in (1, 0, "yes", None, 1.0):
         cases.append((f"motion_blockade(holonomic={h!r})", _motion(holonomic=h), "holonomic must be a bool"))
+    # models.motion.body_rectangle, pose_region, lateral_speed, floor_shadow
+    for key, what in (("x", "x (m)"), ("y", "y (m)"), ("heading_rad", "heading (rad)")):
+        for v in bad_finite:
+            cases.append((f"body_rectangle({key}={v!r})", _body(**{key: v}), what))
+    for key, what in (("length_m", "machine length (m)"), ("width_m", "machine width (m)")):
+        for v in (0.0, -1.0, NAN, None):
+            cases.append((f"body_rectangle({key}={v!r})", _body(**{key: v}), what))
+    for key, what in (("x", "x (m)"), ("y", "y (m)"), ("heading_rad", "heading (rad)"),
+                      ("vx_mps", "velocity x (m/s)"), ("vy_mps", "velocity y (m/s)"),
+                      ("yaw_rate_rps", "yaw rate (rad/s)")):
+        for v in bad_finite:
+            cases.append((f"pose_region({key}={v!r})", _pose(**{key: v}), what))
+    for key, what in (("length_m", "machine length (m)"), ("width_m", "machine width (m)")):
+        for v in (0.0, -1.0, NAN, None):
+            cases.append((f"pose_region({key}={v!r})", _pose(**{key: v}), what))
+    for key, what in (("report_t_ns", "report time (ns)"), ("sample_t_ns", "sample time (ns)")):
+        for v, type_name in ((1.0, "float"), (1_000_000_000.0, "float"), (True, "bool"), ("0", "str"),
+                             (None, "NoneType")):
+            cases.append((f"pose_region({key}={v!r})", _pose(**{key: v}),
+                          f"{what} must be an integer, got {type_name}"))
+    for key, what in (("speed_bound_mps", "speed bound (m/s)"), ("yaw_rate_bound_rps", "yaw rate bound (rad/s)"),
+                      ("accel_bound_mps2", "acceleration bound (m/s^2)"),
+                      ("yaw_accel_bound_rps2", "yaw acceleration bound (rad/s^2)")):
+        for v in (-1e-9, -1.0, NAN, INF, "1"):
+            cases.append((f"pose_region({key}={v!r})", _pose(**{key: v}), what))
+    for key, what in (("heading_rad", "heading (rad)"), ("vx_mps", "velocity x (m/s)"),
+                      ("vy_mps", "velocity y (m/s)")):
+        for v in bad_finite:
+            cases.append((f"lateral_speed({key}={v!r})", _lateral(**{key: v}), what))
+    for body in (None, (0.0, 0.0), [(0.0, 0.0), (1.0, 0.0)], "square"):
+        cases.append((f"floor_shadow(body={body!r})", _shadow(body=body), "floor_shadow needs a Shape body"))
+    for key, what in (("camera_x", "camera x (m)"), ("camera_y", "camera y (m)")):
+        for v in bad_finite:
+            cases.append((f"floor_shadow({key}={v!r})", _shadow(**{key: v}), what))
+    for key, what in (("camera_height_m", "camera height (m)"), ("machine_height_m", "machine height (m)")):
+        for v in (0.0, -1.0, NAN, INF, None):
+            cases.append((f"floor_shadow({key}={v!r})", _shadow(**{key: v}), what))
+    for machine_h, camera_h in ((2.5, 2.5), (3.0, 2.5), (2.5, 0.5)):
+        cases.append((f"floor_shadow(camera_height_m={camera_h}, machine_height_m={machine_h})",
+                      _shadow(camera_height_m=camera_h, machine_height_m=machine_h),
+                      f"machine height {machine_h} m must be below the camera's {camera_h} m: "
+                      "its shadow would be unbounded"))
+    # models.geometry.farthest_core_point_distance: every point checked, wherever it stands in the list
+    for v in bad_finite:
+        for what, point in (("point x", (v, 0.0)), ("point y", (0.0, v))):
+            cases.append((f"farthest_core_point_distance(square, [{point!r}])", _farthest(SQUARE, [point]), what))
+            cases.append((f"farthest_core_point_distance(square, [(0.5, 0.5), {point!r}])",
+                          _farthest(SQUARE, [(0.5, 0.5), point]), what))
     # models.iso13855
     for times in ("0.5", "", b"\x01", b"", 3, None):
         cases.append((f"minimum_distance_seed001(times_s={times!r})", _seed001(times=times),
@@ -197,6 +285,22 @@ def _person_layers(body, k, t, wm, cm):
     return check
 
 
+def _shape_near(core, radius: float, slack: float = 1e-8):
+    """A Shape whose core has exactly the vertices ``core`` (up to 1e-12 m, any order) and whose radius is
+    ``radius`` or at most ``slack`` more (the 1 nm ROUNDING_M the motion model adds where it sampled or dilated)."""
+    def check(got):
+        if not isinstance(got, Shape):
+            return "expected a Shape"
+        if len(got.core) != len(core) or any(min(math.dist(v, w) for w in got.core) > 1e-12 for v in core):
+            return f"expected the core {core}"
+        if not radius <= got.radius <= radius + slack:
+            return f"expected the radius {radius} (+ at most {slack})"
+        return ""
+    return check
+
+
+TRIANGLE = Shape.hull([(0.0, 0.0), (4.0, 0.0), (0.0, 3.0)])     # a 3-4-5 triangle, hypotenuse 3 x + 4 y = 12
+
 BASELINE_CASES = [
     ("person_blockade(circle r 0.3, K 1.6, T 0.5, warning 1.0)", _person(),
      _person_layers(Shape.circle(0.0, 0.0, 0.3), 1.6, 0.5, 1.0, 0.0)),
@@ -217,7 +321,50 @@ BASELINE_CASES = [
     ("total_response_time_s(0.2, 0.01, 0.05, 0.01, 0.3, 0.1)", _ttl(), _near(0.67)),
     ("match_tags([TAG], [OBJ])", _match([TAG], [OBJ]), lambda got: "" if got == {"t1": "o1"} else
      "expected {'t1': 'o1'}"),
+    # the body: length along the heading, centred on (x, y)
+    ("body_rectangle(0, 0, 0, 2, 1)", _body(length_m=2.0, width_m=1.0),
+     _shape_near([(-1.0, -0.5), (1.0, -0.5), (1.0, 0.5), (-1.0, 0.5)], 0.0, 0.0)),
+    ("body_rectangle(3, 4, pi/2, 2, 1)", _body(x=3.0, y=4.0, heading_rad=math.pi / 2, length_m=2.0, width_m=1.0),
+     _shape_near([(2.5, 3.0), (3.5, 3.0), (3.5, 5.0), (2.5, 5.0)], 0.0, 0.0)),
+    # pose lag: no time between report and sample is the body; a standstill with speed bound 0.5 for 1 s is the
+    # body dilated by 0.5; moving at 1 m/s for 0.1 s with |a| <= 2 is the body 0.1 ahead dilated by 2 x 0.1^2 / 2
+    ("pose_region(report time = sample time)", _pose(sample_t_ns=0),
+     _shape_near([(-0.5, -0.25), (0.5, -0.25), (0.5, 0.25), (-0.5, 0.25)], 0.0)),
+    ("pose_region(standstill, speed bound 0.5, 1 s)",
+     _pose(vx_mps=0.0, sample_t_ns=1_000_000_000, speed_bound_mps=0.5, yaw_rate_bound_rps=0.0,
+           accel_bound_mps2=None, yaw_accel_bound_rps2=None),
+     _shape_near([(-0.5, -0.25), (0.5, -0.25), (0.5, 0.25), (-0.5, 0.25)], 0.5)),
+    ("pose_region(1 m/s, 0.1 s, acceleration bound 2)", _pose(yaw_rate_bound_rps=0.0, yaw_accel_bound_rps2=None),
+     _shape_near([(-0.4, -0.25), (0.6, -0.25), (0.6, 0.25), (-0.4, 0.25)], 0.01)),
+    # the velocity's component across the heading
+    ("lateral_speed(0, 0, 2): straight across", _lateral(0.0, 0.0, 2.0), _near(2.0)),
+    ("lateral_speed(pi/2, 3, 0): straight across", _lateral(math.pi / 2, 3.0, 0.0), _near(3.0)),
+    ("lateral_speed(0, 5, 0): along the heading", _lateral(0.0, 5.0, 0.0), _near(0.0)),
+    ("lateral_speed(heading (0.8, 0.6), 1, 0)", _lateral(math.atan2(0.6, 0.8), 1.0, 0.0), _near(0.6)),
+    # the floor shadow: the top at height m seen from height h lands scaled by h / (h - m) about the camera's foot
+    ("floor_shadow(unit square, camera (0, 0, 2), machine 1)", _shadow(),
+     _shape_near([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)], 0.0)),
+    ("floor_shadow(disc r 0.5 at (1, 0), camera (0, 0, 3), machine 1)",
+     _shadow(body=Shape.circle(1.0, 0.0, 0.5), camera_height_m=3.0),
+     _shape_near([(1.0, 0.0), (1.5, 0.0)], 0.75)),
+    # the farthest point from a core (its radius left out): inside a polygon is 0, outside its distance to the edges
+    ("farthest_core_point_distance(unit square, [(0.5, 0.5)])", _farthest(SQUARE, [(0.5, 0.5)]), _near(0.0)),
+    ("farthest_core_point_distance(unit square, [(0.5, 0.5), (2, 0.5), (4, 5)])",
+     _farthest(SQUARE, [(0.5, 0.5), (2.0, 0.5), (4.0, 5.0)]), _near(5.0)),
+    ("farthest_core_point_distance(unit square dilated by 0.7, [(4, 5)])",
+     _farthest(SQUARE.dilate(0.7), [(4.0, 5.0)]), _near(5.0)),
+    ("farthest_core_point_distance(3-4-5 triangle, [(1, 1)])", _farthest(TRIANGLE, [(1.0, 1.0)]), _near(0.0)),
+    ("farthest_core_point_distance(3-4-5 triangle, [(1, 1), (4, 3)])",
+     _farthest(TRIANGLE, [(1.0, 1.0), (4.0, 3.0)]), _near(12.0 / 5.0)),
+    ("farthest_core_point_distance(segment (0, 0)-(2, 0), [(1, 3), (-3, -4)])",
+     _farthest(Shape.capsule(0.0, 0.0, 2.0, 0.0, 0.1), [(1.0, 3.0), (-3.0, -4.0)]), _near(5.0)),
 ]
+
+
+def names(message: str, expected: str) -> bool:
+    """Does ``message`` hold ``expected`` as a whole phrase: case and all, not run into a longer word on either side
+    (so "XXx (m)XX" or "X (M)" do not name "x (m)", and "yaw rate bound (rad/s)" does not name "yaw rate (rad/s)")?"""
+    return re.search(r"(?<!\w)" + re.escape(expected) + r"(?!\w)", message) is not None
 
 
 def domain_problems() -> tuple[list[str], int]:
@@ -233,7 +380,7 @@ def domain_problems() -> tuple[list[str], int]:
         try:
             got = call()
         except ValueError as exc:
-            if expected not in str(exc):
+            if not names(str(exc), expected):
                 problems.append(f"{label} raised ValueError({str(exc)!r}); expected a message naming {expected!r}")
             continue
         except Exception as exc:   # noqa: BLE001 - any other exception is the problem reported

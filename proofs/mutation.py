@@ -38,6 +38,7 @@ import os
 import re
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
@@ -150,24 +151,107 @@ def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float)
     return {0: "survived", 1: "killed", 2: "killed"}.get(rc, f"error-{rc}")
 
 
-def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0) -> dict:
-    """Run ``tests`` against each mutant in ``names`` (in ``root``/mutants); append the verdicts to the log."""
+# The forked re-check: one interpreter per worker imports pytest, the mutated tree and the tests once (a
+# collection run), then forks a child per mutant that makes it the active mutant and runs the tests; the verdict is
+# the child's pytest exit code, as in ``recheck_one``. The mutant files are megabytes, so a fresh interpreter per
+# mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock.
+FORK_WORKER = r"""
+import json, os, signal, sys, time
+args = json.loads(sys.argv[1])
+sys.path.insert(0, os.getcwd())
+import pytest
+try:
+    from mutmut.mutation.trampoline import set_mutant_under_test
+except ImportError:                                 # a tree that reads MUTANT_UNDER_TEST itself
+    def set_mutant_under_test(name):
+        os.environ["MUTANT_UNDER_TEST"] = name
+PYTEST = ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=", *args["tests"]]
+def run(name):
+    pid = os.fork()
+    if pid == 0:
+        rc = 99
+        try:
+            set_mutant_under_test(name)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            rc = int(pytest.main(PYTEST))
+        finally:
+            os._exit(rc)
+    deadline = time.monotonic() + args["timeout"]
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            rc = os.waitstatus_to_exitcode(status)
+            return {0: "survived", 1: "killed", 2: "killed"}.get(rc, "error-%d" % rc)
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return "timeout"
+        time.sleep(0.01)
+devnull = os.open(os.devnull, os.O_WRONLY)
+saved = os.dup(1)
+os.dup2(devnull, 1)
+pytest.main(["--collect-only", *PYTEST])          # import everything once, before the first fork
+os.dup2(saved, 1)
+print("baseline", run(""), flush=True)
+for name in args["names"]:
+    print(run(name), name, flush=True)
+"""
+
+
+def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout_s: float):
+    """Yield (name, verdict) for each mutant of ``names``, run in one forking worker; raise if the tests do not pass
+    without a mutant."""
+    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, json.dumps(dict(tests=tests, names=names,
+                                                                                timeout=timeout_s))],
+                            cwd=mutants_dir, env={k: v for k, v in os.environ.items()
+                                                  if k not in ("PYTHONDONTWRITEBYTECODE", "MUTANT_UNDER_TEST")},
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        first = proc.stdout.readline().split()
+        if first != ["baseline", "survived"]:
+            raise RuntimeError(f"the tests do not pass without a mutant ({' '.join(first[1:]) or 'no answer'}): "
+                               f"{' '.join(tests)}")
+        for line in proc.stdout:
+            verdict, name = line.split()
+            yield name, verdict
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0,
+            forked: bool = False) -> dict:
+    """Run ``tests`` against each mutant in ``names`` (in ``root``/mutants); append the verdicts to the log.
+    ``forked``: in ``workers`` forking workers (``FORK_WORKER``) instead of one interpreter per mutant."""
     mutants_dir = os.path.join(root, "mutants")
-    baseline = recheck_one(mutants_dir, "", tests, timeout_s)
-    if baseline != "survived":
-        raise RuntimeError(f"the tests do not pass without a mutant ({baseline}): {' '.join(tests)}")
     hashes = function_hashes(mutants_dir)
     unknown = [n for n in names if function_key(n) not in hashes]
     if unknown:
         raise RuntimeError(f"no mutmut hash for the function of {unknown[0]} (and {len(unknown) - 1} more): "
                            "run mutmut once to generate the mutants")
-    verdicts = {}
-    with ThreadPoolExecutor(max_workers=workers) as pool, \
-            open(os.path.join(mutants_dir, RECHECK_LOG), "a", encoding="utf-8") as log:
-        for name, verdict in zip(names, pool.map(lambda n: recheck_one(mutants_dir, n, tests, timeout_s), names)):
-            verdicts[name] = verdict
-            log.write(f"{verdict} {name} {hashes[function_key(name)]} {','.join(tests)}\n")
-            log.flush()
+    if forked:
+        shares = [names[i::workers] for i in range(workers)]
+        def runs(share):
+            return recheck_forked(mutants_dir, share, tests, timeout_s) if share else iter(())
+    else:
+        baseline = recheck_one(mutants_dir, "", tests, timeout_s)
+        if baseline != "survived":
+            raise RuntimeError(f"the tests do not pass without a mutant ({baseline}): {' '.join(tests)}")
+        shares = [[n] for n in names]
+        def runs(share):
+            return iter([(share[0], recheck_one(mutants_dir, share[0], tests, timeout_s))])
+    verdicts, lock = {}, threading.Lock()
+    with open(os.path.join(mutants_dir, RECHECK_LOG), "a", encoding="utf-8") as log:
+        def record(share):
+            for name, verdict in runs(share):      # each verdict is logged as it comes: a stopped run keeps them
+                with lock:
+                    verdicts[name] = verdict
+                    log.write(f"{verdict} {name} {hashes[function_key(name)]} {','.join(tests)}\n")
+                    log.flush()
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(record, shares))
     return verdicts
 
 
@@ -222,9 +306,9 @@ def in_selection(test: str, chosen: list[str]) -> bool:
 
 
 def recheck_main(argv: list[str]) -> int:
-    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts]"
-    with_timeouts = "--timeouts" in argv
-    argv = [a for a in argv if a != "--timeouts"]
+    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork]"
+    with_timeouts, forked = "--timeouts" in argv, "--fork" in argv
+    argv = [a for a in argv if a not in ("--timeouts", "--fork")]
     tests, patterns = argv, []
     if "--names" in argv:
         i = argv.index("--names")
@@ -242,7 +326,7 @@ def recheck_main(argv: list[str]) -> int:
     todo = sorted(n for n, s in res.items() if s not in done and selected(n, patterns))
     print(f"re-checking {len(todo)} mutants with {' '.join(tests)}")
     verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")),
-                       float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")))
+                       float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")), forked)
     counts: dict[str, int] = {}
     for v in verdicts.values():
         counts[v] = counts.get(v, 0) + 1

@@ -57,6 +57,20 @@ def test_a_recheck_kills_what_the_tests_catch_and_logs_the_function_hash(tmp_pat
     assert m.recheck_verdicts(str(mutants)) == verdicts
 
 
+def test_a_forked_recheck_gives_the_verdicts_of_one_interpreter_per_mutant(tmp_path):
+    mutants = make_project(tmp_path)
+    names = [ADD.format(1), ADD.format(2), ADD.format(3)]
+    verdicts = m.recheck(str(tmp_path), names, ["tests/test_calc.py"], workers=2, timeout_s=120, forked=True)
+    assert verdicts == {ADD.format(1): "killed", ADD.format(2): "survived", ADD.format(3): "killed"}
+    assert m.recheck_verdicts(str(mutants)) == verdicts
+
+
+def test_a_forked_recheck_refuses_tests_that_fail_without_any_mutant(tmp_path):
+    make_project(tmp_path, test_body="assert add(2, 1) == 4")
+    with pytest.raises(RuntimeError, match="do not pass without a mutant"):
+        m.recheck(str(tmp_path), [ADD.format(2)], ["tests/test_calc.py"], workers=1, timeout_s=120, forked=True)
+
+
 def test_a_recheck_refuses_tests_that_fail_without_any_mutant(tmp_path):
     """Otherwise every mutant would look killed."""
     make_project(tmp_path, test_body="assert add(2, 1) == 4")
