@@ -14,18 +14,22 @@ Environment:
 * ``MUTATION_TIMEOUT``: seconds before the run is stopped and the figures marked partial (default 3600).
 * ``MUTATION_REPORT_ONLY=1``: do not run mutmut, report the results already in ``mutants/``.
 
-Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts]``): runs the given
-test files, which must lie in the selection, against every mutant that mutmut has not killed (not run, survived, no
-tests; with ``--timeouts`` also mutmut's timeouts), one pytest run per mutant with ``MUTANT_UNDER_TEST`` set in
-``mutants/``, ``MUTATION_CHILDREN`` at a time, each bounded by ``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock
-(default 600), and appends each verdict to ``mutants/recheck.log`` with the hash of the mutated function. A mutant
-those tests kill is killed by the selection too; the report counts it as killed (column "recheck") as long as its
-function is unchanged, counts a re-check survivor that mutmut never ran as a survivor, and counts a mutmut timeout
-whose tests pass in the re-check (no CPU limit there) as a survivor too. A timeout or an error of the re-check proves
-nothing and never replaces an earlier verdict. The verdicts are tied to the function, not to the tests: after
-weakening a test, re-check again. It is how a campaign finishes the mutants mutmut did not reach in its time: a
-file's own tests kill most mutants in a second or two, where mutmut runs every selected test that reaches the
-function.
+Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork
+[--narrow]]``): runs the given test files, which must lie in the selection, against every mutant that mutmut has
+not killed (not run, survived, no tests; with ``--timeouts`` also mutmut's timeouts), one pytest run per mutant with
+``MUTANT_UNDER_TEST`` set in ``mutants/``, ``MUTATION_CHILDREN`` at a time, each bounded by
+``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock (default 600), and appends each verdict to ``mutants/recheck.log``
+with the hash of the mutated function. A mutant those tests kill is killed by the selection too; the report counts
+it as killed (column "recheck") as long as its function is unchanged, counts a re-check survivor that mutmut never
+ran as a survivor, and counts a mutmut timeout whose tests pass in the re-check (no CPU limit there) as a survivor
+too. A timeout or an error of the re-check proves nothing and never replaces an earlier verdict. The verdicts are
+tied to the function, not to the tests: after weakening a test, re-check again. It is how a campaign finishes the
+mutants mutmut did not reach in its time: a file's own tests kill most mutants in a second or two, where mutmut runs
+every selected test that reaches the function. ``--fork`` runs each worker as one interpreter that imports the tree
+and the tests once and forks a child per mutant (the mutant files are megabytes: a fresh interpreter spends most of
+its time importing them); ``--narrow`` then runs, of the given tests, only those that mutmut's coverage statistics
+(``mutants/mutmut-stats.json``) say reach the mutant's function, fastest first, as mutmut does (a test file written
+after the statistics is run whole); a mutant none of them reaches gets no verdict.
 
 Needs in pyproject.toml ``[tool.mutmut]``: ``source_paths``, ``also_copy`` (proofs/, workcell/, docs/) and
 ``pytest_add_cli_args_test_selection`` (the test folders to run).
@@ -165,8 +169,8 @@ try:
 except ImportError:                                 # a tree that reads MUTANT_UNDER_TEST itself
     def set_mutant_under_test(name):
         os.environ["MUTANT_UNDER_TEST"] = name
-PYTEST = ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=", *args["tests"]]
-def run(name):
+OPTIONS = ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts="]
+def run(name, tests):
     pid = os.fork()
     if pid == 0:
         rc = 99
@@ -175,7 +179,7 @@ def run(name):
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
             os.dup2(devnull, 2)
-            rc = int(pytest.main(PYTEST))
+            rc = int(pytest.main(OPTIONS + tests))
         finally:
             os._exit(rc)
     deadline = time.monotonic() + args["timeout"]
@@ -192,18 +196,46 @@ def run(name):
 devnull = os.open(os.devnull, os.O_WRONLY)
 saved = os.dup(1)
 os.dup2(devnull, 1)
-pytest.main(["--collect-only", *PYTEST])          # import everything once, before the first fork
+pytest.main(["--collect-only"] + OPTIONS + args["files"])      # import everything once, before the first fork
 os.dup2(saved, 1)
-print("baseline", run(""), flush=True)
-for name in args["names"]:
-    print(run(name), name, flush=True)
+print("baseline", run("", args["files"]), flush=True)
+for name, tests in args["jobs"]:
+    print(run(name, tests), name, flush=True)
 """
 
 
-def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout_s: float):
+def covering_tests(mutants_dir: str, tests: list[str]):
+    """mutant name -> the node ids of ``tests`` that reach its function in mutmut's coverage statistics
+    (``mutants/mutmut-stats.json``), fastest first; a test file the statistics do not know (written after them) is
+    given whole. None if there are no statistics."""
+    path = os.path.join(mutants_dir, "mutmut-stats.json")
+    if not os.path.exists(path):
+        return None
+    with open(path, encoding="utf-8") as f:
+        stats = json.load(f)
+    by_function, duration = stats.get("tests_by_mangled_function_name", {}), stats.get("duration_by_test", {})
+    if not by_function:
+        return None
+    files = [os.path.normpath(t) for t in tests]
+    known = {os.path.normpath(t.split("::")[0]) for ts in by_function.values() for t in ts}
+    unknown_files = [t for t in tests if os.path.normpath(t) not in known]
+
+    def chosen(name: str) -> list[str]:
+        reach = by_function.get(name.rsplit("__mutmut_", 1)[0], ())
+        ids = [t for t in reach if any(os.path.normpath(t.split("::")[0]) == f or
+                                       os.path.normpath(t.split("::")[0]).startswith(f + os.sep) for f in files)]
+        return sorted(ids, key=lambda t: (duration.get(t, 0.0), t)) + unknown_files
+    return chosen
+
+
+def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout_s: float, narrow: bool = False):
     """Yield (name, verdict) for each mutant of ``names``, run in one forking worker; raise if the tests do not pass
-    without a mutant."""
-    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, json.dumps(dict(tests=tests, names=names,
+    without a mutant. ``narrow``: run, of ``tests``, only those mutmut's statistics say reach the mutant's function
+    (as mutmut does); a mutant none of them reaches is left out (no verdict)."""
+    chosen = covering_tests(mutants_dir, tests) if narrow else None
+    jobs = [(n, chosen(n) if chosen else list(tests)) for n in names]
+    jobs = [(n, t) for n, t in jobs if t]
+    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, json.dumps(dict(files=tests, jobs=jobs,
                                                                                 timeout=timeout_s))],
                             cwd=mutants_dir, env={k: v for k, v in os.environ.items()
                                                   if k not in ("PYTHONDONTWRITEBYTECODE", "MUTANT_UNDER_TEST")},
@@ -222,9 +254,10 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
 
 
 def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0,
-            forked: bool = False) -> dict:
+            forked: bool = False, narrow: bool = False) -> dict:
     """Run ``tests`` against each mutant in ``names`` (in ``root``/mutants); append the verdicts to the log.
-    ``forked``: in ``workers`` forking workers (``FORK_WORKER``) instead of one interpreter per mutant."""
+    ``forked``: in ``workers`` forking workers (``FORK_WORKER``) instead of one interpreter per mutant; ``narrow``
+    (forked only): only the tests that reach the mutant's function."""
     mutants_dir = os.path.join(root, "mutants")
     hashes = function_hashes(mutants_dir)
     unknown = [n for n in names if function_key(n) not in hashes]
@@ -234,7 +267,7 @@ def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, tim
     if forked:
         shares = [names[i::workers] for i in range(workers)]
         def runs(share):
-            return recheck_forked(mutants_dir, share, tests, timeout_s) if share else iter(())
+            return recheck_forked(mutants_dir, share, tests, timeout_s, narrow) if share else iter(())
     else:
         baseline = recheck_one(mutants_dir, "", tests, timeout_s)
         if baseline != "survived":
@@ -306,9 +339,12 @@ def in_selection(test: str, chosen: list[str]) -> bool:
 
 
 def recheck_main(argv: list[str]) -> int:
-    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork]"
-    with_timeouts, forked = "--timeouts" in argv, "--fork" in argv
-    argv = [a for a in argv if a not in ("--timeouts", "--fork")]
+    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork [--narrow]]"
+    with_timeouts, forked, narrow = "--timeouts" in argv, "--fork" in argv, "--narrow" in argv
+    argv = [a for a in argv if a not in ("--timeouts", "--fork", "--narrow")]
+    if narrow and not forked:
+        print(f"--narrow needs --fork\n{usage}", file=sys.stderr)
+        return 2
     tests, patterns = argv, []
     if "--names" in argv:
         i = argv.index("--names")
@@ -326,7 +362,7 @@ def recheck_main(argv: list[str]) -> int:
     todo = sorted(n for n, s in res.items() if s not in done and selected(n, patterns))
     print(f"re-checking {len(todo)} mutants with {' '.join(tests)}")
     verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")),
-                       float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")), forked)
+                       float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")), forked, narrow)
     counts: dict[str, int] = {}
     for v in verdicts.values():
         counts[v] = counts.get(v, 0) + 1

@@ -65,6 +65,21 @@ def test_a_forked_recheck_gives_the_verdicts_of_one_interpreter_per_mutant(tmp_p
     assert m.recheck_verdicts(str(mutants)) == verdicts
 
 
+def test_a_narrowed_recheck_runs_only_the_tests_that_reach_the_function(tmp_path):
+    """With mutmut's statistics, only the tests that reach the mutant's function run, and a function no given test
+    reaches gets none."""
+    mutants = make_project(tmp_path)
+    stats = {"tests_by_mangled_function_name": {"pkg.calc.x_add": ["tests/test_calc.py::test_add"]},
+             "duration_by_test": {"tests/test_calc.py::test_add": 0.01}}
+    (mutants / "mutmut-stats.json").write_text(json.dumps(stats))
+    chosen = m.covering_tests(str(mutants), ["tests/test_calc.py"])
+    assert chosen(ADD.format(1)) == ["tests/test_calc.py::test_add"]
+    assert chosen("pkg.calc.x_sub__mutmut_1") == []
+    verdicts = m.recheck(str(tmp_path), [ADD.format(1), ADD.format(2)], ["tests/test_calc.py"], workers=1,
+                         timeout_s=120, forked=True, narrow=True)
+    assert verdicts == {ADD.format(1): "killed", ADD.format(2): "survived"}
+
+
 def test_a_forked_recheck_refuses_tests_that_fail_without_any_mutant(tmp_path):
     make_project(tmp_path, test_body="assert add(2, 1) == 4")
     with pytest.raises(RuntimeError, match="do not pass without a mutant"):
