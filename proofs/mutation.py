@@ -42,6 +42,7 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import tomllib
@@ -161,7 +162,8 @@ def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float)
 # mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock.
 FORK_WORKER = r"""
 import json, os, signal, sys, time
-args = json.loads(sys.argv[1])
+with open(sys.argv[1], encoding="utf-8") as job_file:
+    args = json.load(job_file)
 sys.path.insert(0, os.getcwd())
 import pytest
 try:
@@ -235,8 +237,9 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     chosen = covering_tests(mutants_dir, tests) if narrow else None
     jobs = [(n, chosen(n) if chosen else list(tests)) for n in names]
     jobs = [(n, t) for n, t in jobs if t]
-    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, json.dumps(dict(files=tests, jobs=jobs,
-                                                                                timeout=timeout_s))],
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, encoding="utf-8") as job_file:
+        json.dump(dict(files=tests, jobs=jobs, timeout=timeout_s), job_file)   # too long for a command line
+    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, job_file.name],
                             cwd=mutants_dir, env={k: v for k, v in os.environ.items()
                                                   if k not in ("PYTHONDONTWRITEBYTECODE", "MUTANT_UNDER_TEST")},
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -251,6 +254,7 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     finally:
         proc.kill()
         proc.wait()
+        os.unlink(job_file.name)
 
 
 def recheck(root: str, names: list[str], tests: list[str], workers: int = 2, timeout_s: float = 600.0,

@@ -1,0 +1,305 @@
+"""kernel.config: the S3 / H4 fit rules at their boundaries, the pose-lag reach of a mobile machine's self band by
+hand, a mask's convexity as given, and the summaries (``describe``, ``redacted_raw``).
+
+Oracles: the rules of docs/CONFIG.md ("Restart" and "Zones profile") and the docstrings of ``pose_lag_reach_m``,
+``region_holds_disc``, ``region_holds_visible_half``, ``band_holds_*``; the numbers are worked out by hand in each
+test.
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import hashlib
+import json
+import math
+import tomllib
+
+import pytest
+
+from kernel import CellConfig
+from kernel.config import (FIT_TOL_M, band_holds_disc, band_holds_visible_half, describe, pose_lag_reach_m,
+                           region_holds_disc, region_holds_visible_half)
+from models.geometry import Shape
+from models.motion import MAX_SAGITTA_M, ROUNDING_M
+from tests.kernel.cells import CELLS, design7_text
+from tests.kernel.seed_cells import (AGV_KEY_HEX, GATE_KEY_HEX, HOG_KEY_HEX, IN_PROCESS, RTLS_KEY_HEX, hmac_source)
+
+
+# --- S3: the band rules, exactly at width + FIT_TOL_M ------------------------------------------------------------------
+def test_a_band_holds_a_disc_as_wide_as_the_band_plus_the_fit_tolerance():
+    """A disc within FIT_TOL_M of fitting counts as fitting (sound), one beyond does not (band_holds_disc <=)."""
+    assert band_holds_disc(0.3, 0.3)
+    assert band_holds_disc(0.3, 0.3 + FIT_TOL_M)
+    assert not band_holds_disc(0.3, 0.3 + 3 * FIT_TOL_M)
+
+
+def test_a_band_holds_the_visible_half_of_a_person_twice_as_wide_as_the_band():
+    """The visible half of a person of diameter d is d / 2 deep: it fits a band of width d / 2 exactly, and one of
+    width d / 2 - FIT_TOL_M within the tolerance; not a narrower one."""
+    assert band_holds_visible_half(0.15, 0.3)                          # exact fit (the '- FIT_TOL_M' mutant)
+    assert band_holds_visible_half(0.15, 2 * (0.15 + FIT_TOL_M))       # at the tolerance ('<' mutant)
+    assert not band_holds_visible_half(0.15, 2 * (0.15 + 3 * FIT_TOL_M))
+    assert not band_holds_visible_half(0.1, 0.3)                       # docs/CONFIG.md: a 0.10 m band, 0.3 m person
+
+
+# --- S3: region_holds_disc on a degenerate erosion ---------------------------------------------------------------------
+def test_a_rectangle_holds_a_disc_whose_radius_exceeds_half_its_width_by_the_fit_tolerance():
+    """A 1 x 0.5 rectangle and a disc of radius 0.25 + FIT_TOL_M: within FIT_TOL_M of fitting, so it counts as fitting.
+    Eroded by 0.25 the rectangle is the segment y = 0.25, x in [0.25, 0.75]; the last clip (y <= 0.25) has every
+    vertex exactly on its line, and those vertices must be kept (Sutherland-Hodgman keeps the closed half-plane;
+    pins the three `_clip_half_plane` comparisons). A disc any larger does not fit."""
+    rect = Shape.rectangle(0.0, 0.0, 1.0, 0.5)
+    d = 2 * (0.25 + FIT_TOL_M)
+    assert d / 2 - FIT_TOL_M == 0.25        # the erosion is exactly a segment
+    assert region_holds_disc(rect, d)
+    assert not region_holds_disc(rect, d + 1e-12)
+    # the same in the other orientation and offset: a 0.5 x 1 rectangle far from the origin
+    assert region_holds_disc(Shape.rectangle(8.0, 4.0, 8.5, 5.0), d)
+    assert not region_holds_disc(Shape.rectangle(8.0, 4.0, 8.5, 5.0), d + 1e-12)
+
+
+def test_a_tangential_quadrilateral_holds_its_inscribed_disc_within_the_fit_tolerance():
+    """The quadrilateral (0, 0.625), (0.5, 0.25), (0.5, 1), (0, 1): sides x = 0, x = 0.5, y = 1 and the slanted side
+    0.6 x + 0.8 y = 0.5 (a 3-4-5 slope). The disc of radius 0.25 about (0.25, 0.75) touches all four (0.6 x 0.25 +
+    0.8 x 0.75 - 0.5 = 0.25), so eroded by 0.25 the region is that single point: every later clip line passes
+    through it, and the point must be kept. A disc of radius 0.25 + FIT_TOL_M counts as fitting; a larger does not."""
+    quad = Shape.hull([(0.0, 0.625), (0.5, 0.25), (0.5, 1.0), (0.0, 1.0)])
+    d = 2 * (0.25 + FIT_TOL_M)
+    assert region_holds_disc(quad, d)
+    assert not region_holds_disc(quad, d + 1e-12)
+
+
+# --- S3, H4: region_holds_visible_half ---------------------------------------------------------------------------------
+def test_a_circle_holds_the_visible_half_of_a_person_as_wide_as_it_within_the_fit_tolerance():
+    """Exact for circles: a circle of radius 0.15 (diameter 0.3) holds the visible half of a 0.3 m person, and of a
+    person 0.3 + FIT_TOL_M wide (a fit within the tolerance counts); not of a wider one."""
+    circle = Shape.circle(2.0, -1.0, 0.15)
+    assert region_holds_visible_half(circle, 0.3)
+    assert region_holds_visible_half(circle, 0.3 + FIT_TOL_M)
+    assert not region_holds_visible_half(circle, 0.3 + 3 * FIT_TOL_M)
+
+
+# A 2 m x 1.2 m rectangle away from the origin: its diameter (the largest distance between two of its points) is the
+# diagonal, sqrt(2^2 + 1.2^2) = 2.332 m; its width 1.2 m holds discs up to 1.2 m (the visible half's inscribed disc
+# has diameter d / 2, so d up to 2.4 m passes that condition).
+RECT = Shape.rectangle(10.0, 20.0, 12.0, 21.2)
+DIAGONAL = math.sqrt(2.0 ** 2 + 1.2 ** 2)
+
+
+def test_a_region_holds_the_visible_half_of_a_person_no_wider_than_its_diagonal():
+    """d = 2.2 m: the half-disc's inscribed disc (1.1 m) fits the 1.2 m width and the diagonal 2.332 m reaches its
+    width, so it may fit: listed. (Only the x-extent, 2 m, would not reach it.)"""
+    assert 2.0 < 2.2 < DIAGONAL
+    assert region_holds_visible_half(RECT, 2.2)
+
+
+def test_a_region_does_not_hold_the_visible_half_of_a_person_wider_than_its_diagonal():
+    """d = 2.4 m: the inscribed disc (1.2 m) fits exactly, but no two points of the rectangle are 2.4 m apart (its
+    diameter is the 2.332 m diagonal), so the half-disc, 2.4 m wide, never fits: not listed."""
+    assert DIAGONAL < 2.4
+    assert region_holds_disc(RECT, 1.2)
+    assert not region_holds_visible_half(RECT, 2.4)
+    # the rule at its boundary: a person as wide as the diagonal is listed (the half may fit along it)
+    assert region_holds_visible_half(RECT, DIAGONAL - 1e-12)
+
+
+# --- [mask]: convex as given (docs/CONFIG.md "What is done to each polygon") ------------------------------------------
+def masked(points) -> dict:
+    """DESIGN §7's cell with a polygon mask near the robot (danger zone widened so Z1 holds around it)."""
+    data = tomllib.loads(design7_text("manual"))
+    data["mask"] = {"polygon": points}
+    data["zones"][0]["circle"] = [0.0, 0.0, 3.6]
+    data["zones"][1]["circle"] = [0.0, 0.0, 4.5]
+    return data
+
+
+def mask_refusal(points):
+    return [(e.key, "convex" in e.rule) for e in CellConfig.problems_of(masked(points))]
+
+
+TRIANGLE = [[0.0, 0.0], [0.4, 0.0], [0.0, 0.4]]
+
+
+@pytest.mark.parametrize("points", [
+    TRIANGLE,                                                       # counter-clockwise
+    TRIANGLE[::-1],                                                 # clockwise
+    [[0.0, 0.0], [0.4, 0.1], [0.3, 0.5], [-0.1, 0.3]],              # a tilted quadrilateral
+    [[0.0, 0.0], [0.2, -1e-9], [0.4, 0.0], [0.4, 0.4], [0.0, 0.4]],  # a point 1 nm outside the bottom edge: convex
+], ids=["triangle-ccw", "triangle-cw", "tilted-quad", "nearly-collinear-bulge"])
+def test_a_convex_mask_polygon_is_accepted_in_either_orientation(points):
+    """Every turn of the same sign, the turning one full circle: accepted, its points kept (nothing hulled away)."""
+    assert mask_refusal(points) == []
+    cfg = CellConfig.from_dict(masked(points))
+    assert len(cfg.mask.core) == len(points)
+
+
+@pytest.mark.parametrize("points", [
+    [[0.0, 0.0], [0.2, 0.0], [0.2, 0.0], [0.4, 0.0], [0.4, 0.4], [0.0, 0.4]],   # repeated, on a straight edge
+    [[0.0, 0.0], [0.4, 0.0], [0.4, 0.0], [0.4, 0.0], [0.4, 0.4]],               # three times the same point
+    [[0.0, 0.0], [0.2, 1e-9], [0.4, 0.0], [0.4, 0.4], [0.0, 0.4]],              # a 1 nm dent: not convex
+    [[math.cos(math.pi / 2 + 4 * math.pi * k / 5) * 0.4, math.sin(math.pi / 2 + 4 * math.pi * k / 5) * 0.4]
+     for k in range(5)],                                                        # a five-pointed star (turns twice)
+], ids=["repeated-on-edge", "thrice", "nearly-collinear-dent", "star"])
+def test_a_mask_with_a_repeated_point_a_dent_or_a_crossing_is_refused(points):
+    """'no repeated point, no crossing': a repeated point is refused even where it lies on a straight edge (its
+    turn is zero, so only the repeated-point rule sees it); a star has every turn of one sign but turns 4 pi."""
+    assert mask_refusal(points) == [("mask.polygon", True)]
+
+
+# --- H4, S3: the pose-lag reach of the machine's self band, by hand ----------------------------------------------------
+def agv_cell(*, depth_ttl=100, machine_ttl=100, extra="", safe=1.0, max_speed=1.0, standstill=0.02, yaw=1.0,
+             length=1.0, width=0.6, skew=10) -> CellConfig:
+    """A blockade cell: depth camera cam1, machine source agv (each with its own ttl_ms), ``extra`` sources."""
+    return CellConfig.from_toml(f"""
+schema_version = 1
+name = "lag"
+profile = "blockade"
+
+[timing]
+ttl_ms = 100
+loss_timeout_ms = 2000
+max_source_ttl_ms = 1000
+hold_ms = 1000
+max_cycle_ms = 50
+skew_ms = {skew}
+output_latency_ms = 10
+stopping_time_ms = 200
+
+[speeds]
+safe = {safe}
+warn = {safe / 2}
+
+[cell]
+floor = [-10.0, -10.0, 10.0, 10.0]
+grid_resolution_m = 0.25
+self_tolerance_m = 0.05
+
+[approach]
+kind = "horizontal"
+
+[machine]
+source = "agv"
+length_m = {length}
+width_m = {width}
+max_speed_mps = {max_speed}
+reaction_time_ms = 500
+deceleration_mps2 = 1.0
+standstill_tolerance_mps = {standstill}
+max_yaw_rate_rps = {yaw}
+
+[[sources]]
+id = "cam1"
+role = "depth"
+integrity = "crc32"
+ttl_ms = {depth_ttl}
+{IN_PROCESS}
+[[sources]]
+id = "agv"
+role = "machine"
+integrity = "hmac"
+key_hex = "{AGV_KEY_HEX}"
+ttl_ms = {machine_ttl}
+""" + extra)
+
+
+def with_ttl(ident: str, role: str, key_hex: str, ttl_ms: int) -> str:
+    return hmac_source(ident, role, key_hex) + f"ttl_ms = {ttl_ms}\n"
+
+
+RTLS_500 = with_ttl("rtls", "rtls", RTLS_KEY_HEX, 500)     # tag reader: does not judge the machine's own area
+GATE_600 = with_ttl("gate", "gate", GATE_KEY_HEX, 600)     # people count: neither
+
+
+def by_hand(lag_s: float, speed: float, length: float, width: float, yaw: float) -> float:
+    """docs/CONFIG.md: speed x lag + half diagonal x turn (yaw bound x lag, at most a half turn) + the region's arc
+    allowance (MAX_SAGITTA_M) and rounding allowance (ROUNDING_M)."""
+    turn = min(yaw * lag_s, math.pi)
+    return speed * lag_s + math.sqrt(length ** 2 + width ** 2) / 2 * turn + MAX_SAGITTA_M + ROUNDING_M
+
+
+def test_the_machine_sources_ttl_sets_the_lag_when_it_is_the_largest_involved():
+    """Machine TTL 300 ms, camera 100 ms, cell ttl_ms 100; a tag reader (500 ms) and a gate (600 ms) with larger
+    TTLs are not involved: they never place the body or a detection. Lag 300 + 10 ms skew = 0.31 s; 1 m/s; half
+    diagonal of the 1 x 0.6 body sqrt(1.36) / 2 = 0.583 m, turn 0.31 rad: 0.31 + 0.181 + 0.005 = 0.496 m."""
+    cfg = agv_cell(machine_ttl=300, extra=RTLS_500 + GATE_600)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.31, 1.0, 1.0, 0.6, 1.0), rel=1e-12, abs=0)
+    assert pose_lag_reach_m(cfg) == pytest.approx(0.496, abs=5e-4)
+
+
+def test_the_depth_sources_ttl_sets_the_lag_when_it_is_the_largest_involved():
+    """Camera TTL 400 ms, machine 100 ms, tag reader 500 ms (not involved): lag 0.41 s."""
+    cfg = agv_cell(depth_ttl=400, extra=RTLS_500)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.41, 1.0, 1.0, 0.6, 1.0), rel=1e-12, abs=0)
+
+
+def test_a_person_detectors_ttl_counts_in_the_lag():
+    """A person detector's detections are compared with the body too: its 450 ms TTL, the largest, gives 0.46 s."""
+    cfg = agv_cell(extra=with_ttl("hog", "person_detector", HOG_KEY_HEX, 450) + GATE_600)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.46, 1.0, 1.0, 0.6, 1.0), rel=1e-12, abs=0)
+
+
+def test_the_lag_takes_the_skew_and_the_turn_term_takes_the_half_diagonal():
+    """A long narrow body (2 x 0.4, half diagonal sqrt(4.16) / 2 = 1.020 m), yaw bound 2 rad/s, skew 90 ms, TTLs
+    100 ms: lag 0.19 s, turn 0.38 rad: 0.19 + 0.3876 + 0.005 = 0.5826 m."""
+    cfg = agv_cell(length=2.0, width=0.4, yaw=2.0, skew=90)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.19, 1.0, 2.0, 0.4, 2.0), rel=1e-12, abs=0)
+    assert pose_lag_reach_m(cfg) == pytest.approx(0.5826, abs=1e-4)
+
+
+def test_the_turn_is_at_most_a_half_turn():
+    """Yaw bound 10 rad/s over a 0.41 s lag (camera TTL 400 ms + skew) would be 4.1 rad: the turn is capped at pi."""
+    cfg = agv_cell(depth_ttl=400, yaw=10.0)
+    assert pose_lag_reach_m(cfg) == pytest.approx(0.41 + math.sqrt(1.36) / 2 * math.pi + MAX_SAGITTA_M + ROUNDING_M,
+                                                  rel=1e-12, abs=0)
+
+
+def test_the_speed_bound_is_the_maximum_speed_not_the_permitted_fraction():
+    """safe = 0.5: the kernel permits 0.5 m/s, but the bound is the machine's maximum, 1 m/s (the larger)."""
+    cfg = agv_cell(safe=0.5)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.11, 1.0, 1.0, 0.6, 1.0), rel=1e-12, abs=0)
+
+
+def test_a_slow_machine_moves_at_its_standstill_tolerance():
+    """max_speed_mps 0.01 below the standstill tolerance 0.05 m/s: a stopped machine may report up to 0.05 m/s,
+    so the speed bound is 0.05 (safe = 1)."""
+    cfg = agv_cell(max_speed=0.01, standstill=0.05)
+    assert pose_lag_reach_m(cfg) == pytest.approx(by_hand(0.11, 0.05, 1.0, 0.6, 1.0), rel=1e-12, abs=0)
+
+
+def test_the_bundled_agv_cells_self_band_reaches_0_414_m():
+    """docs/CONFIG.md: the bundled AGV cell (TTL 200 ms, skew 10 ms, 1 m/s, 0.8 x 0.5 body) with its 0.1 m band
+    reaches 0.414 m: 0.1 + 0.21 + sqrt(0.89) / 2 x 0.21 + 0.005; a 0.3 m person's visible half fits."""
+    cfg = CellConfig.from_toml((CELLS / "seed000_agv.toml").read_text())
+    assert round(cfg.self_tolerance_m + pose_lag_reach_m(cfg), 3) == 0.414
+    assert any("self band" in p for p in cfg.person_hiding_places())
+
+
+# --- describe(): times in integer milliseconds -------------------------------------------------------------------------
+def test_describe_gives_each_sources_times_in_whole_milliseconds():
+    """Times are written in integer milliseconds: a 150 ms TTL is 150 (an int, '150' in JSON), not 150.0."""
+    cfg = agv_cell(depth_ttl=150)
+    cam = next(s for s in describe(cfg)["sources"] if s["id"] == "cam1")
+    assert type(cam["ttl_ms"]) is int and cam["ttl_ms"] == 150
+    assert type(cam["loss_timeout_ms"]) is int and cam["loss_timeout_ms"] == 2000
+    assert json.dumps({"ttl_ms": cam["ttl_ms"], "loss_timeout_ms": cam["loss_timeout_ms"]}) == \
+        '{"ttl_ms": 150, "loss_timeout_ms": 2000}'
+
+
+# --- redacted_raw(): the configuration as given -------------------------------------------------------------------------
+def test_redacted_raw_gives_a_value_json_cannot_hold_as_text_like_the_hash():
+    """A CellConfig may carry any mapping as ``raw`` (the parser's is already plain JSON). A TOML datetime in it is
+    given as its text, as ``hash`` does (json default=str), not a TypeError; keys are still replaced."""
+    cfg = agv_cell()
+    when = tomllib.loads("made = 1979-05-27T07:32:00")["made"]
+    assert isinstance(when, datetime.datetime)
+    raw = {"name": "x", "made": when, "sources": [{"id": "agv", "key_hex": AGV_KEY_HEX}]}
+    out = dataclasses.replace(cfg, raw=raw).redacted_raw()
+    assert out == {"name": "x", "made": "1979-05-27 07:32:00",
+                   "sources": [{"id": "agv", "key_sha256": hashlib.sha256(bytes.fromhex(AGV_KEY_HEX)).hexdigest()}]}
+
+
+@pytest.mark.parametrize("sources", [None, 3, "cam1"])
+def test_redacted_raw_leaves_a_sources_entry_that_is_not_a_list_as_given(sources):
+    cfg = dataclasses.replace(agv_cell(), raw={"name": "x", "sources": sources})
+    assert cfg.redacted_raw() == {"name": "x", "sources": sources}
+    assert dataclasses.replace(agv_cell(), raw={"name": "x"}).redacted_raw() == {"name": "x"}
