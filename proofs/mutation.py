@@ -14,9 +14,10 @@ Environment:
 * ``MUTATION_TIMEOUT``: seconds before the run is stopped and the figures marked partial (default 3600).
 * ``MUTATION_REPORT_ONLY=1``: do not run mutmut, report the results already in ``mutants/``.
 
-Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork
+Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts | --not-run] [--fork
 [--narrow]]``): runs the given test files, which must lie in the selection, against every mutant that mutmut has
-not killed (not run, survived, no tests; with ``--timeouts`` also mutmut's timeouts), one pytest run per mutant with
+not killed (not run, survived, no tests; with ``--timeouts`` also mutmut's timeouts; with ``--not-run`` only the
+mutants neither mutmut nor an earlier re-check has decided), one pytest run per mutant with
 ``MUTANT_UNDER_TEST`` set in ``mutants/``, ``MUTATION_CHILDREN`` at a time, each bounded by
 ``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock (default 600), and appends each verdict to ``mutants/recheck.log``
 with the hash of the mutated function. A mutant those tests kill is killed by the selection too; the report counts
@@ -343,9 +344,14 @@ def in_selection(test: str, chosen: list[str]) -> bool:
 
 
 def recheck_main(argv: list[str]) -> int:
-    usage = "usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts] [--fork [--narrow]]"
-    with_timeouts, forked, narrow = "--timeouts" in argv, "--fork" in argv, "--narrow" in argv
-    argv = [a for a in argv if a not in ("--timeouts", "--fork", "--narrow")]
+    usage = ("usage: python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...] [--timeouts | --not-run] "
+             "[--fork [--narrow]]")
+    flags = ("--timeouts", "--not-run", "--fork", "--narrow")
+    with_timeouts, not_run, forked, narrow = (f in argv for f in flags)
+    argv = [a for a in argv if a not in flags]
+    if with_timeouts and not_run:
+        print(f"--timeouts and --not-run exclude each other\n{usage}", file=sys.stderr)
+        return 2
     if narrow and not forked:
         print(f"--narrow needs --fork\n{usage}", file=sys.stderr)
         return 2
@@ -363,7 +369,8 @@ def recheck_main(argv: list[str]) -> int:
         return 2
     res = merged(results(), recheck_verdicts(os.path.join(ROOT, "mutants")))
     done = ("killed", KILLED_BY_RECHECK) if with_timeouts else DEAD
-    todo = sorted(n for n, s in res.items() if s not in done and selected(n, patterns))
+    todo = sorted(n for n, s in res.items() if (s == "not checked" if not_run else s not in done)
+                  and selected(n, patterns))
     print(f"re-checking {len(todo)} mutants with {' '.join(tests)}")
     verdicts = recheck(ROOT, todo, tests, int(os.environ.get("MUTATION_CHILDREN", "2")),
                        float(os.environ.get("MUTATION_RECHECK_TIMEOUT", "600")), forked, narrow)
