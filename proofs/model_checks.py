@@ -197,6 +197,12 @@ def domain_cases() -> list[tuple[str, object, str]]:
             cases.append((f"farthest_core_point_distance(square, [{point!r}])", _farthest(SQUARE, [point]), what))
             cases.append((f"farthest_core_point_distance(square, [(0.5, 0.5), {point!r}])",
                           _farthest(SQUARE, [(0.5, 0.5), point]), what))
+    # models.geometry.excess_distance: both arguments must be Shapes
+    for other in (None, (0.0, 0.0), [(0.0, 0.0), (1.0, 0.0)], "square", 1.0):
+        cases.append((f"excess_distance({other!r}, square)", lambda o=other: geometry.excess_distance(o, SQUARE),
+                      "excess_distance needs two Shapes"))
+        cases.append((f"excess_distance(square, {other!r})", lambda o=other: geometry.excess_distance(SQUARE, o),
+                      "excess_distance needs two Shapes"))
     # models.iso13855
     for times in ("0.5", "", b"\x01", b"", 3, None):
         cases.append((f"minimum_distance_seed001(times_s={times!r})", _seed001(times=times),
