@@ -1753,9 +1753,10 @@ def check_energy() -> dict:
 def check_model_domains() -> dict:
     from proofs import model_checks
     return _line("E2.models_refuse_arguments_outside_their_domain", ("E2",), (model_checks.domain_problems,),
-                 lambda n: f"models.blockade, models.motion, models.iso13855, models.tagmatch: {n} calls, each "
-                           f"argument outside its domain refused with a ValueError naming it (which decide() turns "
-                           f"into INTERLOCK), the valid calls answered as their docstrings say  (E2)")
+                 lambda n: f"models.blockade, models.motion, models.iso13855, models.tagmatch, models.geometry: {n} "
+                           f"calls, each argument outside its domain refused with a ValueError naming it as a whole "
+                           f"phrase (which decide() turns into INTERLOCK), the valid calls answered as their "
+                           f"docstrings say  (E2)")
 
 
 def check_machine_motion() -> dict:
