@@ -67,3 +67,42 @@ def test_a_tag_exactly_at_its_match_radius_lends_the_exception(dispersion_m, gra
     else:
         assert d.state == Severity.WARN and "EXCEPTION_GRANTED" not in d.reason_names(), d.reasons
         assert d.exceptions == ()
+
+
+# --- T2: a machine source in a cell without [machine] may not move -------------------------------------------------
+AGV_KEY_HEX = "00112233445566778899aabbccddeeff"
+
+
+def test_a_machine_reporting_motion_in_a_cell_without_a_machine_section_is_overspeed():
+    """A zones cell may list a ``role = "machine"`` source without a ``[machine]`` section (only the blockade
+    profile needs one). Nothing then configures how fast the machine may go, so its permitted speed is 0 and any
+    reported motion is OVERSPEED (T2; "I don't know" is never "safe"): the cell never reaches SAFE while it moves,
+    and reaches SAFE once it stands still. Pins ``Arbiter._permitted_speed``'s 0 for a cell without a machine."""
+    from kernel import Arbiter, wire
+    from tests.kernel.cells import FakeCamera, design7_text
+    cfg = CellConfig.from_toml(design7_text() + f'''
+[[sources]]
+id = "agv"
+role = "machine"
+integrity = "hmac"
+key_hex = "{AGV_KEY_HEX}"
+''')
+    assert cfg.machine is None
+
+    def run(speed_mps: float):
+        camera, arbiter, seq = FakeCamera(cfg=cfg), Arbiter(cfg), 0
+        for i in range(80):
+            t = i * 40 * MS
+            seq += 1
+            body = {"position": [5.0, 5.0], "heading_rad": 0.0, "velocity": [speed_mps, 0.0], "yaw_rate_rps": 0.0}
+            arbiter.submit(camera.claim(t), t)
+            arbiter.submit(wire.seal(wire.envelope("machine_state", "agv", 0, seq, t, body), "hmac",
+                                     bytes.fromhex(AGV_KEY_HEX)), t)
+            arbiter.set_reset_input(i == 2, t)
+            decision = arbiter.decide(t)
+        return decision
+
+    moving = run(0.5)
+    assert moving.state != Severity.SAFE and "OVERSPEED" in moving.reason_names()
+    standing = run(0.0)
+    assert standing.state == Severity.SAFE
