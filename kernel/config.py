@@ -43,6 +43,7 @@ MAX_MUTING_MS = 600_000          # H2: PLCopen's muting blocks cap MaxMutingTime
 MAX_COORD_M = 1000.0             # a cell floor lies within +-1 km of its origin
 MAX_LENGTH_M = 100.0             # radii, machine dimensions, margins
 MAX_POLYGON_POINTS = 64
+MAX_ZONES = 32                   # H2: zone indexes 0..31 stay clear of facts.NO_ZONE, "outside every zone"
 MAX_SELF_TOLERANCE_M = 0.10      # H4: a band that cannot hide a person's torso seen from above
 MIN_PERSON_DIAMETER_M = 0.2      # S3: the smallest person a cell may assume, seen from above
 FIT_TOL_M = 1e-9                 # S3: a disc this close to fitting counts as fitting (sound: "a person fits")
@@ -776,6 +777,8 @@ class _Parser:
             raw = d.get("zones")
             if not isinstance(raw, list) or not raw:
                 raise ConfigError("zones", "the zones profile needs at least one [[zones]] entry")
+            if len(raw) > MAX_ZONES:   # H2: a zone index must never equal NO_ZONE ("outside every zone")
+                raise ConfigError("zones", f"at most {MAX_ZONES} [[zones]] entries")
             zones = tuple(self.zone(z, f"zones[{i}]") for i, z in enumerate(raw))
             self.check_zones(zones)
             if "mask" in d:

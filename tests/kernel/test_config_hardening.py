@@ -375,3 +375,27 @@ def test_check_config_shows_fingerprints_restart_mode_and_withdrawn_guarantees(t
     assert "restart mode (S3): automatic; a person can stand unseen in the masked envelope" in out.stdout
     assert "withdrawn guarantee: restart: automatic restart withdraws the restart interlock (S3)" in out.stdout
     assert "withdrawn guarantee: exception T-PASS: shadow allowance 1.5 m" in out.stdout
+
+
+def test_a_cell_with_more_zones_than_the_kernel_can_tell_from_outside_every_zone_is_refused():
+    """H2: ``facts.NO_ZONE`` marks an object outside every zone, where an exception may hold; a zone whose index
+    equalled it would be read as outside every zone (found with a 101-zone cell: zone 99 took the exception's
+    'outside' branch). The configuration caps the zones below that index: 16 are accepted, 17 refused by key."""
+    from kernel.config import MAX_ZONES
+    from kernel.facts import NO_ZONE
+    from tests.kernel.seed_cells import zones_text
+    assert MAX_ZONES < NO_ZONE
+
+    def with_warning_zones(n: int) -> str:
+        text = zones_text()
+        extra = "".join(f'\n[[zones]]\nname = "w{i}"\nkind = "warning"\ncircle = [0.0, 0.0, {4.6 + 0.1 * i:.1f}]\n'
+                        for i in range(n))
+        end = text.index("\n[", text.rindex("[[zones]]") + 1)
+        return text[:end] + "\n" + extra + text[end:]
+
+    base = CellConfig.from_toml(zones_text())
+    room = MAX_ZONES - len(base.zones)
+    assert len(CellConfig.from_toml(with_warning_zones(room)).zones) == MAX_ZONES
+    with pytest.raises(ConfigError) as refused:
+        CellConfig.from_toml(with_warning_zones(room + 1))
+    assert refused.value.key == "zones" and f"at most {MAX_ZONES}" in str(refused.value)
