@@ -200,15 +200,16 @@ def test_a_tag_matched_to_a_human_loses_its_exception_when_it_is_seen_on_a_troll
             assert d.state == Severity.SAFE and [e.tag for e in d.exceptions] == [TROLLEY_TAG], d.reasons
 
 
-def test_in_a_cell_of_99_zones_a_trolley_outside_them_all_is_listed_with_no_zone():
+def test_in_a_cell_of_the_most_zones_a_trolley_outside_them_all_is_listed_with_no_zone():
     """H2, DESIGN §3: an exempt object outside every zone is listed with the zone "" however many zones the cell
-    has (docs/CONFIG.md sets no limit on their number): here 99 nested zones (danger, warning and 97 more warning
-    zones out to 4.985 m) and the trolley 5.2 m away or more."""
+    has, up to the most docs/CONFIG.md allows (32): here danger, warning and 30 more warning zones out to 4.65 m, and
+    the trolley 5.2 m away or more."""
+    from kernel.config import MAX_ZONES
     text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
     extra = "".join(f'\n[[zones]]\nname = "w{i}"\nkind = "warning"\ncircle = [0.0, 0.0, {4.5 + 0.005 * i:.3f}]\n'
-                    for i in range(1, 98))
+                    for i in range(1, MAX_ZONES - 1))
     cfg = CellConfig.from_toml(text.replace("circle = [0.0, 0.0, 4.5]\n", "circle = [0.0, 0.0, 4.5]\n" + extra, 1))
-    assert len(cfg.zones) == 99
+    assert len(cfg.zones) == MAX_ZONES
     cell = started(cfg)
     put_trolley(cell, 5.6)                                      # x 5.2 .. 6.0 m
     d = cell.step()
