@@ -38,6 +38,7 @@ Needs in pyproject.toml ``[tool.mutmut]``: ``source_paths``, ``also_copy`` (proo
 from __future__ import annotations
 
 import fnmatch
+import inspect
 import json
 import os
 import re
@@ -161,6 +162,15 @@ def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float)
 # collection run), then forks a child per mutant that makes it the active mutant and runs the tests; the verdict is
 # the child's pytest exit code, as in ``recheck_one``. The mutant files are megabytes, so a fresh interpreter per
 # mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock.
+def killers_first(tests: list[str], killers: list[str]) -> list[str]:
+    """``tests`` with the tests that killed earlier mutants of the same function moved to the front, most recent
+    first. Only the order changes: a survivor still runs every test, so no verdict depends on it. (pytest keeps the
+    order of node ids, but folds an id into a file given whole, so the worker expands files into ids first.)"""
+    ids = set(tests)
+    front = [k for k in killers if k in ids]
+    return front + [t for t in tests if t not in front]
+
+
 FORK_WORKER = r"""
 import json, os, signal, sys, time
 with open(sys.argv[1], encoding="utf-8") as job_file:
@@ -173,33 +183,57 @@ except ImportError:                                 # a tree that reads MUTANT_U
     def set_mutant_under_test(name):
         os.environ["MUTANT_UNDER_TEST"] = name
 OPTIONS = ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts="]
+KILLERS = {}                                        # function -> the tests that killed its mutants, newest first
+class FirstFailure:
+    def __init__(self, fd):
+        self.fd = fd
+    def pytest_runtest_logreport(self, report):
+        if report.failed and self.fd is not None:
+            os.write(self.fd, report.nodeid.encode("utf-8"))
+            os.close(self.fd)
+            self.fd = None
 def run(name, tests):
+    function = name.rsplit("__mutmut_", 1)[0]
+    read_end, write_end = os.pipe()
     pid = os.fork()
     if pid == 0:
         rc = 99
         try:
+            os.close(read_end)
             set_mutant_under_test(name)
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
             os.dup2(devnull, 2)
-            rc = int(pytest.main(OPTIONS + tests))
+            ordered = killers_first([i for t in tests for i in IDS_OF_FILE.get(t, [t])], KILLERS.get(function, []))
+            rc = int(pytest.main(OPTIONS + ordered, plugins=[FirstFailure(write_end)]))
         finally:
             os._exit(rc)
+    os.close(write_end)
     deadline = time.monotonic() + args["timeout"]
     while True:
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
             rc = os.waitstatus_to_exitcode(status)
+            killer = os.read(read_end, 65536).decode("utf-8")
+            os.close(read_end)
+            if killer and rc == 1:
+                KILLERS[function] = [killer] + [k for k in KILLERS.get(function, []) if k != killer][:4]
             return {0: "survived", 1: "killed", 2: "killed"}.get(rc, "error-%d" % rc)
         if time.monotonic() > deadline:
             os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
+            os.close(read_end)
             return "timeout"
         time.sleep(0.01)
 devnull = os.open(os.devnull, os.O_WRONLY)
 saved = os.dup(1)
 os.dup2(devnull, 1)
-pytest.main(["--collect-only"] + OPTIONS + args["files"])      # import everything once, before the first fork
+class Collected:
+    def pytest_collection_finish(self, session):
+        for item in session.items:
+            IDS_OF_FILE.setdefault(item.nodeid.split("::")[0], []).append(item.nodeid)
+IDS_OF_FILE = {}
+pytest.main(["--collect-only"] + OPTIONS + args["files"], plugins=[Collected()])   # import everything once
 os.dup2(saved, 1)
 print("baseline", run("", args["files"]), flush=True)
 for name, tests in args["jobs"]:
@@ -240,7 +274,8 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     jobs = [(n, t) for n, t in jobs if t]
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, encoding="utf-8") as job_file:
         json.dump(dict(files=tests, jobs=jobs, timeout=timeout_s), job_file)   # too long for a command line
-    proc = subprocess.Popen([sys.executable, "-c", FORK_WORKER, job_file.name],
+    script = inspect.getsource(killers_first) + FORK_WORKER   # the worker orders each mutant's tests killers first
+    proc = subprocess.Popen([sys.executable, "-c", script, job_file.name],
                             cwd=mutants_dir, env={k: v for k, v in os.environ.items()
                                                   if k not in ("PYTHONDONTWRITEBYTECODE", "MUTANT_UNDER_TEST")},
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)

@@ -173,3 +173,28 @@ def test_the_summary_counts_recheck_kills_and_lists_unexplained_survivors(capsys
     assert unexplained == ["kernel.step.x_a__mutmut_4"]
     out = capsys.readouterr().out
     assert "mutation score: 50.0% (2 killed of 4 run; 1 not run)" in out
+
+
+def test_tests_that_killed_a_sibling_mutant_run_first_and_nothing_is_left_out():
+    tests = ["t.py::a", "t.py::b", "t.py::c", "u.py::k"]
+    assert m.killers_first(tests, ["t.py::c", "u.py::k", "v.py::z"]) == ["t.py::c", "u.py::k", "t.py::a", "t.py::b"]
+    assert m.killers_first(tests, []) == tests
+
+
+def test_a_forked_recheck_learns_the_killing_test_and_keeps_every_verdict(tmp_path):
+    """Mutant 1 survives ``test_zero`` and dies to ``test_add``; mutant 3 (an import error) dies to whichever runs
+    first. Learnt from mutant 1, ``test_add`` runs first for mutant 3. The verdicts are those of the plain order."""
+    mutants = make_project(tmp_path)
+    ran = tmp_path / "ran.txt"
+    log = f"open({str(ran)!r}, 'a').write(os.environ.get('MUTANT_UNDER_TEST', '') + ' {{}}\\n')"
+    (mutants / "tests" / "test_calc.py").write_text(
+        "import os\nfrom pkg.calc import add\n\n\n"
+        f"def test_zero():\n    {log.format('zero')}\n    assert add(0, 0) == 0\n\n\n"
+        f"def test_add():\n    {log.format('add')}\n    assert add(2, 1) == 3\n")
+    names = [ADD.format(1), ADD.format(2), ADD.format(3)]
+    verdicts = m.recheck(str(tmp_path), names, ["tests/test_calc.py"], workers=1, timeout_s=120, forked=True)
+    assert verdicts == {ADD.format(1): "killed", ADD.format(2): "survived", ADD.format(3): "killed"}
+    order = [line.rsplit(" ", 1) for line in ran.read_text().splitlines()]   # the baseline run has no name
+    assert [t for n, t in order if n == ADD.format(1)] == ["zero", "add"]
+    assert [t for n, t in order if n == ADD.format(2)] == ["add", "zero"]          # every test, the killer first
+    assert [t for n, t in order if n == ADD.format(3)] == ["add"]
