@@ -108,7 +108,7 @@ class _CanonicalWriter:
         elif isinstance(v, float):
             text = number_text(float(v))
         elif isinstance(v, str):
-            text = self.string(str(v))
+            return self.string(str(v))      # string() counts its own bytes, as for a plain str
         else:   # tuples, sets, bytes, list and dict subclasses, objects: not what a JSON parser produces
             raise WireError(f"a {type(v).__name__} is not a JSON value", bounds=False)
         if kind is not str:

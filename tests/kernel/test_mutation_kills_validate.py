@@ -17,6 +17,7 @@ from kernel.config import region_holds_disc, FIT_TOL_M
 from kernel.validate import Rejection, SequenceMemory, check_claim
 from models.geometry import Shape
 from tests.kernel.cells import MS, design7, design7_text
+from tests.kernel.seed_cells import RTLS_KEY, RTLS_KEY_HEX, hmac_source
 
 KEY = bytes.fromhex("9f8e7d6c5b4a39281706f5e4d3c2b1a0" * 2)
 
@@ -203,3 +204,93 @@ def test_a_disc_exactly_the_tolerance_wider_than_a_region_without_inside_counts_
         for region in (Shape.circle(3.0, -1.0, r), Shape.capsule(0.0, 0.0, 2.0, 0.0, r)):
             assert region_holds_disc(region, diameter), region
         assert not region_holds_disc(Shape.circle(3.0, -1.0, r), wider)
+
+
+# --- C4: the walk's bounds come from the cell's [limits] and grid (WIRE_FORMAT "Bounded work") --------------------
+
+def metre_grid_cell(limits: str) -> CellConfig:
+    """DESIGN §7's cell on a 1 m grid (12 x 12 = 144 cells, so a full bitset has at most 37 digits, fewer than 64)
+    with the given [limits] and a tag reader (rtls, hmac)."""
+    text = design7_text().replace("grid_resolution_m = 0.25", "grid_resolution_m = 1.0")
+    cfg = CellConfig.from_toml(text + f"\n[limits]\n{limits}\n" + hmac_source("rtls", "rtls", RTLS_KEY_HEX))
+    assert cfg.grid.ncells == 144
+    return cfg
+
+
+def test_a_64_character_adapter_name_passes_the_walk_even_where_ids_are_shorter():
+    """WIRE_FORMAT: a string may have max(max_id_len, 64, a full bitset) characters, and `meta.adapter` 1..64: in a
+    cell whose ids have at most 16 characters and whose bitsets fewer than 64, a 64-character adapter name is still
+    accepted."""
+    cfg = metre_grid_cell("max_id_len = 16")
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [], meta={"adapter": "a" * 64}), "crc32")
+    assert isinstance(check_claim(claim, 0, cfg, None), Claim)
+
+
+def test_where_neither_ids_nor_bitsets_are_longer_the_string_bound_is_64_characters():
+    """The 65th character is beyond the walk's bound (64 here): refused BOUNDS before the (wrong) seal is read."""
+    cfg = metre_grid_cell("max_id_len = 16")
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", []), crc32="00000000", x="s" * 65)
+    result = check_claim(claim, 0, cfg, None)
+    refused(result, Reason.BOUNDS, "x")
+    assert result.detail == "x: string of 65 characters, more than 64 (C4)", result
+
+
+def test_an_id_as_long_as_max_id_len_passes_the_walk_when_it_is_the_longest_string():
+    """docs/CONFIG.md `max_id_len` (up to 256): ids of that length are accepted though longer than 64 and than any
+    bitset of the grid; one character more is refused BOUNDS naming the id."""
+    cfg = metre_grid_cell("max_id_len = 200")
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o" * 200, [(1.0, 1.0)])]), "crc32")
+    assert isinstance(check_claim(claim, 0, cfg, None), Claim)
+    longer = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o" * 201, [(1.0, 1.0)])]),
+                       "crc32")
+    refused(check_claim(longer, 0, cfg, None), Reason.BOUNDS, "body.objects[0].id")
+
+
+def test_a_footprint_of_max_points_passes_the_walk_when_points_are_the_longest_list():
+    """WIRE_FORMAT: a list may have max(max_objects, max_points, max_tags) entries: with max_points = 300 above
+    max_objects (256), a footprint of 300 points (on a circle, all hull vertices) is accepted."""
+    cfg = metre_grid_cell("max_points = 300")
+    ring = [(math.cos(2 * math.pi * i / 300), math.sin(2 * math.pi * i / 300)) for i in range(300)]
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", ring)]), "crc32")
+    result = check_claim(claim, 0, cfg, None)
+    assert isinstance(result, Claim) and len(result.body.objects[0].body.core) == 300, result
+
+
+def test_a_tag_reading_of_max_tags_passes_the_walk_when_tags_are_the_longest_list():
+    """The same with max_tags = 300: a tag reader may report 300 tags."""
+    cfg = metre_grid_cell("max_tags = 300")
+    tags = [(f"T-{i}", -5.0 + (i % 20) * 0.5, -5.0 + (i // 20) * 0.5, 0.1) for i in range(300)]
+    claim = wire.seal(wire.tags_claim("rtls", 0, 1, 0, tags), "hmac", RTLS_KEY)
+    result = check_claim(claim, 0, cfg, None)
+    assert isinstance(result, Claim) and len(result.body.tags) == 300, result
+
+
+def test_where_every_list_limit_is_one_a_point_still_has_its_two_coordinates():
+    """A point or a velocity is a pair whatever [limits] say, so the walk's list bound is at least 2: with
+    max_objects = max_points = max_tags = 1 an object with a one-point footprint and a velocity is accepted, and a
+    3-entry velocity is beyond the walk's bound (BOUNDS, before the wrong seal is read)."""
+    cfg = metre_grid_cell("max_objects = 1\nmax_points = 1\nmax_tags = 1")
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [(1.0, 1.0)],
+                                                                                 velocity=(0.5, 0.0))]), "crc32")
+    result = check_claim(claim, 0, cfg, None)
+    assert isinstance(result, Claim) and result.body.objects[0].velocity == (0.5, 0.0), result
+    three = wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [(1.0, 1.0)], velocity=(0.5, 0.0, 0.0))])
+    result = check_claim(dict(three, crc32="00000000"), 0, cfg, None)
+    refused(result, Reason.BOUNDS, "body.objects[0].velocity")
+    assert result.detail == "body.objects[0].velocity: list of 3 entries, more than 2 (C4)", result
+
+
+def test_the_longest_bitset_the_grid_accepts_passes_the_walk_and_one_digit_more_does_not():
+    """WIRE_FORMAT "Grid bitsets": the kernel accepts bitsets of up to ceil(ncells / 4) + 1 digits (a leading zero
+    allowed), and the walk bounds strings at least that long: on DESIGN §7's 2304-cell grid a 577-digit coverage of
+    every cell is accepted; 578 characters are beyond the bound, which the refusal names in whole characters."""
+    cfg = design7()
+    longest = -(-cfg.grid.ncells // 4) + 1
+    assert (cfg.grid.ncells, longest) == (2304, 577)
+    full = "0" + "f" * (longest - 1)
+    result = check_claim(wire.seal(wire.objects_claim("cam1", 0, 1, 0, full, []), "crc32"), 0, cfg, None)
+    assert isinstance(result, Claim) and result.body.coverage == 2**2304 - 1, result
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0" + full, []), crc32="00000000")
+    result = check_claim(claim, 0, cfg, None)
+    refused(result, Reason.BOUNDS, "body.coverage")
+    assert result.detail == f"body.coverage: string of {longest + 1} characters, more than {longest} (C4)", result

@@ -10,6 +10,8 @@ import hashlib
 import hmac
 import json
 import math
+import random
+import struct
 import zlib
 
 import pytest
@@ -19,7 +21,7 @@ from kernel import Arbiter, CellConfig, Reason
 from kernel import wire
 from kernel.claims import Claim, PeopleCount
 from kernel.validate import check_claim
-from tests.kernel.cells import design7, sealed_cam1_claim
+from tests.kernel.cells import design7, design7_text, sealed_cam1_claim
 from tests.kernel.seed_cells import (AGV_KEY, AGV_KEY_HEX, GATE_KEY_HEX, RTLS_KEY, blockade_cell, hmac_source,
                                      zones_cell, zones_text)
 
@@ -316,3 +318,246 @@ def test_a_corrupted_claims_verdict_echoes_its_seq_only_when_it_is_a_valid_seq(s
     v = Arbiter(design7()).submit(claim, 0)
     assert (v.accepted, v.reason, v.source) == (False, Reason.CRC_MISMATCH, "cam1"), v
     assert v.seq == echoed and type(v.seq) is type(echoed), v
+
+
+# --- the canonical writer against an independent RFC 8785 implementation (WIRE_FORMAT "Integrity") ----------------
+
+ROOMY = wire.WireBounds(max_bytes=2**20, max_list=2**10, max_string=2**10)
+BELOW_1E21 = math.nextafter(1e21, 0.0)
+
+
+def refused_by_walk(value, bounds: wire.WireBounds = ROOMY) -> wire.WireError:
+    with pytest.raises(wire.WireError) as info:
+        wire.canonical_bytes(value, bounds)
+    return info.value
+
+
+@pytest.mark.parametrize("x", [
+    -1e-7, -1.5e-7, -5e-324, -2.2250738585072014e-308, -1.7976931348623157e308, -1e21, -1.5e300,
+    -1e16, -BELOW_1E21, -1e-6, -1.25e-5, -0.0, 0.0, 5e-324, 4.9406564584124654e-320, 1e-7, 1e-6, 1e21, BELOW_1E21,
+    1e16, 9999999999999998.0, 12345678901234568.0, -12345678901234568.0, 1.2345678901234567e20, 0.1, -3.75,
+])
+def test_a_double_is_written_as_rfc8785_writes_it(x):
+    """RFC 8785 writes a double as ECMAScript does: shortest round-trip digits, exponent only outside
+    1e-7 < |x| < 1e21, "e+" / "e-" before the exponent, the sign in front, -0 as 0. Negative numbers in the exponent
+    ranges, 17-digit integers at 1e16, both sides of 1e21 and subnormals are checked against the ``rfc8785``
+    package (number_text's sign handling and its integral layout)."""
+    assert wire.number_text(x) == rfc8785.dumps(x).decode()
+
+
+def test_doubles_of_every_exponent_are_written_as_rfc8785_writes_them():
+    """The same rule over doubles spread across every binary exponent, both signs (a fixed seed)."""
+    rng = random.Random(8785)
+    for _ in range(3000):
+        x = struct.unpack("<d", rng.getrandbits(64).to_bytes(8, "little"))[0]
+        if math.isfinite(x):
+            assert wire.number_text(x) == rfc8785.dumps(x).decode(), repr(x)
+
+
+@pytest.mark.parametrize("x", [math.nan, math.inf, -math.inf])
+def test_nan_and_infinity_are_not_json_and_not_a_bound(x):
+    """NaN and Infinity are not JSON numbers: ``bounds`` is false (the SCHEMA class), and the kernel refuses a claim
+    holding one as SCHEMA, before its seal is read (there is none it could carry)."""
+    error = refused_by_walk({"v": [x, 1.0]})
+    assert (error.bounds, error.path, error.detail) == (False, ".v[0]", "NaN and Infinity are not JSON numbers")
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [[1.0, 1.0]])]), crc32="00000000")
+    claim["body"]["objects"][0]["radius"] = x
+    result = check_claim(claim, 0, design7(), None)
+    assert (type(result).__name__, result.reason) == ("Rejection", Reason.SCHEMA), result
+    assert result.detail == "claim is not canonical JSON: body.objects[0].radius: NaN and Infinity are not JSON numbers"
+
+
+@pytest.mark.parametrize("value", [
+    [1.5, 2.5, 3.5], [[1.5, 2.5, 3.5]], [True, 0.5], [[True, 0.5]], ["a", 0.5], [["a", 0.5]], [[None, 0.5]],
+    [0.5, None], [[0.5, "b"]], [[0.5, 2]], [[1, 2.5]], [[[0.5, 0.25], [1.0, -2.0]]], [[0.5, 0.25], [], {}],
+])
+def test_lists_of_numbers_and_other_values_are_written_as_rfc8785_writes_them(value):
+    """A pair of doubles (a point) and every other list are written alike: each entry as RFC 8785 writes it, in
+    order, none dropped (oracle: the ``rfc8785`` package)."""
+    assert wire.canonical_bytes({"v": value}, ROOMY) == rfc8785.dumps({"v": value})
+
+
+SIZED_VALUES = [
+    {}, [], [1], [1, 2, 3], {"a": 1, "b": [], "c": {}}, {"k": None, "t": True, "f": False},
+    [[1.5, 2.5], [3.0, -4.0], [0.0, 1e-7]], [1.5, -2.5], {"s": "caf\u00e9 \u2603 \"q\" \\ \n\x01"}, 12345, -0.5,
+    {"objects": [{"id": "o", "footprint": [[1.0, 2.0], [3.0, 4.0]], "velocity": [0.0, 0.0]}], "n": []},
+]
+
+
+@pytest.mark.parametrize("value", SIZED_VALUES)
+def test_the_size_bound_admits_exactly_max_bytes_and_refuses_one_byte_more(value):
+    """C4 / WIRE_FORMAT "Bounded work": the bound is on the canonical size in UTF-8 bytes. A value whose RFC 8785
+    form has exactly ``max_bytes`` bytes is written (and is that form); under a bound one byte smaller it is
+    refused as a bound, saying what the bound is. Every bracket, brace, colon, comma and scalar counts once."""
+    canonical = rfc8785.dumps({"v": value})
+    size = len(canonical)
+    exact = wire.WireBounds(max_bytes=size, max_list=16, max_string=64)
+    assert wire.canonical_bytes({"v": value}, exact) == canonical
+    error = refused_by_walk({"v": value}, wire.WireBounds(max_bytes=size - 1, max_list=16, max_string=64))
+    assert error.bounds is True and error.detail == f"canonical form longer than {size - 1} bytes", error
+
+
+def test_a_claim_of_exactly_max_claim_bytes_is_accepted_and_one_byte_more_is_refused_as_a_bound():
+    """docs/CONFIG.md `max_claim_bytes`: a claim's canonical size without its integrity field, checked before
+    anything is hashed: a cell whose bound is the claim's RFC 8785 size accepts it; a bound one byte smaller
+    refuses it as BOUNDS saying the bound, and a bad seal is not even looked at."""
+    claim = wire.seal(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [[1.0, 1.0], [2.0, 1.5]])]),
+                      "crc32")
+    size = len(rfc8785.dumps({k: v for k, v in claim.items() if k != "crc32"}))
+    cell = lambda limit: CellConfig.from_toml(design7_text() + f"\n[limits]\nmax_claim_bytes = {limit}\n")
+    assert isinstance(check_claim(claim, 0, cell(size), None), Claim)
+    result = check_claim(dict(claim, crc32="00000000"), 0, cell(size - 1), None)
+    assert (type(result).__name__, result.reason) == ("Rejection", Reason.BOUNDS), result
+    assert result.detail.endswith(f": canonical form longer than {size - 1} bytes (C4)"), result
+
+
+def test_a_list_of_exactly_max_list_entries_is_written_and_one_more_is_refused_as_a_bound():
+    bounds = wire.WireBounds(max_bytes=4096, max_list=3, max_string=64)
+    assert wire.canonical_bytes({"v": [1, 2, 3]}, bounds) == b'{"v":[1,2,3]}'
+    error = refused_by_walk({"v": [1, 2, 3, 4]}, bounds)
+    assert (error.bounds, error.path, error.detail) == (True, ".v", "list of 4 entries, more than 3")
+
+
+def test_a_string_of_exactly_max_string_characters_is_written_and_one_more_is_refused_as_a_bound():
+    """The string bound counts characters (not bytes): five two-byte characters fit a bound of 5."""
+    bounds = wire.WireBounds(max_bytes=4096, max_list=8, max_string=5)
+    for s in ("abcde", "\u00e9" * 5):
+        assert wire.canonical_bytes({"v": s}, bounds) == rfc8785.dumps({"v": s})
+    error = refused_by_walk({"v": "abcdef"}, bounds)
+    assert (error.bounds, error.path, error.detail) == (True, ".v", "string of 6 characters, more than 5")
+
+
+def nested(levels: int, leaf):
+    for _ in range(levels):
+        leaf = [leaf]
+    return leaf
+
+
+@pytest.mark.parametrize("leaf", [[1.0, 2.0], [1], {}])
+def test_nesting_of_exactly_max_depth_is_written_and_one_level_more_is_refused_as_a_bound(leaf):
+    """WIRE_FORMAT: at most 6 nested containers (claim > body > objects > object > footprint > point); a point,
+    like any other container, one level deeper is refused as a bound, naming where."""
+    at_limit = {"v": nested(5 - 1, leaf)}          # the claim is level 1, the leaf container level 6
+    assert wire.canonical_bytes(at_limit, ROOMY) == rfc8785.dumps(at_limit)
+    error = refused_by_walk({"v": nested(5, leaf)})
+    assert (error.bounds, error.path, error.detail) == (True, ".v[0][0][0][0][0]", "nested more than 6 deep")
+
+
+def test_a_point_nested_too_deep_in_a_footprint_is_refused_as_a_bound():
+    """At the kernel: a footprint entry that is a list of points puts the point at level 7, one beyond the bound."""
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", [wire.object_entry("o", [[1.0, 1.0]])]), crc32="00000000")
+    claim["body"]["objects"][0]["footprint"] = [[[1.0, 1.0]]]
+    result = check_claim(claim, 0, design7(), None)
+    assert (type(result).__name__, result.reason) == ("Rejection", Reason.BOUNDS), result
+    assert result.detail == "body.objects[0].footprint[0][0]: nested more than 6 deep (C4)", result
+
+
+def test_an_object_of_exactly_16_fields_is_written_and_17_are_refused_as_a_bound():
+    sixteen = {f"f{i:02d}": i for i in range(16)}
+    assert wire.canonical_bytes({"v": sixteen}, ROOMY) == rfc8785.dumps({"v": sixteen})
+    error = refused_by_walk({"v": dict(sixteen, f16=16)})
+    assert (error.bounds, error.path, error.detail) == (True, ".v", "object of 17 fields, more than 16")
+
+
+def test_a_field_name_of_32_ascii_characters_is_written():
+    assert wire.canonical_bytes({"n" * 32: 1}, ROOMY) == rfc8785.dumps({"n" * 32: 1})
+
+
+@pytest.mark.parametrize("name,detail", [
+    ("", "field names are 1..32 ASCII characters"), ("n" * 33, "field names are 1..32 ASCII characters"),
+    ("caf\u00e9", "field names are 1..32 ASCII characters"), (7, "a field name must be a string, not a int"),
+    (None, "a field name must be a string, not a NoneType"),
+])
+def test_a_field_name_that_is_not_1_to_32_ascii_characters_is_not_canonical_json(name, detail):
+    """WIRE_FORMAT: field names are 1..32 ASCII characters; anything else is not a claim's JSON (``bounds`` false,
+    the SCHEMA class), whatever the integrity; the kernel refuses it as SCHEMA naming the object."""
+    error = refused_by_walk({"v": {name: 1}})
+    assert (error.bounds, error.path, error.detail) == (False, ".v", detail)
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", []), crc32="00000000")
+    claim["body"][name] = 1
+    result = check_claim(claim, 0, design7(), None)
+    assert (type(result).__name__, result.reason) == ("Rejection", Reason.SCHEMA), result
+    assert result.detail == f"claim is not canonical JSON: body: {detail}", result
+
+
+def test_a_lone_surrogate_is_not_unicode_text_and_not_a_bound():
+    """JSON text may escape a lone surrogate ("\\ud800"); it has no UTF-8 form, so no canonical form: refused as
+    SCHEMA (not a bound), from a datagram through the kernel alike."""
+    error = refused_by_walk({"v": "a\ud800"})
+    assert (error.bounds, error.path, error.detail) == (False, ".v",
+                                                        "string is not valid Unicode (a lone surrogate)")
+    text = json.dumps(sealed_cam1_claim()).replace('"source": "cam1"', '"source": "cam1", "x": "\\ud800"')
+    v = Arbiter(design7()).submit(wire.parse_datagram(text.encode(), DATAGRAM_LIMIT), 0)
+    assert (v.accepted, v.reason, v.detail) == (
+        False, Reason.SCHEMA, "claim is not canonical JSON: x: string is not valid Unicode (a lone surrogate)"), v
+
+
+@pytest.mark.parametrize("n", [wire.MAX_SAFE_INTEGER, -wire.MAX_SAFE_INTEGER])
+def test_integers_of_plus_minus_2_53_minus_1_are_written_and_one_beyond_is_refused_as_a_bound(n):
+    """I-JSON (RFC 7493): every integer on the wire lies within +-(2^53 - 1), both ends included."""
+    assert wire.canonical_bytes({"v": n}, ROOMY) == rfc8785.dumps({"v": n})
+    beyond = n + (1 if n > 0 else -1)
+    error = refused_by_walk({"v": beyond})
+    assert (error.bounds, error.path) == (True, ".v"), error
+
+
+class Metres(float):
+    pass
+
+
+class Name(str):
+    pass
+
+
+class Count(int):
+    pass
+
+
+def test_float_int_and_str_subclasses_are_written_as_their_values():
+    """An in-process adapter may hand over float, int or str subclasses (a numpy double, an enum member): they are
+    the numbers and strings they stand for, written as RFC 8785 writes their plain values."""
+    value = {"a": Metres(0.5), "b": Metres(-1e-7), "c": Name("cam\u00e9ra"), "d": Count(7)}
+    plain = {"a": 0.5, "b": -1e-7, "c": "cam\u00e9ra", "d": 7}
+    assert wire.canonical_bytes(value) == rfc8785.dumps(plain)
+
+
+def test_a_str_subclass_counts_its_bytes_once_against_the_size_bound():
+    """C4: the size bound counts each UTF-8 byte of the canonical form once, whatever type carried the text.
+    ``{"v":"abc"}`` is 11 bytes, so it fits a bound of exactly 11 as a ``str`` subclass as well as a plain ``str``
+    (the walk once counted a subclass's bytes twice), and 10 refuses both, as a bound."""
+    for text in ("abc", Name("abc")):
+        exact = wire.WireBounds(max_bytes=11, max_list=8, max_string=16)
+        assert wire.canonical_bytes({"v": text}, exact) == b'{"v":"abc"}'
+        error = refused_by_walk({"v": text}, wire.WireBounds(max_bytes=10, max_list=8, max_string=16))
+        assert error.bounds is True, error
+
+
+@pytest.mark.parametrize("value,name", [((1.0, 2.0), "tuple"), ({1, 2}, "set"), (b"ab", "bytes"),
+                                        (object(), "object"), (Name, "type")])
+def test_a_value_json_cannot_hold_is_refused_naming_its_type_and_is_not_a_bound(value, name):
+    """Only what a JSON parser produces has a canonical form; anything else is refused naming its type, in the
+    SCHEMA class, and the kernel refuses a claim holding one as SCHEMA (before its seal is read)."""
+    error = refused_by_walk({"v": value})
+    assert (error.bounds, error.path, error.detail) == (False, ".v", f"a {name} is not a JSON value")
+    claim = dict(wire.objects_claim("cam1", 0, 1, 0, "0", []), crc32="00000000", x=value)
+    result = check_claim(claim, 0, design7(), None)
+    assert (type(result).__name__, result.reason) == ("Rejection", Reason.SCHEMA), result
+    assert result.detail == f"claim is not canonical JSON: x: a {name} is not a JSON value", result
+
+
+@pytest.mark.parametrize("value", [[1, 2], "a claim", 7, None])
+def test_a_top_level_that_is_not_an_object_has_no_canonical_form_and_is_not_a_bound(value):
+    with pytest.raises(wire.WireError) as info:
+        wire.canonical_bytes(value)
+    assert (info.value.bounds, info.value.detail) == (False, "a claim must be a JSON object")
+
+
+def test_a_64_bit_integer_is_written_as_its_decimal_string_and_nothing_else_is_one():
+    """WIRE_FORMAT "64-bit integers travel as decimal strings": `decimal` writes an int's decimal digits and refuses
+    a bool, a float or a string, naming the type it got."""
+    assert [wire.decimal(n) for n in (0, -20, 2**63 - 1, -(2**63))] == ["0", "-20", "9223372036854775807",
+                                                                        "-9223372036854775808"]
+    for value, name in ((True, "bool"), (1.0, "float"), ("7", "str"), (None, "NoneType")):
+        with pytest.raises(ValueError) as info:
+            wire.decimal(value)
+        assert str(info.value) == f"expected an integer, got {name}"
