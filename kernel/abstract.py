@@ -363,13 +363,19 @@ def layer_names(cfg: CellConfig) -> tuple[str, ...]:
 # --- exceptions (H2) --------------------------------------------------------------------------------------------
 def newest_tags(cfg: CellConfig, ctx: Context) -> dict:
     """Newest reading per tag over every tag source: tag -> (reading, t_eff, source). The step judges whether
-    the source is fresh; an older reading of a tag from another source can only make a match ambiguous."""
+    the source is fresh; an older reading of a tag from another source can only make a match ambiguous.
+    Two sources whose newest readings of a tag have the same t_eff and differ disagree about where the tag is:
+    the tag then has no reading, so no exception can rest on it (H2: a disagreement reads as danger)."""
     best: dict = {}
+    disputed: dict = {}                                   # tag -> the t_eff at which two readings differ
     for claim in claims_of(cfg, ctx, "rtls"):
         for reading in claim.body.tags:
-            if reading.tag not in best or best[reading.tag][1] < claim.t_eff:
+            newest = best.get(reading.tag)
+            if newest is None or newest[1] < claim.t_eff:
                 best[reading.tag] = (reading, claim.t_eff, claim.source)
-    return best
+            elif newest[1] == claim.t_eff and newest[0] != reading:
+                disputed[reading.tag] = claim.t_eff
+    return {tag: entry for tag, entry in best.items() if disputed.get(tag) != entry[1]}
 
 
 def match_exception_tags(cfg: CellConfig, seen: list[Seen], tags: dict) -> None:

@@ -497,3 +497,28 @@ def test_two_rtls_readers_reporting_the_same_tag_give_one_reading():
     show_trolley(cell, ROUTE_X, 0.0)
     decision = cell.step()
     assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons
+
+
+def test_two_rtls_readers_placing_the_same_tag_apart_at_the_same_instant_grant_no_exception():
+    """H2 and "a disagreement between sensors reads as danger": the second reader places T-17 2 m from the trolley
+    at the very instant the first places it on the trolley. Neither reading is newer, so the tag has none: the
+    trolley in the warning zone is an object like any other (WARN at least), with no EXCEPTION_GRANTED. Were the
+    first configured reader believed, the exception would hold (SAFE, as with one reader)."""
+    text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
+    cell = started(CellConfig.from_toml(text + hmac_source("rtls2", "rtls", RTLS_KEY_HEX)))
+    plain_claim = cell.claim
+
+    def claim(source, t_ns=None):
+        if source != "rtls2":
+            return plain_claim(source, t_ns)
+        on_the_trolley, cell.tags = cell.tags, [(TROLLEY_TAG, ROUTE_X, 2.0, 0.15)]
+        try:
+            return plain_claim(source, t_ns)
+        finally:
+            cell.tags = on_the_trolley
+
+    cell.claim = claim
+    show_trolley(cell, ROUTE_X, 0.0)
+    decision = cell.step()
+    assert decision.state >= Severity.WARN, decision.reasons
+    assert "EXCEPTION_GRANTED" not in decision.reason_names(), decision.reasons
