@@ -236,15 +236,20 @@ IDS_OF_FILE = {}
 pytest.main(["--collect-only"] + OPTIONS + args["files"], plugins=[Collected()])   # import everything once
 os.dup2(saved, 1)
 print("baseline", run("", args["files"]), flush=True)
+KNOWN = set(args["known"] or ())
+NEW_TESTS = [i for ids in IDS_OF_FILE.values() for i in ids if args["known"] is not None and i not in KNOWN]
 for name, tests in args["jobs"]:
-    print(run(name, tests), name, flush=True)
+    given = set(i for t in tests for i in IDS_OF_FILE.get(t, [t]))
+    tests = tests + [i for i in NEW_TESTS if i not in given]   # new tests in a known file: reach unknown, run them
+    print(run(name, tests) if tests else "unreached", name, flush=True)
 """
 
 
 def covering_tests(mutants_dir: str, tests: list[str]):
     """mutant name -> the node ids of ``tests`` that reach its function in mutmut's coverage statistics
     (``mutants/mutmut-stats.json``), fastest first; a test file the statistics do not know (written after them) is
-    given whole. None if there are no statistics."""
+    given whole, and the worker adds every test of a known file that the statistics do not know (one written into
+    that file after them), since nothing says which functions it reaches. None if there are no statistics."""
     path = os.path.join(mutants_dir, "mutmut-stats.json")
     if not os.path.exists(path):
         return None
@@ -262,6 +267,7 @@ def covering_tests(mutants_dir: str, tests: list[str]):
         ids = [t for t in reach if any(os.path.normpath(t.split("::")[0]) == f or
                                        os.path.normpath(t.split("::")[0]).startswith(f + os.sep) for f in files)]
         return sorted(ids, key=lambda t: (duration.get(t, 0.0), t)) + unknown_files
+    chosen.known_ids = sorted({t for ts in by_function.values() for t in ts})   # a test not among them is new
     return chosen
 
 
@@ -271,9 +277,9 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     (as mutmut does); a mutant none of them reaches is left out (no verdict)."""
     chosen = covering_tests(mutants_dir, tests) if narrow else None
     jobs = [(n, chosen(n) if chosen else list(tests)) for n in names]
-    jobs = [(n, t) for n, t in jobs if t]
+    known = chosen.known_ids if chosen else None
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, encoding="utf-8") as job_file:
-        json.dump(dict(files=tests, jobs=jobs, timeout=timeout_s), job_file)   # too long for a command line
+        json.dump(dict(files=tests, jobs=jobs, known=known, timeout=timeout_s), job_file)   # too long for argv
     script = inspect.getsource(killers_first) + FORK_WORKER   # the worker orders each mutant's tests killers first
     proc = subprocess.Popen([sys.executable, "-c", script, job_file.name],
                             cwd=mutants_dir, env={k: v for k, v in os.environ.items()
@@ -286,7 +292,8 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
                                f"{' '.join(tests)}")
         for line in proc.stdout:
             verdict, name = line.split()
-            yield name, verdict
+            if verdict != "unreached":                 # no given test reaches it: no verdict
+                yield name, verdict
     finally:
         proc.kill()
         proc.wait()

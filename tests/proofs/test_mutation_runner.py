@@ -198,3 +198,18 @@ def test_a_forked_recheck_learns_the_killing_test_and_keeps_every_verdict(tmp_pa
     assert [t for n, t in order if n == ADD.format(1)] == ["zero", "add"]
     assert [t for n, t in order if n == ADD.format(2)] == ["add", "zero"]          # every test, the killer first
     assert [t for n, t in order if n == ADD.format(3)] == ["add"]
+
+
+def test_a_narrowed_recheck_runs_a_test_written_into_a_known_file_after_the_statistics(tmp_path):
+    """The statistics know ``test_zero`` only, which mutant 1 (a - b) passes; ``test_add``, added to the same file
+    later, kills it. Nothing says which functions a new test reaches, so it runs for every mutant."""
+    mutants = make_project(tmp_path)
+    (mutants / "tests" / "test_calc.py").write_text(
+        "from pkg.calc import add\n\n\ndef test_zero():\n    assert add(0, 0) == 0\n\n\n"
+        "def test_add():\n    assert add(2, 1) == 3\n")
+    stats = {"tests_by_mangled_function_name": {"pkg.calc.x_add": ["tests/test_calc.py::test_zero"]},
+             "duration_by_test": {"tests/test_calc.py::test_zero": 0.01}}
+    (mutants / "mutmut-stats.json").write_text(json.dumps(stats))
+    verdicts = m.recheck(str(tmp_path), [ADD.format(1), ADD.format(2)], ["tests/test_calc.py"], workers=1,
+                         timeout_s=120, forked=True, narrow=True)
+    assert verdicts == {ADD.format(1): "killed", ADD.format(2): "survived"}
