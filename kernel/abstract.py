@@ -352,7 +352,9 @@ def layer_pairs(body: Shape, cells: int, cls: str, geo: CellGeometry, layers: Ma
 
 def implied_by_nesting(pairs: set, m: int, o: int) -> bool:
     """T1, T2: the layers nest on both sides (object within stop within warning), so a pair inside (m, o) that
-    meets means (m, o) meets too: it need not be computed (visited innermost first, the set stays up-closed)."""
+    meets means (m, o) meets too (visited innermost first, the set stays up-closed). For shapes this only saves
+    work; for cells it is the rule itself, since rasterised masks need not nest (a disc's cells are its bounding
+    square, which can reach past an octagon around it): a cell in an inner zone counts in every zone around it."""
     return (m - 1, o) in pairs or (m, o - 1) in pairs
 
 
@@ -418,7 +420,8 @@ def envelope_needed(body: Shape) -> float:
 
 # --- unknown regions (V1) -----------------------------------------------------------------------------------------
 def region_pairs(mask: int, layers: MachineLayers) -> frozenset:
-    """T1, V1: the layer pairs an unknown object occupying these cells meets (the masks nest like the layers)."""
+    """T1, V1: the layer pairs an unknown object occupying these cells meets, up-closed like the layers (the
+    cell masks alone need not nest: see implied_by_nesting)."""
     pairs = set()
     n_object = 1 if layers.geo.cfg.profile == "zones" else len(layers.geo.object_margins("unknown"))
     for m in range(len(layers.shapes)):
