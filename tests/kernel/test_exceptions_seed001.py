@@ -499,17 +499,19 @@ def test_two_rtls_readers_reporting_the_same_tag_give_one_reading():
     assert decision.state == Severity.SAFE and "EXCEPTION_GRANTED" in decision.reason_names(), decision.reasons
 
 
-def test_two_rtls_readers_placing_the_same_tag_apart_at_the_same_instant_grant_no_exception():
-    """H2 and "a disagreement between sensors reads as danger": the second reader places T-17 2 m from the trolley
-    at the very instant the first places it on the trolley. Neither reading is newer, so the tag has none: the
-    trolley in the warning zone is an object like any other (WARN at least), with no EXCEPTION_GRANTED. Were the
-    first configured reader believed, the exception would hold (SAFE, as with one reader)."""
+@pytest.mark.parametrize("reader_apart", ["rtls", "rtls2"])
+def test_two_rtls_readers_placing_the_same_tag_apart_at_the_same_instant_grant_no_exception(reader_apart):
+    """H2 and "a disagreement between sensors reads as danger": one reader places T-17 2 m from the trolley at the
+    very instant the other places it on the trolley. Neither reading is newer, so the tag has none: the trolley in
+    the warning zone is an object like any other (WARN at least), with no EXCEPTION_GRANTED, whichever reader is
+    configured first. Were the reader placing it on the trolley believed, the exception would hold (SAFE, as with
+    one reader)."""
     text = zones_text(rtls=True, gate=True, people_excluded=True, exceptions=(ExceptionSpec(),))
     cell = started(CellConfig.from_toml(text + hmac_source("rtls2", "rtls", RTLS_KEY_HEX)))
     plain_claim = cell.claim
 
     def claim(source, t_ns=None):
-        if source != "rtls2":
+        if source != reader_apart:
             return plain_claim(source, t_ns)
         on_the_trolley, cell.tags = cell.tags, [(TROLLEY_TAG, ROUTE_X, 2.0, 0.15)]
         try:
