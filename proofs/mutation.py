@@ -158,10 +158,6 @@ def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float)
     return {0: "survived", 1: "killed", 2: "killed"}.get(rc, f"error-{rc}")
 
 
-# The forked re-check: one interpreter per worker imports pytest, the mutated tree and the tests once (a
-# collection run), then forks a child per mutant that makes it the active mutant and runs the tests; the verdict is
-# the child's pytest exit code, as in ``recheck_one``. The mutant files are megabytes, so a fresh interpreter per
-# mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock.
 def killers_first(tests: list[str], killers: list[str]) -> list[str]:
     """``tests`` with the tests that killed earlier mutants of the same function moved to the front, most recent
     first. Only the order changes: a survivor still runs every test, so no verdict depends on it. (pytest keeps the
@@ -171,6 +167,11 @@ def killers_first(tests: list[str], killers: list[str]) -> list[str]:
     return front + [t for t in tests if t not in front]
 
 
+# The forked re-check: one interpreter per worker imports pytest, the mutated tree and the tests once (a
+# collection run), then forks a child per mutant that makes it the active mutant and runs the tests; the verdict is
+# the child's pytest exit code, as in ``recheck_one``. The mutant files are megabytes, so a fresh interpreter per
+# mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock. The
+# worker's script is ``killers_first``'s source followed by this.
 FORK_WORKER = r"""
 import json, os, signal, sys, time
 with open(sys.argv[1], encoding="utf-8") as job_file:
