@@ -1,5 +1,6 @@
 """kernel.config: the S3 / H4 fit rules at their boundaries, the pose-lag reach of a mobile machine's self band by
-hand, a mask's convexity as given, and the summaries (``describe``, ``redacted_raw``).
+hand, a mask's convexity as given, the summaries (``describe``, ``redacted_raw``), and the upper ends of the key
+and horizontal approach ranges (inclusive, as docs/CONFIG.md writes them).
 
 Oracles: the rules of docs/CONFIG.md ("Restart" and "Zones profile") and the docstrings of ``pose_lag_reach_m``,
 ``region_holds_disc``, ``region_holds_visible_half``, ``band_holds_*``; the numbers are worked out by hand in each
@@ -22,6 +23,7 @@ from kernel.config import (FIT_TOL_M, band_holds_disc, band_holds_visible_half, 
 from models.geometry import Shape
 from models.motion import MAX_SAGITTA_M, ROUNDING_M
 from tests.kernel.cells import CELLS, design7_text
+from tests.kernel.test_config import BLOCKADE as BLOCKADE_TEXT
 from tests.kernel.seed_cells import (AGV_KEY_HEX, GATE_KEY_HEX, HOG_KEY_HEX, IN_PROCESS, RTLS_KEY_HEX, hmac_source)
 
 
@@ -303,3 +305,52 @@ def test_redacted_raw_leaves_a_sources_entry_that_is_not_a_list_as_given(sources
     cfg = dataclasses.replace(agv_cell(), raw={"name": "x", "sources": sources})
     assert cfg.redacted_raw() == {"name": "x", "sources": sources}
     assert dataclasses.replace(agv_cell(), raw={"name": "x"}).redacted_raw() == {"name": "x"}
+
+
+# --- the upper ends of the key and approach ranges: inclusive (docs/CONFIG.md) ---------------------------------------
+def refusals(data) -> list[tuple[str, str]]:
+    return [(e.key, e.rule) for e in CellConfig.problems_of(data)]
+
+
+KEY_256 = "0123456789abcdef" * 16   # 256 hex digits: a 128-byte HMAC key
+
+
+def test_an_hmac_key_of_256_hex_digits_is_accepted_and_one_of_258_is_refused():
+    """docs/CONFIG.md, [[sources]]: hmac with key_hex of 32..256 hex digits, an even number. 256 digits (128 bytes)
+    is the largest key accepted; 258 digits, even, are refused naming the key and the rule."""
+    data = tomllib.loads(BLOCKADE_TEXT)
+    data["sources"][1]["key_hex"] = KEY_256
+    assert refusals(data) == []
+    key = CellConfig.from_dict(data).source("agv").key
+    assert key == bytes.fromhex(KEY_256) and len(key) == 128
+    data["sources"][1]["key_hex"] = KEY_256 + "00"
+    assert refusals(data) == [("sources[1].key_hex", "must be 32..256 hex digits (an even number)")]
+
+
+@pytest.mark.parametrize("key, rule", [
+    ("K_mm_s", "must be 1600..10000 mm/s"),
+    ("S_R_mm", "must be 0..10000 mm"),
+    ("S_T_mm", "must be 0..10000 mm"),
+    ("S_W_mm", "must be 0..10000 mm"),
+])
+def test_a_horizontal_approach_value_of_10000_is_accepted_and_10000_5_refused(key, rule):
+    """docs/CONFIG.md, [approach]: K_mm_s 1600..10000, S_R_mm, S_T_mm, S_W_mm each 0..10000, both ends included.
+    10000 is taken as given; 10000.5 is refused naming approach.<key> and the range (a blockade cell: no danger
+    zone to size, so the range is the only rule in play)."""
+    data = tomllib.loads(BLOCKADE_TEXT)
+    data["approach"][key] = 10_000.0
+    assert refusals(data) == []
+    assert dict(CellConfig.from_dict(data).approach)[key] == 10_000.0
+    data["approach"][key] = 10_000.5
+    assert refusals(data) == [(f"approach.{key}", rule)]
+
+
+def test_the_largest_horizontal_approach_gives_seed_001s_distance_by_hand():
+    """Seed 001 eq. 3, S = K x ΣT + C + S_R + S_T + S_W, with every term at its largest: the blockade cell's ΣT is
+    200 ms TTL + 10 ms skew + 50 ms cycle + 300 ms stopping = 0.56 s, C = max(850, 1200 - 0.4 x 0) = 1200 mm, so
+    S = 10000 x 0.56 + 1200 + 3 x 10000 = 36800 mm."""
+    data = tomllib.loads(BLOCKADE_TEXT)
+    data["approach"].update(K_mm_s=10_000.0, S_R_mm=10_000.0, S_T_mm=10_000.0, S_W_mm=10_000.0)
+    cfg = CellConfig.from_dict(data)
+    assert cfg.timing.response_time_s == pytest.approx(0.56, abs=1e-12)
+    assert cfg.danger_distance_mm == pytest.approx(36_800.0, abs=1e-6)

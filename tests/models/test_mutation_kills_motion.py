@@ -7,13 +7,21 @@
 * ``farthest_core_point_distance``: a point inside a triangle (the smallest polygon core) is at distance 0.
 * The edge crossing check (``_any_edges_cross``, the second line of defence of ``distance``) on its own: a proper
   crossing is found whichever edge of the list it is, and touching is not a crossing, at either segment's end.
+* ``models.motion``'s sampled arcs (docs/mutation/models.motion.md): a turn of exactly one radian is swept, arcs
+  shorter than their sagitta target still give a region, each arc is cut in the fewest equal chords within the
+  target (a brute-force count), and the edge merge of ``_minkowski`` equals the hull of all pairwise sums.
 """
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from models.geometry import Shape, _any_edges_cross, distance, farthest_core_point_distance, point_distance
-from models.motion import pose_region
+from models.blockade import braking_distance
+from models.geometry import (Shape, _any_edges_cross, contains, distance, excess_distance, farthest_core_point_distance,
+                             point_distance)
+from models.motion import (MAX_ARC_STEPS, MAX_SAGITTA_M, ROUNDING_M, _minkowski, body_rectangle, motion_blockade,
+                           pose_region)
 from proofs import model_checks
 
 
@@ -103,3 +111,106 @@ def test_collinear_overlapping_segments_are_not_a_crossing():
     overlap shows as a zero end point distance instead)."""
     assert not _any_edges_cross([((0.0, 0.0), (2.0, 0.0))], [((1.0, 0.0), (3.0, 0.0))])
     assert distance(Shape.hull([(0.0, 0.0), (2.0, 0.0)]), Shape.hull([(1.0, 0.0), (3.0, 0.0)])) == 0.0
+
+
+# -- the sampled arcs (models.motion._arc) -------------------------------------------------------------------------
+def turning_region(length: float, width: float, turn_rad: float) -> Shape:
+    """The pose region of a body at the origin, heading 0, that cannot move (speed bound 0) but may turn at 1 rad/s,
+    sampled ``turn_rad`` seconds after its report: the body at every heading in [-turn, +turn]."""
+    return pose_region(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, report_t_ns=0, sample_t_ns=round(turn_rad * 1e9),
+                       length_m=length, width_m=width, speed_bound_mps=0.0, yaw_rate_bound_rps=1.0)
+
+
+def test_a_turn_of_exactly_one_radian_holds_the_body_at_every_heading_it_passes():
+    """1 rad/s for exactly 1 s: a turn of exactly 1.0 rad (an arc of half-angle 1.0 about each corner). The region
+    holds the body turned to every heading in [-1, 1], the two ends included (T3, H4: the true region, over-
+    approximated, never under). Pins ``half == 0.0`` as the only one-point arc (``half == 1.0`` would leave the
+    corners unswept)."""
+    region = turning_region(0.8, 0.6, 1.0)
+    for k in range(-20, 21):
+        assert contains(region, body_rectangle(0.0, 0.0, k / 20, 0.8, 0.6)), k / 20
+    # the far corner of the body turned by 1 rad, (0.4, 0.3) rotated: well outside the unturned body
+    cx, cy = 0.4 * math.cos(1.0) - 0.3 * math.sin(1.0), 0.4 * math.sin(1.0) + 0.3 * math.cos(1.0)
+    assert point_distance(region, cx, cy) == 0.0
+    assert point_distance(body_rectangle(0.0, 0.0, 0.0, 0.8, 0.6), cx, cy) > 0.1
+
+
+def test_a_body_smaller_than_its_arc_allowance_turning_still_has_a_region():
+    """A 2 mm x 2 mm body: its corners turn on circles of radius sqrt(2) mm, less than half the 5 mm sagitta target,
+    so one chord is as good as any (acos is clamped at -1: step 2 pi). Turned by up to 0.5 rad, the region holds it at
+    every heading; nothing is refused (pins the clamp of ``1 - max_sagitta / radius`` at -1, not below)."""
+    region = turning_region(0.002, 0.002, 0.5)
+    for k in range(-10, 11):
+        assert contains(region, body_rectangle(0.0, 0.0, k / 20, 0.002, 0.002)), k / 20
+
+
+def test_a_creeping_machine_s_stop_layer_holds_its_body_moved_by_the_braking_distance():
+    """T2, seed 000 §2.3: the stop layer reaches the body moved along the velocity by the braking distance. At 5 mm/s,
+    0.5 s reaction, 1 m/s^2: d = 0.005 x 0.5 + 0.005^2 / 2 = 2.5125 mm, a path arc far shorter than half the layers'
+    20 mm sagitta target; turning at 1 rad/s it is still a region (the same clamp as above)."""
+    d = 0.005 * 0.5 + 0.005 ** 2 / 2
+    assert braking_distance(0.005, 0.5, 1.0) == pytest.approx(d, rel=1e-12)
+    layers = motion_blockade(0.0, 0.0, 0.0, 0.005, 0.0, 0.0, 1.0, 0.6, 0.5, 1.0, 0.0, 0.0, 0.0,
+                             permitted_speed_mps=0.005, permitted_yaw_rate_rps=1.0)
+    assert contains(layers.stop, body_rectangle(d, 0.0, 0.0, 1.0, 0.6))
+    assert contains(layers.warning, layers.stop)
+
+
+def fewest_chords(radius: float, half: float) -> int:
+    """Brute force: the fewest equal chords over an arc of half-angle ``half`` whose sagitta radius (1 - cos(half /
+    n)) is within MAX_SAGITTA_M, at most MAX_ARC_STEPS."""
+    n = 1
+    while n < MAX_ARC_STEPS and radius * (1 - math.cos(half / n)) > MAX_SAGITTA_M:
+        n += 1
+    return n
+
+
+@pytest.mark.parametrize("length, width, turn, chords", [
+    (0.8, 0.6, 0.05, 1),       # half diagonal 0.5 m: one chord, sagitta 0.5 (1 - cos 0.05) = 0.62 mm
+    (0.8, 0.6, 0.12, 1),       # one chord still: 0.5 (1 - cos 0.12) = 3.6 mm <= 5 mm
+    (0.8, 0.6, 0.3, 3),        # 0.5 (1 - cos 0.15) = 5.6 mm > 5 mm, 0.5 (1 - cos 0.1) = 2.5 mm
+    (0.8, 0.6, math.pi, 23),   # a half turn: 0.5 (1 - cos(pi / 23)) = 4.66 mm, 22 chords give 5.09 mm
+    (8.0, 6.0, math.pi, 64),   # half diagonal 5 m: 71 chords would be needed; at most 64 (sagitta 6.0 mm)
+])
+def test_each_corner_arc_is_cut_in_the_fewest_equal_chords_within_the_sagitta_target(length, width, turn, chords):
+    """Module doc: each corner's arc is replaced by the hull of points on it, dilated by the chord's sagitta
+    r (1 - cos(delta / 2)); MAX_SAGITTA_M is the target of that error and MAX_ARC_STEPS the most chords. A body that
+    cannot move has exactly that dilation (plus ROUNDING_M): with the fewest chords that meet the target (counted
+    by brute force), the region is no larger than the target allows and no more points are sampled than needed.
+    Pins the chord count ``ceil(2 half / step)`` and its floor of one chord."""
+    half_diagonal = math.hypot(length / 2, width / 2)
+    assert fewest_chords(half_diagonal, turn) == chords
+    sagitta = half_diagonal * (1 - math.cos(turn / chords))
+    region = turning_region(length, width, turn)
+    assert region.radius == pytest.approx(sagitta + ROUNDING_M, rel=1e-9)
+    assert len(region.core) == 4 * (chords + 1) or turn == math.pi   # a half turn: the four arcs' ends meet
+
+
+# -- the Minkowski sum (models.motion._minkowski) ------------------------------------------------------------------
+def regular(n: int, r: float, phase: float, cx: float = 0.0, cy: float = 0.0) -> list[tuple[float, float]]:
+    return [(cx + r * math.cos(phase + 2 * math.pi * k / n), cy + r * math.sin(phase + 2 * math.pi * k / n))
+            for k in range(n)]
+
+
+POLYGONS = {
+    "square": [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)],
+    "triangle": [(2.0, 1.0), (5.0, 1.5), (3.0, 4.0)],
+    "thin rectangle": [(-3.0, -0.1), (3.0, -0.1), (3.0, 0.1), (-3.0, 0.1)],
+    "tilted rectangle": [(x * math.cos(0.4) - y * math.sin(0.4), x * math.sin(0.4) + y * math.cos(0.4))
+                         for x, y in ((-0.6, -0.4), (0.6, -0.4), (0.6, 0.4), (-0.6, 0.4))],
+    "pentagon": regular(5, 1.3, 0.3, 4.0, -2.0),
+    "heptagon": regular(7, 0.7, 1.1, -1.0, 3.0),
+    "sector": [(0.0, 0.0)] + regular(9, 2.0, -0.5)[:4],
+}
+
+
+@pytest.mark.parametrize("a", sorted(POLYGONS))
+@pytest.mark.parametrize("b", sorted(POLYGONS))
+def test_the_edge_merge_gives_the_hull_of_all_pairwise_sums(a, b):
+    """Minkowski sum of two convex polygons: hull(a) + hull(b) = hull{p + q} over every pair of vertices (the brute-
+    force reference). The merged vertices span the same region, within rounding (each vertex of one within 1e-12 m of
+    the other). Pins the edge vectors the merge compares (both ends of each edge)."""
+    merged = Shape.hull(_minkowski(POLYGONS[a], POLYGONS[b]))
+    brute = Shape.hull([(px + qx, py + qy) for px, py in POLYGONS[a] for qx, qy in POLYGONS[b]])
+    assert excess_distance(merged, brute) <= 1e-12
+    assert excess_distance(brute, merged) <= 1e-12
