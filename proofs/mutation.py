@@ -144,14 +144,19 @@ def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
     return out
 
 
+# -x: the first failure decides. --tb=no: a failing test's traceback would be formatted from the mutant files, and
+# pytest parses a frame's whole file to find its statement (seconds per frame on files of megabytes); the verdict is
+# the exit code alone, so the text is not needed (4 times faster per killed mutant).
+PYTEST_OPTIONS = ["-x", "-q", "--tb=no", "-p", "no:cacheprovider", "-o", "addopts="]
+
+
 def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float) -> str:
     """killed (the tests fail or cannot be collected with the mutant on), survived, or an error / timeout that
     proves nothing. pytest's exit codes: 0 passed, 1 failed, 2 interrupted (e.g. a collection error), 5 no tests."""
     env = dict(os.environ, MUTANT_UNDER_TEST=name)
     env.pop("PYTHONDONTWRITEBYTECODE", None)     # the mutant files are megabytes: compiling them costs seconds
     try:
-        rc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
-                             *tests], cwd=mutants_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        rc = subprocess.run([sys.executable, "-m", "pytest", *PYTEST_OPTIONS, *tests], cwd=mutants_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             timeout=timeout_s).returncode
     except subprocess.TimeoutExpired:
         return "timeout"
@@ -183,7 +188,7 @@ try:
 except ImportError:                                 # a tree that reads MUTANT_UNDER_TEST itself
     def set_mutant_under_test(name):
         os.environ["MUTANT_UNDER_TEST"] = name
-OPTIONS = ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts="]
+OPTIONS = args["options"]
 KILLERS = {}                                        # function -> the tests that killed its mutants, newest first
 class FirstFailure:
     def __init__(self, fd):
@@ -280,7 +285,8 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     jobs = [(n, chosen(n) if chosen else list(tests)) for n in names]
     known = chosen.known_ids if chosen else None
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, encoding="utf-8") as job_file:
-        json.dump(dict(files=tests, jobs=jobs, known=known, timeout=timeout_s), job_file)   # too long for argv
+        json.dump(dict(files=tests, jobs=jobs, known=known, timeout=timeout_s, options=PYTEST_OPTIONS),
+                  job_file)                           # too long for argv
     script = inspect.getsource(killers_first) + FORK_WORKER   # the worker orders each mutant's tests killers first
     proc = subprocess.Popen([sys.executable, "-c", script, job_file.name],
                             cwd=mutants_dir, env={k: v for k, v in os.environ.items()
