@@ -188,6 +188,13 @@ try:
 except ImportError:                                 # a tree that reads MUTANT_UNDER_TEST itself
     def set_mutant_under_test(name):
         os.environ["MUTANT_UNDER_TEST"] = name
+try:
+    from hypothesis import Phase, settings
+except ImportError:
+    pass
+else:               # a failing example is a kill: shrinking it or saving it would cost time and change no verdict
+    settings.register_profile("mutation-recheck", phases=[Phase.explicit, Phase.generate], database=None)
+    settings.load_profile("mutation-recheck")
 OPTIONS = args["options"]
 KILLERS = {}                                        # function -> the tests that killed its mutants, newest first
 class FirstFailure:
