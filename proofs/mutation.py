@@ -19,7 +19,8 @@ Re-checking (``python proofs/mutation.py --recheck TEST_PATH... [--names GLOB...
 not killed (not run, survived, no tests; with ``--timeouts`` also mutmut's timeouts; with ``--not-run`` only the
 mutants neither mutmut nor an earlier re-check has decided), one pytest run per mutant with
 ``MUTANT_UNDER_TEST`` set in ``mutants/``, ``MUTATION_CHILDREN`` at a time, each bounded by
-``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock (default 600), and appends each verdict to ``mutants/recheck.log``
+``MUTATION_RECHECK_TIMEOUT`` seconds of wall clock (default 600) and ``MUTATION_RECHECK_MEMORY_MB`` of data
+(default 4096), and appends each verdict to ``mutants/recheck.log``
 with the hash of the mutated function. A mutant those tests kill is killed by the selection too; the report counts
 it as killed (column "recheck") as long as its function is unchanged, counts a re-check survivor that mutmut never
 ran as a survivor, and counts a mutmut timeout whose tests pass in the re-check (no CPU limit there) as a survivor
@@ -150,13 +151,28 @@ def merged(res: dict[str, str], verdicts: dict[str, str]) -> dict[str, str]:
 PYTEST_OPTIONS = ["-x", "-q", "--tb=no", "-p", "no:cacheprovider", "-o", "addopts="]
 
 
+def memory_limit_bytes() -> int:
+    """The data segment each re-check run may use (``MUTATION_RECHECK_MEMORY_MB``, default 4096). A mutant that
+    turns a loop endless while it appends fills the memory in minutes, long before the wall clock stops it, and the
+    kernel's out-of-memory killer then picks any large process of the machine; bounded, it fails with a
+    MemoryError, which fails its test: a kill, as a timeout is for mutmut."""
+    return int(os.environ.get("MUTATION_RECHECK_MEMORY_MB", "4096")) * 2 ** 20
+
+
+# pytest in a fresh interpreter under the data limit (argv[1]); a preexec_fn is not safe in a threaded parent.
+LIMITED_PYTEST = ("import resource, sys; limit = int(sys.argv.pop(1)); "
+                  "resource.setrlimit(resource.RLIMIT_DATA, (limit, limit)); import pytest; "
+                  "sys.exit(int(pytest.main(sys.argv[1:])))")
+
+
 def recheck_one(mutants_dir: str, name: str, tests: list[str], timeout_s: float) -> str:
     """killed (the tests fail or cannot be collected with the mutant on), survived, or an error / timeout that
     proves nothing. pytest's exit codes: 0 passed, 1 failed, 2 interrupted (e.g. a collection error), 5 no tests."""
     env = dict(os.environ, MUTANT_UNDER_TEST=name)
     env.pop("PYTHONDONTWRITEBYTECODE", None)     # the mutant files are megabytes: compiling them costs seconds
     try:
-        rc = subprocess.run([sys.executable, "-m", "pytest", *PYTEST_OPTIONS, *tests], cwd=mutants_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        rc = subprocess.run([sys.executable, "-c", LIMITED_PYTEST, str(memory_limit_bytes()), *PYTEST_OPTIONS,
+                             *tests], cwd=mutants_dir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             timeout=timeout_s).returncode
     except subprocess.TimeoutExpired:
         return "timeout"
@@ -178,7 +194,7 @@ def killers_first(tests: list[str], killers: list[str]) -> list[str]:
 # mutant spends most of its time importing; a fork does not. Each child is bounded by the same wall clock. The
 # worker's script is ``killers_first``'s source followed by this.
 FORK_WORKER = r"""
-import json, os, signal, sys, time
+import json, os, resource, signal, sys, time
 with open(sys.argv[1], encoding="utf-8") as job_file:
     args = json.load(job_file)
 sys.path.insert(0, os.getcwd())
@@ -213,6 +229,7 @@ def run(name, tests):
         rc = 99
         try:
             os.close(read_end)
+            resource.setrlimit(resource.RLIMIT_DATA, (args["memory"], args["memory"]))   # see memory_limit_bytes
             set_mutant_under_test(name)
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
@@ -292,7 +309,8 @@ def recheck_forked(mutants_dir: str, names: list[str], tests: list[str], timeout
     jobs = [(n, chosen(n) if chosen else list(tests)) for n in names]
     known = chosen.known_ids if chosen else None
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, encoding="utf-8") as job_file:
-        json.dump(dict(files=tests, jobs=jobs, known=known, timeout=timeout_s, options=PYTEST_OPTIONS),
+        json.dump(dict(files=tests, jobs=jobs, known=known, timeout=timeout_s, options=PYTEST_OPTIONS,
+                       memory=memory_limit_bytes()),
                   job_file)                           # too long for argv
     script = inspect.getsource(killers_first) + FORK_WORKER   # the worker orders each mutant's tests killers first
     proc = subprocess.Popen([sys.executable, "-c", script, job_file.name],

@@ -62,6 +62,21 @@ def test_a_time_that_is_not_an_integer_is_refused_naming_its_type(key, value, me
     assert str(exc.value) == message
 
 
+@pytest.mark.parametrize("value, message", [
+    (1, "holonomic must be a bool, got int"),
+    ("yes", "holonomic must be a bool, got str"),
+    (None, "holonomic must be a bool, got NoneType"),
+])
+def test_a_holonomic_flag_that_is_not_a_bool_is_refused_naming_its_type(value, message):
+    """E2: ``holonomic`` decides which directions a machine at a standstill may leave in; 1 or "yes" is not read as
+    a truth value but refused, the message naming the type it got (a configuration mistake is found from the text)."""
+    with pytest.raises(ValueError) as exc:
+        motion_blockade(x=0.0, y=0.0, heading_rad=0.0, vx_mps=0.0, vy_mps=0.0, yaw_rate_rps=0.0, length_m=1.0,
+                        width_m=0.5, reaction_time_s=0.1, deceleration_mps2=1.0, stop_margin_m=0.1,
+                        warning_margin_m=0.2, warning_time_s=1.0, permitted_speed_mps=0.5, holonomic=value)
+    assert str(exc.value) == message
+
+
 # -- the edge crossing check on its own --------------------------------------------------------------------------
 # Its contract (docstring): True iff a segment of the first list and one of the second each strictly separate the
 # other's end points; touching and collinear overlaps are not reported. Each T below touches at one point: an end

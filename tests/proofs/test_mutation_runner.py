@@ -65,6 +65,31 @@ def test_a_forked_recheck_gives_the_verdicts_of_one_interpreter_per_mutant(tmp_p
     assert m.recheck_verdicts(str(mutants)) == verdicts
 
 
+GREEDY = "pkg.calc.x_add__mutmut_4"
+
+
+@pytest.mark.parametrize("forked", [False, True], ids=["interpreter each", "forked"])
+def test_a_mutant_that_fills_the_memory_is_stopped_by_the_limit_and_counts_as_killed(tmp_path, monkeypatch, forked):
+    """A mutant whose loop appends for ever meets the data limit (a MemoryError fails its test) long before the
+    wall clock, instead of filling the machine until the out-of-memory killer stops some other process."""
+    mutants = make_project(tmp_path)
+    calc = mutants / "pkg" / "calc.py"
+    calc.write_text(calc.read_text().replace("    return a + b\n", textwrap.indent(textwrap.dedent(f"""\
+        if active == "{GREEDY}":
+            grown = []
+            while True:
+                grown.append(bytearray(1 << 20))
+        return a + b
+        """), "    ")))
+    meta = json.loads((mutants / "pkg" / "calc.py.meta").read_text())
+    meta["exit_code_by_key"][GREEDY] = None
+    (mutants / "pkg" / "calc.py.meta").write_text(json.dumps(meta))
+    monkeypatch.setenv("MUTATION_RECHECK_MEMORY_MB", "300")
+    verdicts = m.recheck(str(tmp_path), [GREEDY, ADD.format(2)], ["tests/test_calc.py"], workers=1,
+                         timeout_s=120, forked=forked)
+    assert verdicts == {GREEDY: "killed", ADD.format(2): "survived"}
+
+
 def test_a_narrowed_recheck_runs_only_the_tests_that_reach_the_function(tmp_path):
     """With mutmut's statistics, only the tests that reach the mutant's function run, and a function no given test
     reaches gets none."""
