@@ -1,10 +1,12 @@
 """kernel.config: the S3 / H4 fit rules at their boundaries, the pose-lag reach of a mobile machine's self band by
-hand, a mask's convexity as given, the summaries (``describe``, ``redacted_raw``), and the upper ends of the key
-and horizontal approach ranges (inclusive, as docs/CONFIG.md writes them).
+hand, a mask's convexity as given, the summaries (``describe``, ``redacted_raw``), the upper ends of the key,
+horizontal approach, class margin and exception ranges (inclusive, as docs/CONFIG.md writes them), the restart
+check's hiding places and the withdrawn guarantees as exact texts, a shadow allowance's reason, and a depth source's
+mounting height against the machine's (H4), each refusal as its exact ``ConfigError(key, rule)``.
 
-Oracles: the rules of docs/CONFIG.md ("Restart" and "Zones profile") and the docstrings of ``pose_lag_reach_m``,
-``region_holds_disc``, ``region_holds_visible_half``, ``band_holds_*``; the numbers are worked out by hand in each
-test.
+Oracles: the rules of docs/CONFIG.md ("Restart", "Zones profile", "[[exceptions]]", "The floor it hides") and the
+docstrings of ``pose_lag_reach_m``, ``region_holds_disc``, ``region_holds_visible_half``, ``band_holds_*``; the
+numbers are worked out by hand in each test.
 """
 from __future__ import annotations
 
@@ -354,3 +356,180 @@ def test_the_largest_horizontal_approach_gives_seed_001s_distance_by_hand():
     cfg = CellConfig.from_dict(data)
     assert cfg.timing.response_time_s == pytest.approx(0.56, abs=1e-12)
     assert cfg.danger_distance_mm == pytest.approx(36_800.0, abs=1e-6)
+
+
+# --- S3: the restart check's places, joined, and the guarantees it withdraws -------------------------------------------
+FENCED = "the envelope is fenced"
+CAM1_WITHDRAWN = ("source cam1: integrity 'crc32' withdraws masquerade detection (DESIGN §7 worked example: the camera "
+                  "is wired to the arbiter in-process, no socket)")
+
+
+def design7_with(restart: str = "automatic", *, mask_radius: float | None = None, tolerance: float = 0.1,
+                 exception: dict | None = None, reason: str | None = None) -> dict:
+    """DESIGN §7's cell (danger circle 3.2 m: S = 1600 x 0.67 + 1200 + 690 = 2962 mm, so a mask up to 0.238 m fits
+    inside it) with a circular mask of the given radius, a self band, one exception and a restart reason."""
+    data = tomllib.loads(design7_text(restart))
+    data["cell"]["self_tolerance_m"] = tolerance
+    if mask_radius is not None:
+        data["mask"] = {"circle": [0.0, 0.0, mask_radius]}
+    if exception is not None:
+        data["exceptions"] = [{"tag": "T-1", "zones": ["warning"], "envelope_radius_m": 1.0,
+                               "max_duration_ms": 5000} | exception]
+    if reason is not None:
+        data["restart"]["automatic_reason"] = reason
+    return data
+
+
+RAILED = {"shadow_allowance_m": 0.5, "shadow_reason": "railed lane"}
+
+
+def test_automatic_restart_names_every_place_a_person_fits_unseen_joined_by_semicolons():
+    """docs/CONFIG.md [restart]: automatic without a reason is refused where a person fits unseen, naming each place.
+    Mask 0.2 m + band 0.1 m is a 0.3 m circle: a 0.3 m person fits it exactly (a circle holds the visible half iff it
+    holds the disc); the exception's 0.5 m allowance holds the 0.3 m disc. Both listed, in that order, '; '-joined."""
+    data = design7_with(mask_radius=0.2, exception=RAILED)
+    assert refusals(data) == [("restart.mode", "'automatic' needs restart.automatic_reason: a person (a 0.3 m disc) "
+                               "fits unseen in the masked envelope with its 0.1 m self band; exception T-1's 0.5 m "
+                               "shadow allowance (S3)")]
+    cfg = CellConfig.from_dict(design7_with(mask_radius=0.2, exception=RAILED, reason=FENCED))
+    assert cfg.person_hiding_places() == ["the masked envelope with its 0.1 m self band",
+                                          "exception T-1's 0.5 m shadow allowance"]
+
+
+def test_automatic_restart_over_a_mask_too_small_for_a_person_needs_no_reason():
+    """Mask 0.04 m + band 0.1 m: a 0.14 m circle, 0.28 m across, holds no 0.3 m person (nor their visible half):
+    accepted without a reason, nothing listed, nothing withdrawn but the camera's masquerade detection."""
+    cfg = CellConfig.from_dict(design7_with(mask_radius=0.04))
+    assert cfg.restart_mode == "automatic" and cfg.person_hiding_places() == []
+    assert cfg.withdrawn_guarantees() == [CAM1_WITHDRAWN]
+
+
+def test_withdrawn_guarantees_list_the_automatic_restart_and_the_shadow_allowance_with_their_reasons():
+    """docs/CONFIG.md: the camera's crc32, the automatic restart's reason and the shadow allowance's reason are each
+    a withdrawn guarantee, in that order, with the reason in brackets."""
+    cfg = CellConfig.from_dict(design7_with(mask_radius=0.2, exception=RAILED, reason=FENCED))
+    assert cfg.withdrawn_guarantees() == [
+        CAM1_WITHDRAWN,
+        f"restart: automatic restart withdraws the restart interlock (S3) ({FENCED})",
+        "exception T-1: shadow allowance 0.5 m is a blind region while muted (H2, S3) (railed lane)"]
+    assert describe(cfg)["withdrawn_guarantees"] == cfg.withdrawn_guarantees()
+
+
+def test_a_manual_restart_cell_does_not_list_the_restart_as_withdrawn():
+    """Manual restart keeps the interlock: over the same mask and exception only the camera and the allowance show."""
+    cfg = CellConfig.from_dict(design7_with("manual", mask_radius=0.2, exception=RAILED))
+    assert cfg.restart_mode == "manual"
+    assert cfg.withdrawn_guarantees() == [
+        CAM1_WITHDRAWN, "exception T-1: shadow allowance 0.5 m is a blind region while muted (H2, S3) (railed lane)"]
+
+
+def test_a_person_sized_shadow_allowance_without_a_reason_is_refused_with_the_rule():
+    """docs/CONFIG.md [[exceptions]]: an allowance of at least min_person_diameter_m (here exactly 0.3 m) is accepted
+    only with shadow_reason; a manual cell, so the restart check adds nothing."""
+    data = design7_with("manual", exception={"shadow_allowance_m": 0.3})
+    assert refusals(data) == [("exceptions[0].shadow_allowance_m",
+                               "0.3 m can hold a person (a 0.3 m disc) unseen while muted: give shadow_reason (the "
+                               "risk assessment), or less than people.min_person_diameter_m (H2, S3)")]
+
+
+# --- [[exceptions]] and [class_margins]: ranges at their bounds --------------------------------------------------------
+@pytest.mark.parametrize("reason", ["", "   ", "x" * 513])
+def test_a_blank_or_overlong_shadow_reason_is_refused(reason):
+    """docs/CONFIG.md [[exceptions]]: shadow_reason is 1..512 characters (not only spaces); an empty one is refused,
+    not taken as absent. The allowance (0.1 m) needs no reason, so only the reason's rule is in play."""
+    data = design7_with(exception={"shadow_allowance_m": 0.1, "shadow_reason": reason})
+    assert refusals(data) == [("exceptions[0].shadow_reason", "1..512 characters")]
+
+
+def test_a_shadow_reason_of_512_characters_is_accepted_and_shown():
+    cfg = CellConfig.from_dict(design7_with(exception={"shadow_allowance_m": 0.1, "shadow_reason": "x" * 512}))
+    assert cfg.exceptions[0].shadow_reason == "x" * 512
+    assert cfg.withdrawn_guarantees()[-1] == f"exception T-1: shadow allowance 0.1 m is a blind region while muted " \
+                                             f"(H2, S3) ({'x' * 512})"
+
+
+def nested_warnings(n: int) -> dict:
+    """DESIGN §7's cell with its danger zone and n nested warning zones w0..w(n-1), radii 4.5 + 0.05 k m."""
+    data = tomllib.loads(design7_text())
+    data["zones"] = [data["zones"][0]] + [{"name": f"w{k}", "kind": "warning", "circle": [0.0, 0.0, 4.5 + 0.05 * k]}
+                                          for k in range(n)]
+    return data
+
+
+def test_an_exception_may_name_16_zones_but_not_17():
+    """docs/CONFIG.md [[exceptions]]: zones lists 1..16 names, both ends included (17 distinct warning zones here)."""
+    data = nested_warnings(17)
+    data["exceptions"] = [{"tag": "T-1", "zones": [f"w{k}" for k in range(16)], "envelope_radius_m": 1.0,
+                           "max_duration_ms": 5000}]
+    assert refusals(data) == []
+    assert CellConfig.from_dict(data).exceptions[0].zones == tuple(f"w{k}" for k in range(16))
+    data["exceptions"][0]["zones"].append("w16")
+    assert refusals(data) == [("exceptions[0].zones", "must name 1..16 zones")]
+
+
+def test_an_unknown_zone_name_is_quoted_in_at_most_120_characters():
+    """A 200-character unknown name: the rule is its first 120 characters, "unknown zone '" (14) and 106 of the
+    name, so a refusal never carries an unbounded configured string."""
+    data = design7_with(exception={"zones": ["z" * 200]})
+    rule = "unknown zone '" + "z" * 106
+    assert len(rule) == 120
+    assert refusals(data) == [("exceptions[0].zones", rule)]
+
+
+def test_a_class_margin_of_20_m_is_accepted_and_20_5_refused():
+    """docs/CONFIG.md [class_margins]: 0..20 m, 20 included."""
+    data = tomllib.loads(design7_text())
+    data["class_margins"] = {"human": 20.0}
+    assert refusals(data) == []
+    assert CellConfig.from_dict(data).class_margin("human") == 20.0
+    data["class_margins"] = {"human": 20.5}
+    assert refusals(data) == [("class_margins.human", "must be 0..20.0 m (a class can only enlarge margins)")]
+
+
+# --- H4: a depth source's height against the machine's (docs/CONFIG.md "The floor it hides") ----------------------------
+def blockade_with(*, machine_height: float = 0.5, cam_height: float | None = None, person_height: float | None = None,
+                  machine_first: bool = False) -> dict:
+    data = tomllib.loads(BLOCKADE_TEXT)
+    data["machine"]["height_m"] = machine_height
+    if cam_height is not None:
+        data["sources"][0]["height_m"] = cam_height
+    if person_height is not None:
+        data["people"] = {"min_person_height_m": person_height}
+    if machine_first:
+        data["sources"].reverse()
+    return data
+
+
+def test_a_depth_source_at_the_machines_height_is_refused_and_one_just_above_accepted():
+    """'A height_m at or below the machine's height is refused (the shadow would be unbounded)': 0.5 m over a 0.5 m
+    machine is refused naming the source and both heights; 0.501 m is accepted."""
+    assert refusals(blockade_with(cam_height=0.5)) == [
+        ("sources[0].height_m", "0.5 m must be above the machine's 0.5 m: its floor shadow would be unbounded (H4)")]
+    assert refusals(blockade_with(cam_height=0.501)) == []
+
+
+def test_a_machine_source_listed_first_does_not_stop_the_depth_sources_check():
+    """The machine source first, the camera second at 0.4 m under a 0.5 m machine: the camera is still checked."""
+    assert refusals(blockade_with(cam_height=0.4, machine_first=True)) == [
+        ("sources[1].height_m", "0.4 m must be above the machine's 0.5 m: its floor shadow would be unbounded (H4)")]
+
+
+def test_a_machine_as_tall_as_the_smallest_person_needs_each_depth_sources_height():
+    """'required in a blockade cell whose machine is not lower than min_person_height_m': a 1.0 m machine and the
+    default 1.0 m person, the camera without height_m: refused with the rule. With height_m 2.0 accepted (only depth
+    sources have a height: the machine source is not asked for one); a 0.99 m machine needs none."""
+    assert refusals(blockade_with(machine_height=1.0)) == [
+        ("sources[0].height_m", "required: the machine (1.0 m) is not lower than the smallest person (1.0 m), so the "
+                                "floor it hides from this source stays unknown and the kernel must know where it is "
+                                "(H4)")]
+    assert refusals(blockade_with(machine_height=1.0, cam_height=2.0)) == []
+    assert refusals(blockade_with(machine_height=1.0, cam_height=2.0, machine_first=True)) == []
+    assert refusals(blockade_with(machine_height=0.99)) == []
+
+
+def test_the_smallest_persons_height_decides_whether_the_depth_height_is_required():
+    """[people] min_person_height_m = 1.5: a 1.2 m machine is lower than every person, so no height is required
+    (with the default 1.0 m person it would be), and the cell carries the 1.5 m."""
+    cfg = CellConfig.from_dict(blockade_with(machine_height=1.2, person_height=1.5))
+    assert cfg.min_person_height_m == 1.5
+    assert [k for k, _ in refusals(blockade_with(machine_height=1.2))] == ["sources[0].height_m"]

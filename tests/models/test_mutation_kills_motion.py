@@ -229,3 +229,116 @@ def test_the_edge_merge_gives_the_hull_of_all_pairwise_sums(a, b):
     brute = Shape.hull([(px + qx, py + qy) for px, py in POLYGONS[a] for qx, qy in POLYGONS[b]])
     assert excess_distance(merged, brute) <= 1e-12
     assert excess_distance(brute, merged) <= 1e-12
+
+
+# -- the layers of a turning machine (models.motion.motion_blockade) ------------------------------------------------
+# T2: stop = (the body turned by up to +-w T about its centre) + (paths of length <= d within w T of the travel
+# direction) + the stop margin; warning = stop + the warning margin + (paths of length <= v x warning time within
+# w (T + warning time)). T = reaction + v / deceleration is worked out by hand in each test.
+
+def rotated_body(heading: float, length: float = 2.0, width: float = 1.0, dx: float = 0.0, dy: float = 0.0) -> Shape:
+    return body_rectangle(dx, dy, heading, length, width)
+
+
+def test_the_stop_layer_holds_the_body_turned_over_the_whole_stopping_time():
+    """1 m/s, 0.5 s reaction, 0.5 m/s^2: T = 0.5 + 1 / 0.5 = 2.5 s and d = 0.5 + 1 / (2 x 0.5) = 1.5 m; turning at
+    0.2 rad/s it turns by up to 0.5 rad while stopping. The stop layer (no margin) holds the 2 m x 1 m body turned by
+    +-0.5 rad where it stands, and turned by 0.5 rad after the braking distance along a path that turned as much.
+    A horizon of reaction + v x deceleration (1 s: 0.2 rad) or a spread of w / T (0.08 rad) leaves the far corner
+    of the turned body, 0.5 m x 1.118 m from the centre at 0.96 rad, out by far more than the sagitta allowance."""
+    layers = motion_blockade(0.0, 0.0, 0.0, 1.0, 0.0, 0.2, 2.0, 1.0, reaction_time_s=0.5, deceleration_mps2=0.5,
+                             stop_margin_m=0.0, warning_margin_m=0.0, warning_time_s=0.0, permitted_speed_mps=0.0,
+                             permitted_yaw_rate_rps=0.0)
+    assert braking_distance(1.0, 0.5, 0.5) == pytest.approx(1.5)
+    for turn in (-0.5, -0.25, 0.0, 0.25, 0.5):
+        assert contains(layers.stop, rotated_body(turn)), turn
+        assert contains(layers.stop, rotated_body(turn, dx=1.5 * math.cos(turn), dy=1.5 * math.sin(turn))), turn
+    corner = (1.118033988749895 * math.cos(0.5 + math.atan2(0.5, 1.0)),
+              1.118033988749895 * math.sin(0.5 + math.atan2(0.5, 1.0)))
+    assert point_distance(layers.stop, *corner) == 0.0
+
+
+def warning_reach_problems(layers, speed: float, warning_time: float, directions: list[float]) -> list[float]:
+    """The directions in which the warning layer does not hold the stop layer moved by speed x warning time (each
+    vertex of the stop core, with the stop radius, moved along the direction)."""
+    reach = speed * warning_time
+    missing = []
+    for angle in directions:
+        moved = Shape.hull([(x + reach * math.cos(angle), y + reach * math.sin(angle)) for x, y in layers.stop.core],
+                           layers.stop.radius)
+        if not contains(layers.warning, moved):
+            missing.append(angle)
+    return missing
+
+
+@pytest.mark.parametrize("reaction, deceleration, horizon, yaw_rate, warning_time", [
+    (0.0, 10.0, 0.1, 0.5, 3.0),    # T = 0 + 1 / 10: spread 0.5 x 3.1 = 1.55 rad, 3 m ahead
+    (0.5, 0.5, 2.5, 0.4, 1.0),     # T = 0.5 + 1 / 0.5: spread 0.4 x 3.5 = 1.4 rad, 1 m ahead
+])
+def test_the_warning_layer_reaches_as_far_as_the_machine_turns_within_the_warning_time(reaction, deceleration,
+                                                                                        horizon, yaw_rate,
+                                                                                        warning_time):
+    """At 1 m/s, turning at w, the path ahead may turn by w (T + warning time) and is 1 m/s x warning time long
+    (T by hand in the table). The warning layer holds the stop layer moved that far along every direction within
+    that spread of the velocity (both ends and 200 between), each moved copy a hull of the stop core's vertices with
+    the stop radius. A spread of w / (T + tw) or w (T - tw) (0.16 and 0.6 rad here), or a warning radius that
+    subtracts the arcs' sagitta or the rounding allowance instead of adding them, does not."""
+    layers = motion_blockade(0.0, 0.0, 0.0, 1.0, 0.0, yaw_rate, 2.0, 1.0, reaction_time_s=reaction,
+                             deceleration_mps2=deceleration, stop_margin_m=0.0, warning_margin_m=0.0,
+                             warning_time_s=warning_time, permitted_speed_mps=0.0, permitted_yaw_rate_rps=0.0)
+    assert reaction + 1.0 / deceleration == pytest.approx(horizon)
+    spread = yaw_rate * (horizon + warning_time)
+    directions = [-spread + 2 * spread * k / 200 for k in range(201)]
+    assert warning_reach_problems(layers, 1.0, warning_time, directions) == []
+    assert contains(layers.warning, layers.stop)
+
+
+def test_a_holonomic_machine_at_a_standstill_is_warned_for_in_every_direction():
+    """A holonomic machine at a standstill may leave in any direction (T2): permitted 1 m/s, 2 s of warning time,
+    so the warning layer holds its stop layer moved 2 m in every direction, behind and beside it too, although it
+    turns slowly (0.1 rad/s: 0.2 rad within the warning time around its heading)."""
+    layers = motion_blockade(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 1.0, reaction_time_s=0.2, deceleration_mps2=1.0,
+                             stop_margin_m=0.0, warning_margin_m=0.0, warning_time_s=2.0, permitted_speed_mps=1.0,
+                             permitted_yaw_rate_rps=0.1, holonomic=True)
+    directions = [2 * math.pi * k / 72 for k in range(72)]
+    assert warning_reach_problems(layers, 1.0, 2.0, directions) == []
+
+
+def test_a_machine_is_not_holonomic_unless_the_caller_says_so():
+    """CONFIG.md: `holonomic` defaults to false, and motion_blockade's default agrees: at a standstill the machine
+    leaves forwards or backwards, so its stop layer does not reach 1 m beside the body (braking distance 0.7 m at the
+    permitted 1 m/s, 0.2 s, 1 m/s^2: d = 0.2 + 0.5); the same machine declared holonomic does."""
+    args = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 1.0, 0.2, 1.0, 0.0, 0.0, 0.0)
+    beside = (0.0, 0.5 + 0.6)
+    assert point_distance(motion_blockade(*args, permitted_speed_mps=1.0, permitted_yaw_rate_rps=0.01).stop,
+                          *beside) > 0.3
+    assert point_distance(motion_blockade(*args, permitted_speed_mps=1.0, permitted_yaw_rate_rps=0.01,
+                                          holonomic=True).stop, *beside) == 0.0
+
+
+def test_a_machine_moving_straight_has_seed_000_s_layers_exactly():
+    """No rotation and the velocity along the heading: nothing is sampled, so the layers are seed 000's stretched
+    rectangles with exactly the margins as radius (the rounding allowance is added only to sampled shapes). 1 m/s,
+    0.5 s, 1 m/s^2: d = 1 m, warning reach 2 m."""
+    layers = motion_blockade(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 1.0, reaction_time_s=0.5, deceleration_mps2=1.0,
+                             stop_margin_m=0.25, warning_margin_m=0.5, warning_time_s=2.0, permitted_speed_mps=0.0,
+                             permitted_yaw_rate_rps=0.0)
+    assert layers.stop.radius == 0.25
+    assert layers.warning.radius == 0.75
+    assert sorted(layers.stop.core) == sorted([(-1.0, -0.5), (2.0, -0.5), (2.0, 0.5), (-1.0, 0.5)])
+    assert sorted(layers.warning.core) == sorted([(-1.0, -0.5), (4.0, -0.5), (4.0, 0.5), (-1.0, 0.5)])
+
+
+def test_the_pose_region_holds_the_body_turned_at_its_largest_yaw_acceleration():
+    """T3, H4: a body reported at heading 0 turning at 0.1 rad/s, with a yaw acceleration bound of 0.2 rad/s^2,
+    sampled 1 s later, has turned by 0.1 + 0.2 / 2 = 0.2 rad at most and 0.1 - 0.1 = 0 at least (constant
+    acceleration, h + w dt +- b dt^2 / 2). The region (no position uncertainty: speed 0) holds the body at both ends
+    and between; an interval of b dt^2 / 3 leaves the corner 0.5 m from the centre out by 17 mm, beyond the 5 mm
+    sagitta allowance. It is the smaller of the two bounds (the yaw rate bound alone allows +-1 rad): the body
+    turned to 0.3 or -0.1 rad, 0.1 rad past what the acceleration allows, is not held (a corner 50 mm out)."""
+    region = pose_region(0.0, 0.0, 0.0, 0.0, 0.0, 0.1, report_t_ns=0, sample_t_ns=1_000_000_000, length_m=0.8,
+                         width_m=0.6, speed_bound_mps=0.0, yaw_rate_bound_rps=1.0, yaw_accel_bound_rps2=0.2)
+    for k in range(11):
+        assert contains(region, body_rectangle(0.0, 0.0, 0.02 * k, 0.8, 0.6)), 0.02 * k
+    for beyond in (0.3, -0.1):
+        assert not contains(region, body_rectangle(0.0, 0.0, beyond, 0.8, 0.6)), beyond
