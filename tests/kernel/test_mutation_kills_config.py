@@ -2,11 +2,14 @@
 hand, a mask's convexity as given, the summaries (``describe``, ``redacted_raw``), the upper ends of the key,
 horizontal approach, class margin and exception ranges (inclusive, as docs/CONFIG.md writes them), the restart
 check's hiding places and the withdrawn guarantees as exact texts, a shadow allowance's reason, and a depth source's
-mounting height against the machine's (H4), each refusal as its exact ``ConfigError(key, rule)``.
+mounting height against the machine's (H4), each refusal as its exact ``ConfigError(key, rule)``. Also the newer
+``[machine]`` keys (``height_m``, ``standstill_tolerance_mps``, ``holonomic``, ``max_yaw_rate_rps``), ``[people]``'s
+ranges and the ">= 0" times at their bounds (one table row per key), a restart mode outside its two values, floor and
+resolution in whole millimetres, and a source's masquerade withdrawal (C3, C4) at its bounds and for an hmac source.
 
-Oracles: the rules of docs/CONFIG.md ("Restart", "Zones profile", "[[exceptions]]", "The floor it hides") and the
-docstrings of ``pose_lag_reach_m``, ``region_holds_disc``, ``region_holds_visible_half``, ``band_holds_*``; the
-numbers are worked out by hand in each test.
+Oracles: the rules of docs/CONFIG.md ("Restart", "Zones profile", "[[exceptions]]", "The floor it hides", "[machine]",
+"[people]", "[timing]", "[cell]", "[[sources]]") and the docstrings of ``pose_lag_reach_m``, ``region_holds_disc``,
+``region_holds_visible_half``, ``band_holds_*``; the numbers are worked out by hand in each test.
 """
 from __future__ import annotations
 
@@ -533,3 +536,141 @@ def test_the_smallest_persons_height_decides_whether_the_depth_height_is_require
     cfg = CellConfig.from_dict(blockade_with(machine_height=1.2, person_height=1.5))
     assert cfg.min_person_height_m == 1.5
     assert [k for k, _ in refusals(blockade_with(machine_height=1.2))] == ["sources[0].height_m"]
+
+
+# --- [machine], [people], [timing]: each range at its documented bounds (docs/CONFIG.md) ------------------------------
+def blockade_cell(section: str | None = None, key: str | None = None, value=None) -> dict:
+    """The blockade cell with its camera mounted at 50 m (above any machine height the range allows, so the H4
+    shadow check never decides a row), and ``[section] key = value`` if given."""
+    data = tomllib.loads(BLOCKADE_TEXT)
+    data["sources"][0]["height_m"] = 50.0
+    if section is not None:
+        data.setdefault(section, {})[key] = value
+    return data
+
+
+# One row per key: the bound itself (accepted, and carried as given), a value just past it (refused under the dotted
+# key with the range and its unit as docs/CONFIG.md writes it: "0 < value <= hi" for an open lower bound).
+BOUNDS = [
+    ("machine", "height_m", 20.0, 20.5, "must be 0 < value <= 20.0 m", lambda c: c.machine.height_m),
+    ("machine", "standstill_tolerance_mps", 0.05, 0.06, "must be 0.0..0.05 m/s",
+     lambda c: c.machine.standstill_tolerance_mps),
+    ("machine", "max_yaw_rate_rps", 10.0, 10.5, "must be 0 < value <= 10.0 rad/s",
+     lambda c: c.machine.max_yaw_rate_rps),
+    ("people", "approach_speed_mps", 10.0, 10.5, "must be 1.6..10.0 m/s (ISO 13855 walking speed at least)",
+     lambda c: c.person_speed_mps),
+    ("people", "min_person_diameter_m", 1.0, 1.01, "must be 0.2..1.0 m (S3)", lambda c: c.min_person_diameter_m),
+    ("people", "min_person_diameter_m", 0.2, 0.19, "must be 0.2..1.0 m (S3)", lambda c: c.min_person_diameter_m),
+    ("people", "min_person_height_m", 2.5, 2.51, "must be 0.5..2.5 m (H4)", lambda c: c.min_person_height_m),
+    ("people", "min_person_height_m", 0.5, 0.49, "must be 0.5..2.5 m (H4)", lambda c: c.min_person_height_m),
+    ("timing", "skew_ms", 600_000, 600_001, "must be 0..600000 ms", lambda c: c.timing.skew_ns // 1_000_000),
+    ("timing", "output_latency_ms", 600_000, 600_001, "must be 0..600000 ms",
+     lambda c: c.timing.output_latency_ns // 1_000_000),
+    ("timing", "perception_delay_ms", 600_000, 600_001, "must be 0..600000 ms",
+     lambda c: c.timing.perception_delay_ns // 1_000_000),
+]
+
+
+@pytest.mark.parametrize("section, key, bound, past, rule, read", BOUNDS,
+                         ids=[f"{s}.{k}={b}" for s, k, b, *_ in BOUNDS])
+def test_a_value_at_its_documented_bound_is_accepted_and_one_just_past_it_refused(section, key, bound, past, rule,
+                                                                                  read):
+    """docs/CONFIG.md: [machine] height_m 0 < value <= 20, standstill_tolerance_mps 0..0.05, max_yaw_rate_rps
+    0 < value <= 10; [people] approach_speed_mps 1.6..10, min_person_diameter_m 0.2..1.0, min_person_height_m
+    0.5..2.5; [timing] skew_ms, output_latency_ms, perception_delay_ms 0..600000 ms (">= 0" times: the upper bound
+    is the general 10 minutes). Pins each key's path, bound and unit, and the '<' mutant of ``ms``'s closed range."""
+    assert refusals(blockade_cell(section, key, bound)) == []
+    assert read(CellConfig.from_dict(blockade_cell(section, key, bound))) == bound
+    assert refusals(blockade_cell(section, key, past)) == [(f"{section}.{key}", rule)]
+
+
+@pytest.mark.parametrize("key, rule, read", [
+    ("height_m", "must be 0 < value <= 20.0 m", lambda m: m.height_m),
+    ("max_yaw_rate_rps", "must be 0 < value <= 10.0 rad/s", lambda m: m.max_yaw_rate_rps),
+])
+def test_an_open_lower_bound_of_the_machine_refuses_zero_and_takes_a_millimetre(key, rule, read):
+    """docs/CONFIG.md [machine]: height_m and max_yaw_rate_rps are '0 < value': 0 itself is refused (a machine
+    without height, or one that cannot turn), 0.001 accepted."""
+    assert refusals(blockade_cell("machine", key, 0.0)) == [(f"machine.{key}", rule)]
+    assert refusals(blockade_cell("machine", key, 0)) == [(f"machine.{key}", rule)]
+    assert read(CellConfig.from_dict(blockade_cell("machine", key, 0.001)).machine) == 0.001
+
+
+def test_holonomic_defaults_to_false_is_read_when_given_and_must_be_a_bool():
+    """docs/CONFIG.md [machine]: holonomic (bool, default false)."""
+    assert CellConfig.from_dict(blockade_cell()).machine.holonomic is False
+    assert CellConfig.from_dict(blockade_cell("machine", "holonomic", True)).machine.holonomic is True
+    assert CellConfig.from_dict(blockade_cell("machine", "holonomic", False)).machine.holonomic is False
+    assert refusals(blockade_cell("machine", "holonomic", "yes")) == [("machine.holonomic", "must be bool")]
+    assert refusals(blockade_cell("machine", "holonomic", 1)) == [("machine.holonomic", "must be bool")]
+
+
+def test_a_restart_mode_other_than_manual_or_automatic_is_refused():
+    """docs/CONFIG.md [restart]: mode is "manual" (default) or "automatic"."""
+    for mode in ("auto", "Manual", ""):
+        assert refusals(blockade_cell("restart", "mode", mode)) == [("restart.mode", "must be 'manual' or 'automatic'")]
+    assert CellConfig.from_dict(blockade_cell()).restart_mode == "manual"
+
+
+# --- [cell]: whole millimetres ----------------------------------------------------------------------------------------
+def test_a_floor_or_resolution_that_is_not_whole_millimetres_is_refused_naming_the_grid_rule():
+    """docs/CONFIG.md [cell]: floor bounds and grid_resolution_m are exact multiples of 1 mm (docs/WIRE_FORMAT.md
+    grid); its own examples: 6.0005 and 0.0125 are not, 6.9 is."""
+    data = blockade_cell("cell", "floor", [0.0, 0.0, 6.0005, 10.0])
+    assert refusals(data) == [("cell.floor", "bounds must be exact multiples of 1 mm (docs/WIRE_FORMAT.md grid)")]
+    data = blockade_cell("cell", "grid_resolution_m", 0.0125)
+    assert refusals(data) == [("cell.grid_resolution_m",
+                               "must be an exact multiple of 1 mm (docs/WIRE_FORMAT.md grid)")]
+    assert refusals(blockade_cell("cell", "floor", [0.0, 0.0, 6.9, 10.0])) == []
+
+
+# --- [[sources]]: integrity and the masquerade withdrawal (C3, C4) ----------------------------------------------------
+CAM_INTEGRITY = "sources[0].integrity"
+NO_MASQUERADE = ("does not detect masquerade: use 'hmac', or withdraw masquerade detection explicitly with "
+                 "masquerade_withdrawn_reason (C4)")
+
+
+@pytest.mark.parametrize("reason", ["", "   ", "x" * 513])
+def test_a_blank_or_overlong_masquerade_withdrawal_is_refused(reason):
+    """docs/CONFIG.md [[sources]]: masquerade_withdrawn_reason is 1..512 characters, not only spaces; an empty one is
+    refused as such, not taken as absent (which would be the integrity refusal)."""
+    data = blockade_cell()
+    data["sources"][0]["masquerade_withdrawn_reason"] = reason
+    assert refusals(data) == [("sources[0].masquerade_withdrawn_reason", "1..512 characters")]
+
+
+@pytest.mark.parametrize("reason", ["x", "x" * 512])
+def test_a_masquerade_withdrawal_of_1_or_512_characters_is_accepted_and_shown(reason):
+    data = blockade_cell()
+    data["sources"][0]["masquerade_withdrawn_reason"] = reason
+    cfg = CellConfig.from_dict(data)
+    assert cfg.source("cam1").masquerade_withdrawn_reason == reason
+    assert cfg.withdrawn_guarantees() == [f"source cam1: integrity 'crc32' withdraws masquerade detection ({reason})"]
+
+
+@pytest.mark.parametrize("integrity", ["crc32", "none"])
+def test_a_camera_without_hmac_or_a_withdrawal_is_refused_naming_c4(integrity):
+    """C4: a non-hmac source must withdraw masquerade detection explicitly."""
+    data = blockade_cell()
+    data["sources"][0]["integrity"] = integrity
+    del data["sources"][0]["masquerade_withdrawn_reason"]
+    assert refusals(data) == [(CAM_INTEGRITY, f"'{integrity}' {NO_MASQUERADE}")]
+
+
+def test_an_hmac_source_withdraws_nothing():
+    """docs/CONFIG.md: masquerade_withdrawn_reason is refused for an hmac source; without one, the source carries
+    no withdrawal (an empty reason) and no withdrawn guarantee."""
+    data = blockade_cell()
+    data["sources"][1]["masquerade_withdrawn_reason"] = "a reason"
+    assert refusals(data) == [("sources[1].masquerade_withdrawn_reason",
+                               "an hmac source detects masquerade: nothing to withdraw")]
+    cfg = CellConfig.from_dict(blockade_cell())
+    assert cfg.source("agv").integrity == "hmac" and cfg.source("agv").masquerade_withdrawn_reason == ""
+    assert [g for g in cfg.withdrawn_guarantees() if "agv" in g] == []
+
+
+# --- [[exceptions]]: a one-character shadow reason --------------------------------------------------------------------
+def test_a_shadow_reason_of_one_character_is_accepted():
+    """docs/CONFIG.md [[exceptions]]: shadow_reason is 1..512 characters: one is enough."""
+    cfg = CellConfig.from_dict(design7_with(exception={"shadow_allowance_m": 0.1, "shadow_reason": "x"}))
+    assert cfg.exceptions[0].shadow_reason == "x"

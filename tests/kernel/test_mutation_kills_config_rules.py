@@ -1,0 +1,109 @@
+"""kernel.config: refusals and boundaries the mutation campaign found untested (docs/mutation/kernel.config.md).
+
+Each case breaks one entry of the DESIGN §7 cell or the small blockade cell of ``tests/kernel/test_config_mutation``
+and expects the exact ``ConfigError(key, rule)`` of docs/CONFIG.md, or accepts an entry exactly at its documented
+bound: ``[restart]`` (S3: the mode, the reason and that a reason goes only with automatic restart), ``[people]``
+(the response time's own range before the ΣT rule), a source's loss timeout against its own TTL (C2), polygon
+shapes (64 points at most, a mask convex as given, collinear points enclosing nothing) and the +-1000 m coordinate
+bound.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from kernel import CellConfig
+from tests.kernel.test_config_mutation import DROP, blockade, case, refusal, zones
+
+REASON_RULE = "1..512 characters"
+CONVEX_RULE = ("must be a convex polygon, its points in order (a non-convex mask is never replaced by its hull: "
+               "that would stop watching its notches, V1)")
+MANUAL = (("restart",), {"mode": "manual"})
+
+
+def regular_polygon(n: int, radius: float, cx: float = 0.0, cy: float = 0.0) -> list[list[float]]:
+    return [[cx + radius * math.cos(2 * math.pi * k / n), cy + radius * math.sin(2 * math.pi * k / n)]
+            for k in range(n)]
+
+
+REFUSALS = [
+    # [restart] (S3)
+    case("restart-not-a-table", zones((("restart",), "manual")), "restart", "must be a table"),
+    case("restart-unknown-key", zones((("restart", "delay_ms"), 100)), "restart.delay_ms",
+         "unknown key (allowed: automatic_reason, mode)"),
+    case("restart-mode-unknown", zones((("restart", "mode"), "auto")), "restart.mode",
+         "must be 'manual' or 'automatic'"),
+    case("restart-reason-blank", zones((("restart", "automatic_reason"), "   ")), "restart.automatic_reason",
+         REASON_RULE),
+    case("restart-reason-513", zones((("restart", "automatic_reason"), "r" * 513)), "restart.automatic_reason",
+         REASON_RULE),
+    case("restart-reason-with-manual", zones((("restart",), {"mode": "manual", "automatic_reason": "fenced"})),
+         "restart.automatic_reason", "only goes with mode = 'automatic'"),
+    case("restart-reason-without-mode", zones((("restart",), {"automatic_reason": "fenced"})),
+         "restart.automatic_reason", "only goes with mode = 'automatic'"),
+    # [people]: 1 ms passes the response time's own range and is then below ΣT = 670 ms (Z1)
+    case("people-response-1ms", zones((("people", "response_time_ms"), 1)), "people.response_time_ms",
+         "must be >= ΣT = 670 ms (Z1)"),
+    # a source's loss timeout against its own TTL (C2)
+    case("source-loss-equals-ttl", zones((("sources", 0, "ttl_ms"), 150), (("sources", 0, "loss_timeout_ms"), 150)),
+         "sources[0].loss_timeout_ms", "must be > this source's ttl_ms (C2)"),
+    case("source-loss-below-ttl", zones((("sources", 0, "ttl_ms"), 150), (("sources", 0, "loss_timeout_ms"), 100)),
+         "sources[0].loss_timeout_ms", "must be > this source's ttl_ms (C2)"),
+    # polygons
+    case("polygon-65-points", zones((("zones", 1, "circle"), DROP),
+                                    (("zones", 1, "polygon"), regular_polygon(65, 4.0))),
+         "zones[1].polygon", "must list 3..64 [x, y] points"),
+    case("polygon-collinear", zones((("zones", 1, "circle"), DROP),
+                                    (("zones", 1, "polygon"), [[-4.0, 0.0], [0.0, 0.0], [4.0, 0.0]])),
+         "zones[1].polygon", "must enclose an area (its points are collinear)"),
+    case("mask-not-convex", zones(MANUAL, (("mask",), {"polygon": [[-0.5, -0.5], [0.5, -0.5], [0.0, 0.0],
+                                                                    [0.5, 0.5], [-0.5, 0.5]]})),
+         "mask.polygon", CONVEX_RULE),
+    case("mask-points-out-of-order", zones(MANUAL, (("mask",), {"polygon": [[-0.5, -0.5], [0.5, 0.5], [0.5, -0.5],
+                                                                             [-0.5, 0.5]]})),
+         "mask.polygon", CONVEX_RULE),
+    case("point-beyond-1000m", zones((("zones", 1, "circle"), DROP),
+                                     (("zones", 1, "polygon"), [[-4.0, -4.0], [1000.001, -4.0], [4.0, 4.0]])),
+         "zones[1].polygon[1]", "must be [x, y] with finite numbers within +-1000 m"),
+]
+
+
+@pytest.mark.parametrize("data,key,rule", REFUSALS)
+def test_a_broken_entry_is_refused_naming_its_key_and_rule(data, key, rule):
+    assert refusal(data) == (key, rule)
+
+
+def test_an_automatic_restart_reason_of_one_or_512_characters_is_accepted_and_kept():
+    """CONFIG.md: `automatic_reason` is 1..512 characters (not blank); the bounds themselves are accepted and the
+    reason is kept as given (it is listed among the withdrawn guarantees)."""
+    for reason in ("x", "r" * 512):
+        cfg = CellConfig.from_dict(blockade((("restart",), {"mode": "automatic", "automatic_reason": reason})))
+        assert (cfg.restart_mode, cfg.automatic_reason) == ("automatic", reason)
+
+
+def test_a_cell_without_a_restart_section_restarts_manually_with_no_reason():
+    """S3: manual restart is the default, and no reason is recorded (the empty text, as the field's type says)."""
+    cfg = CellConfig.from_dict(blockade())
+    assert (cfg.restart_mode, cfg.automatic_reason) == ("manual", "")
+    assert not any(g.startswith("restart:") for g in cfg.withdrawn_guarantees())
+
+
+def test_a_person_response_time_of_ten_minutes_is_accepted():
+    """`[people] response_time_ms` is at most 600000 ms, inclusive."""
+    cfg = CellConfig.from_dict(zones((("people", "response_time_ms"), 600_000)))
+    assert cfg is not None
+
+
+def test_a_polygon_of_64_points_is_accepted():
+    """MAX_POLYGON_POINTS = 64, inclusive: a regular 64-gon of radius 4 m as the warning zone."""
+    cfg = CellConfig.from_dict(zones((("zones", 1, "circle"), DROP),
+                                     (("zones", 1, "polygon"), regular_polygon(64, 4.0))))
+    assert len(cfg.zones[1].shape.core) == 64
+
+
+def test_a_coordinate_of_exactly_1000_m_is_accepted():
+    """Points lie within +-1000 m of the cell's origin, the bound included (a warning polygon reaching it)."""
+    reaching = [[-5.0, -5.0], [1000.0, -5.0], [1000.0, 5.0], [-5.0, 5.0]]
+    cfg = CellConfig.from_dict(zones((("zones", 1, "circle"), DROP), (("zones", 1, "polygon"), reaching)))
+    assert (1000.0, -5.0) in cfg.zones[1].shape.core
