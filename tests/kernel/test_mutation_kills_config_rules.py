@@ -4,8 +4,9 @@ Each case breaks one entry of the DESIGN §7 cell or the small blockade cell of 
 and expects the exact ``ConfigError(key, rule)`` of docs/CONFIG.md, or accepts an entry exactly at its documented
 bound: ``[restart]`` (S3: the mode, the reason and that a reason goes only with automatic restart), ``[people]``
 (the response time's own range before the ΣT rule), a source's loss timeout against its own TTL (C2), polygon
-shapes (64 points at most, a mask convex as given, collinear points enclosing nothing) and the +-1000 m coordinate
-bound.
+shapes (64 points at most, a mask convex as given, collinear points enclosing nothing), the +-1000 m coordinate
+bound, a source's mounting height (H4), and `[timing]`'s live-loop keys (W1: `cycle_ms` at most half of
+`max_cycle_ms`; the bounds on a source's own TTL and loss timeout), with every time in integer nanoseconds.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import math
 import pytest
 
 from kernel import CellConfig
-from tests.kernel.test_config_mutation import DROP, blockade, case, refusal, zones
+from tests.kernel.test_config_mutation import DROP, POSITIVE_MS, blockade, case, refusal, zones
 
 REASON_RULE = "1..512 characters"
 CONVEX_RULE = ("must be a convex polygon, its points in order (a non-convex mask is never replaced by its hull: "
@@ -63,6 +64,24 @@ REFUSALS = [
     case("mask-points-out-of-order", zones(MANUAL, (("mask",), {"polygon": [[-0.5, -0.5], [0.5, 0.5], [0.5, -0.5],
                                                                              [-0.5, 0.5]]})),
          "mask.polygon", CONVEX_RULE),
+    # a source's mounting height (H4): a depth source's, in (0, 50] m
+    case("depth-height-0", zones((("sources", 0, "height_m"), 0.0)), "sources[0].height_m",
+         "must be 0 < value <= 50.0 m"),
+    case("depth-height-50.5", zones((("sources", 0, "height_m"), 50.5)), "sources[0].height_m",
+         "must be 0 < value <= 50.0 m"),
+    case("machine-source-height", blockade((("sources", 1, "height_m"), 2.0)), "sources[1].height_m",
+         "only a depth source has a mounting height (H4)"),
+    # [timing]'s live-loop keys (W1)
+    case("cycle-0", zones((("timing", "cycle_ms"), 0)), "timing.cycle_ms", POSITIVE_MS),
+    case("cycle-above-half", zones((("timing", "cycle_ms"), 26)), "timing.cycle_ms",
+         "must be at most half of timing.max_cycle_ms (W1)"),
+    case("max-source-ttl-0", zones((("timing", "max_source_ttl_ms"), 0)), "timing.max_source_ttl_ms", POSITIVE_MS),
+    case("max-source-ttl-below-ttl", zones((("timing", "max_source_ttl_ms"), 199)), "timing.max_source_ttl_ms",
+         "must be >= timing.ttl_ms"),
+    case("max-source-loss-0", zones((("timing", "max_source_loss_timeout_ms"), 0)),
+         "timing.max_source_loss_timeout_ms", POSITIVE_MS),
+    case("max-source-loss-below-loss", zones((("timing", "max_source_loss_timeout_ms"), 999)),
+         "timing.max_source_loss_timeout_ms", "must be >= timing.loss_timeout_ms"),
     case("point-beyond-1000m", zones((("zones", 1, "circle"), DROP),
                                      (("zones", 1, "polygon"), [[-4.0, -4.0], [1000.001, -4.0], [4.0, 4.0]])),
          "zones[1].polygon[1]", "must be [x, y] with finite numbers within +-1000 m"),
@@ -107,3 +126,36 @@ def test_a_coordinate_of_exactly_1000_m_is_accepted():
     reaching = [[-5.0, -5.0], [1000.0, -5.0], [1000.0, 5.0], [-5.0, 5.0]]
     cfg = CellConfig.from_dict(zones((("zones", 1, "circle"), DROP), (("zones", 1, "polygon"), reaching)))
     assert (1000.0, -5.0) in cfg.zones[1].shape.core
+
+
+def test_a_depth_source_s_height_of_50_m_is_accepted_and_kept():
+    cfg = CellConfig.from_dict(zones((("sources", 0, "height_m"), 50.0)))
+    assert cfg.sources[0].height_m == 50.0
+
+
+@pytest.mark.parametrize("max_cycle_ms, cycle_ms, expected_ms", [
+    (50, None, 25),     # the default: half of max_cycle_ms
+    (50, 25, 25),       # exactly half is allowed (W1)
+    (50, 10, 10),
+    (2, None, 1),       # the smallest default: 1 ms, half of 2
+])
+def test_the_decide_period_is_at_most_half_the_longest_cycle_and_defaults_to_half(max_cycle_ms, cycle_ms,
+                                                                                 expected_ms):
+    """W1: the live loop decides at least twice per `max_cycle_ms`; `cycle_ms` defaults to half of it (at least
+    1 ms). Times are integer nanoseconds (DESIGN §3: the kernel's clock is int ns)."""
+    edits = [(("timing", "max_cycle_ms"), max_cycle_ms)]
+    if cycle_ms is not None:
+        edits.append((("timing", "cycle_ms"), cycle_ms))
+    cfg = CellConfig.from_dict(zones(*edits))
+    assert cfg.timing.cycle_ns == expected_ms * 1_000_000
+    assert type(cfg.timing.cycle_ns) is int
+
+
+def test_a_source_without_its_own_times_takes_the_cell_s_as_integer_nanoseconds():
+    """A source's `ttl_ms` and `loss_timeout_ms` default to `[timing]`'s (200 ms, 1000 ms in DESIGN §7's cell), as
+    integer nanoseconds like every kernel time; and the bounds on them default to the same values."""
+    cfg = CellConfig.from_dict(zones())
+    source = cfg.sources[0]
+    assert (source.ttl_ns, source.loss_timeout_ns) == (200_000_000, 1_000_000_000)
+    assert type(source.ttl_ns) is int and type(source.loss_timeout_ns) is int
+    assert (cfg.timing.max_source_ttl_ns, cfg.timing.max_source_loss_timeout_ns) == (200_000_000, 1_000_000_000)
