@@ -155,8 +155,13 @@ def memory_limit_bytes() -> int:
     """The data segment each re-check run may use (``MUTATION_RECHECK_MEMORY_MB``, default 4096). A mutant that
     turns a loop endless while it appends fills the memory in minutes, long before the wall clock stops it, and the
     kernel's out-of-memory killer then picks any large process of the machine; bounded, it fails with a
-    MemoryError, which fails its test: a kill, as a timeout is for mutmut."""
-    return int(os.environ.get("MUTATION_RECHECK_MEMORY_MB", "4096")) * 2 ** 20
+    MemoryError, which fails its test: a kill, as a timeout is for mutmut. A limit too small for the tests
+    themselves would make every mutant a kill, so it is at least 256 MB (and the forked worker's run without a
+    mutant must pass under it)."""
+    text = os.environ.get("MUTATION_RECHECK_MEMORY_MB", "4096")
+    if not text.isdigit() or int(text) < 256:
+        raise ValueError(f"MUTATION_RECHECK_MEMORY_MB must be a whole number of megabytes >= 256, got {text!r}")
+    return int(text) * 2 ** 20
 
 
 # pytest in a fresh interpreter under the data limit (argv[1]); a preexec_fn is not safe in a threaded parent.

@@ -90,6 +90,14 @@ def test_a_mutant_that_fills_the_memory_is_stopped_by_the_limit_and_counts_as_ki
     assert verdicts == {GREEDY: "killed", ADD.format(2): "survived"}
 
 
+@pytest.mark.parametrize("value", ["0", "255", "-1", "4 GB", ""])
+def test_a_memory_limit_too_small_for_the_tests_is_refused_not_read_as_a_kill_of_everything(monkeypatch, value):
+    """Under a limit of 0 (or a few megabytes) every test would fail and every mutant read as killed: refused."""
+    monkeypatch.setenv("MUTATION_RECHECK_MEMORY_MB", value)
+    with pytest.raises(ValueError, match="MUTATION_RECHECK_MEMORY_MB must be a whole number of megabytes >= 256"):
+        m.memory_limit_bytes()
+
+
 def test_a_narrowed_recheck_runs_only_the_tests_that_reach_the_function(tmp_path):
     """With mutmut's statistics, only the tests that reach the mutant's function run, and a function no given test
     reaches gets none."""
