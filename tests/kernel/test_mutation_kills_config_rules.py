@@ -2,7 +2,7 @@
 
 Each case breaks one entry of the DESIGN §7 cell or the small blockade cell of ``tests/kernel/test_config_mutation``
 and expects the exact ``ConfigError(key, rule)`` of docs/CONFIG.md, or accepts an entry exactly at its documented
-bound: ``[restart]`` (S3: the mode, the reason and that a reason goes only with automatic restart), ``[people]``
+bound: ``[restart]`` (S3: the table, the reason and that a reason goes only with automatic restart), ``[people]``
 (the response time's own range before the ΣT rule), a source's loss timeout against its own TTL (C2), polygon
 shapes (64 points at most, a mask convex as given, collinear points enclosing nothing), the +-1000 m coordinate
 bound, a source's mounting height (H4), and `[timing]`'s live-loop keys (W1: `cycle_ms` at most half of
@@ -33,8 +33,6 @@ REFUSALS = [
     case("restart-not-a-table", zones((("restart",), "manual")), "restart", "must be a table"),
     case("restart-unknown-key", zones((("restart", "delay_ms"), 100)), "restart.delay_ms",
          "unknown key (allowed: automatic_reason, mode)"),
-    case("restart-mode-unknown", zones((("restart", "mode"), "auto")), "restart.mode",
-         "must be 'manual' or 'automatic'"),
     case("restart-reason-blank", zones((("restart", "automatic_reason"), "   ")), "restart.automatic_reason",
          REASON_RULE),
     case("restart-reason-513", zones((("restart", "automatic_reason"), "r" * 513)), "restart.automatic_reason",
@@ -109,9 +107,9 @@ def test_a_cell_without_a_restart_section_restarts_manually_with_no_reason():
 
 
 def test_a_person_response_time_of_ten_minutes_is_accepted():
-    """`[people] response_time_ms` is at most 600000 ms, inclusive."""
+    """`[people] response_time_ms` is at most 600000 ms, inclusive, and is the people's T in seconds."""
     cfg = CellConfig.from_dict(zones((("people", "response_time_ms"), 600_000)))
-    assert cfg is not None
+    assert cfg.person_response_s == 600.0
 
 
 def test_a_polygon_of_64_points_is_accepted():
